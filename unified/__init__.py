@@ -1,0 +1,21 @@
+"""unified: a real-time unified particle physics engine on Taichi (after Macklin et al. 2014).
+
+    import unified as u
+    u.init(arch="cpu")
+    scene = u.Scene(radius=0.02)
+    scene.add_particle_block((0, 0.5, 0), (0.4, 0.9, 0.4))
+    scene.add_plane()
+    world = scene.build()
+    world.step(60)
+"""
+__version__ = "0.1.0"
+
+from .constraints.base import Constraint, ScalarConstraint
+from .constraints.distance import DistanceConstraints
+from .runtime import init
+from .scene import Handle, Scene
+from .stats import SimulationError
+from .world import World
+
+__all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
+           "DistanceConstraints", "SimulationError", "__version__"]

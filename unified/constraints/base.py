@@ -1,0 +1,350 @@
+"""The constraint interface: every interaction in a scene is a group behind these methods.
+
+The solver (solver.py) only ever calls, per substep of length h:
+    begin_substep(world, h) once, project(world, h) once per iteration, end_substep(world, h)
+once; groups run in a fixed order inside each iteration, so they are interleaved
+(Gauss-Seidel across groups) and two-way coupling works. `residual(world)` feeds the stats.
+
+`ScalarConstraint` covers every constraint that is one scalar C(x) over a fixed tuple of
+`arity` particles. A subclass supplies `evaluate(p, q) -> (C, grad)` as a ti.func, where p is
+the (arity x 3) matrix of the particles' positions, q the constraint's parameter vector, and
+grad the (arity x 3) matrix dC/dp; the base class supplies XPBD (Macklin, Mueller &
+Chentanez 2016):
+    dlambda = (-C - alpha~ lambda) / (sum_k w_k |grad_k|^2 + alpha~),  alpha~ = alpha / h^2,
+    dx_k = w_k grad_k dlambda,
+in every solver mode: Jacobi with averaging and SOR factor omega, Gauss-Seidel over colour
+batches (greedy colouring at attach), and a global solve for all lambdas by matrix-free
+conjugate gradients. Kernels are built once per subclass and shared by all its instances.
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+
+EPS = 1e-12
+
+
+class Constraint:
+    """A group of constraints of one kind. Override what the group needs."""
+
+    needs_neighbors = False     # True: the world builds the NeighborGrid each substep
+    neighbor_radius = 0.0       # [m] the interaction radius this group needs from the grid
+    name = "constraint"
+    enabled = True              # a disabled group is skipped by the solver
+
+    def attach(self, world):
+        """Allocate this group's arrays, once, when the world is built."""
+
+    def begin_substep(self, world, h):
+        """Once per substep, after prediction and the grid build, before the iterations."""
+
+    def project(self, world, h):
+        """One pass of position corrections on world.particles.x."""
+
+    def end_substep(self, world, h):
+        """Once per substep, after velocities are updated: velocity-level work."""
+
+    def residual(self, world):
+        """A dict of error measures (floats) for the stats, e.g. {"max_stretch": 0.004}."""
+        return {}
+
+
+def _gather(arr, idx, arity):
+    return ti.Matrix.rows([arr[idx[k]] for k in ti.static(range(arity))])
+
+
+def _build_kernels(cls):
+    """Compile-once kernels for one ScalarConstraint subclass (closed over its evaluate)."""
+    arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
+
+    @ti.func
+    def params(q, j):
+        return ti.Vector([q[j, k] for k in ti.static(range(n_par))])
+
+    @ti.func
+    def constraint(x, idx, q, j):
+        ids = idx[j]
+        p = ti.Matrix.rows([x[ids[k]] for k in ti.static(range(arity))])
+        return evaluate(p, params(q, j))
+
+    @ti.kernel
+    def project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
+                q: ti.types.ndarray(), alpha: ti.types.ndarray(), lam: ti.types.ndarray(),
+                active: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
+                start: ti.i32, end: ti.i32, inv_h2: float, direct: ti.template()):
+        for j in range(start, end):
+            if active[j] != 0:
+                ids = idx[j]
+                C, grad = constraint(x, idx, q, j)
+                a = alpha[j] * inv_h2
+                denom = a
+                for k in ti.static(range(arity)):
+                    denom += inv_mass[ids[k]] * grad[k, :].norm_sqr()
+                if denom > EPS:
+                    dl = (-C - a * lam[j]) / denom
+                    lam[j] += dl
+                    for k in ti.static(range(arity)):
+                        w = inv_mass[ids[k]]
+                        if w > 0:
+                            corr = w * dl * grad[k, :]
+                            if ti.static(direct):
+                                x[ids[k]] += corr
+                            else:
+                                dx[ids[k]] += corr
+                                dn[ids[k]] += 1.0
+
+    @ti.kernel
+    def max_error(x: ti.types.ndarray(), idx: ti.types.ndarray(), q: ti.types.ndarray(),
+                  active: ti.types.ndarray()) -> float:
+        m = 0.0
+        for j in range(idx.shape[0]):
+            if active[j] != 0:
+                C, _ = constraint(x, idx, q, j)
+                ti.atomic_max(m, error(C, params(q, j)))
+        return m
+
+    # Global mode: linearise all constraints at x, then solve
+    # (J W J^T + alpha~) dlambda = -C - alpha~ lambda by conjugate gradients (matrix-free).
+    @ti.kernel
+    def linearise(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
+                  q: ti.types.ndarray(), alpha: ti.types.ndarray(), lam: ti.types.ndarray(),
+                  active: ti.types.ndarray(), jac: ti.types.ndarray(), rhs: ti.types.ndarray(),
+                  diag: ti.types.ndarray(), inv_h2: float):
+        for j in range(idx.shape[0]):
+            C, grad = constraint(x, idx, q, j)
+            a = alpha[j] * inv_h2
+            if active[j] == 0:          # a removed constraint: identity row, no coupling
+                grad *= 0.0
+                C = 0.0
+                a = 1.0
+            for k in ti.static(range(arity)):
+                jac[j, k] = grad[k, :]
+            rhs[j] = -C - a * lam[j]
+            diag[j] = a
+
+    @ti.kernel
+    def scatter(inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(), jac: ti.types.ndarray(),
+                p: ti.types.ndarray(), u: ti.types.ndarray()):
+        for j in range(idx.shape[0]):       # u = W J^T p
+            ids = idx[j]
+            for k in ti.static(range(arity)):
+                u[ids[k]] += inv_mass[ids[k]] * jac[j, k] * p[j]
+
+    @ti.kernel
+    def gather_dot(idx: ti.types.ndarray(), jac: ti.types.ndarray(), u: ti.types.ndarray(),
+                   diag: ti.types.ndarray(), p: ti.types.ndarray(), out: ti.types.ndarray()) -> float:
+        s = 0.0
+        for j in range(idx.shape[0]):       # out = (J u + alpha~ p), returns p . out
+            ids = idx[j]
+            v = diag[j] * p[j]
+            for k in ti.static(range(arity)):
+                v += jac[j, k].dot(u[ids[k]])
+            out[j] = v
+            s += p[j] * v
+        return s
+
+    return dict(project=project, max_error=max_error, linearise=linearise,
+                scatter=scatter, gather_dot=gather_dot)
+
+
+@ti.kernel
+def _axpy(a: float, x: ti.types.ndarray(), y: ti.types.ndarray()):
+    for j in range(x.shape[0]):
+        y[j] += a * x[j]
+
+
+@ti.kernel
+def _xpay(x: ti.types.ndarray(), a: float, y: ti.types.ndarray()):
+    for j in range(x.shape[0]):
+        y[j] = x[j] + a * y[j]
+
+
+@ti.kernel
+def _dot(x: ti.types.ndarray(), y: ti.types.ndarray()) -> float:
+    s = 0.0
+    for j in range(x.shape[0]):
+        s += x[j] * y[j]
+    return s
+
+
+@ti.kernel
+def _copy(src: ti.types.ndarray(), dst: ti.types.ndarray()):
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+def greedy_colors(indices, inv_mass):
+    """Colour constraints so that no two of one colour share a movable particle.
+
+    Returns (order, offsets): constraints order[offsets[c]:offsets[c+1]] have colour c.
+    Greedy, in constraint order, on a per-particle bit mask of colours used (max 63 colours).
+    """
+    used = np.zeros(len(inv_mass), dtype=np.uint64)
+    movable = inv_mass > 0
+    colors = np.empty(len(indices), dtype=np.int64)
+    for j, ids in enumerate(indices.tolist()):
+        ids = [i for i in ids if movable[i]]
+        mask = np.uint64(0)
+        for i in ids:
+            mask |= used[i]
+        c = 0
+        while (int(mask) >> c) & 1:
+            c += 1
+        if c >= 63:
+            raise ValueError("constraint graph needs more than 63 colours; use solver='jacobi'")
+        colors[j] = c
+        for i in ids:
+            used[i] |= np.uint64(1 << c)
+    order = np.argsort(colors, kind="stable")
+    offsets = np.searchsorted(colors[order], np.arange(colors.max(initial=-1) + 2))
+    return order, offsets.tolist()
+
+
+class ScalarConstraint(Constraint):
+    """A group of scalar constraints C(p) = 0 over `arity` particles each, solved by XPBD.
+
+    Subclasses set `arity`, `param_count` and a static ti.func `evaluate(p, q)` returning
+    (C, grad); optionally `error(C, q)` (the stats' error of one constraint, default |C|) and
+    `residual_key`. indices: (m, arity) particle ids; params: (m, param_count);
+    compliance: scalar or (m,) [units of C per newton, m/N for lengths], 0 = rigid.
+    """
+
+    arity = None
+    param_count = 0
+    residual_key = "max_error"
+    cg_iterations = 20          # conjugate-gradient steps per projection in the global mode
+
+    @staticmethod
+    @ti.func
+    def error(C, q):
+        return ti.abs(C)
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        cls._kernels = None
+
+    @classmethod
+    def kernels(cls):
+        if cls.__dict__.get("_kernels") is None:
+            if not isinstance(cls.arity, int) or cls.arity < 1:
+                raise TypeError(f"{cls.__name__}.arity must be a positive int")
+            cls._kernels = _build_kernels(cls)
+        return cls._kernels
+
+    def __init__(self, indices, params=None, compliance=0.0, name=None):
+        indices = np.asarray(indices)
+        if indices.ndim != 2 or indices.shape[1] != self.arity or not np.issubdtype(
+                indices.dtype, np.integer) and indices.size:
+            raise ValueError(f"indices: expected an integer array of shape (m, {self.arity}), "
+                             f"got shape {indices.shape}")
+        self.indices = indices.astype(np.int64).reshape(-1, self.arity)
+        m = len(self.indices)
+        if self.param_count:
+            params = np.asarray(params, dtype=float).reshape(m, self.param_count)
+        else:
+            params = np.zeros((m, 1))
+        if not np.all(np.isfinite(params)):
+            raise ValueError("params: must be finite")
+        self.params = params
+        compliance = np.broadcast_to(np.asarray(compliance, dtype=float), (m,)).copy()
+        if not np.all(np.isfinite(compliance)) or np.any(compliance < 0):
+            raise ValueError(f"compliance: must be finite and >= 0 (got min "
+                             f"{compliance.min() if m else 0})")
+        self.compliance = compliance
+        self.name = name or type(self).__name__
+        self.count = m
+
+    def attach(self, world):
+        ps = world.particles
+        n = ps.count
+        if self.count and (self.indices.min() < 0 or self.indices.max() >= n):
+            bad = self.indices[(self.indices < 0) | (self.indices >= n)][0]
+            raise ValueError(f"{self.name}: particle index {bad} out of range [0, {n})")
+        self.mode = world.solver
+        inv_mass = ps.inv_mass.to_numpy()
+        if self.mode == "gauss-seidel":
+            order, self.color_offsets = greedy_colors(self.indices, inv_mass)
+        else:
+            order, self.color_offsets = np.arange(self.count), [0, self.count]
+        self.order = order      # stored constraint j is the user's constraint order[j]
+        real, npr = runtime.real(), runtime.np_real()
+        m = max(self.count, 1)
+        self.idx = ti.Vector.ndarray(self.arity, ti.i32, m)
+        self.q = ti.ndarray(real, (m, self.params.shape[1]))
+        self.alpha = ti.ndarray(real, m)
+        self.lam = ti.ndarray(real, m)
+        self.active = ti.ndarray(ti.i32, m)
+        if self.count:
+            self.idx.from_numpy(self.indices[order].astype(np.int32))
+            self.q.from_numpy(self.params[order].astype(npr))
+            self.alpha.from_numpy(self.compliance[order].astype(npr))
+        self.active.fill(1 if self.count else 0)
+        self.lam.fill(0)
+        if self.mode == "cg":
+            self.jac = ti.Vector.ndarray(3, real, (m, self.arity))
+            self.rhs, self.diag = ti.ndarray(real, m), ti.ndarray(real, m)
+            self.cg_r, self.cg_p, self.cg_ap = (ti.ndarray(real, m) for _ in range(3))
+            self.dlam = ti.ndarray(real, m)
+            self.u = ti.Vector.ndarray(3, real, n)
+        self.kernels()
+
+    def begin_substep(self, world, h):
+        self.lam.fill(0)        # XPBD: multipliers restart each substep, never per iteration
+
+    def project(self, world, h):
+        if not self.count:
+            return
+        ps, k = world.particles, self.kernels()
+        inv_h2 = 1.0 / (h * h)
+        args = (ps.x, ps.inv_mass, self.idx, self.q, self.alpha, self.lam, self.active,
+                ps.dx, ps.dn)
+        if self.mode == "gauss-seidel":
+            offs = self.color_offsets
+            for c in range(len(offs) - 1):
+                k["project"](*args, offs[c], offs[c + 1], inv_h2, True)
+        elif self.mode == "jacobi":
+            k["project"](*args, 0, self.count, inv_h2, False)
+            world.solver_impl.apply_jacobi()
+        else:
+            self._project_cg(ps, k, inv_h2)
+
+    def _project_cg(self, ps, k, inv_h2):
+        """One Newton step of the global Lagrange-multiplier system, solved by CG."""
+        k["linearise"](ps.x, ps.inv_mass, self.idx, self.q, self.alpha, self.lam, self.active,
+                       self.jac, self.rhs, self.diag, inv_h2)
+        dlam, r, p, ap, u = self.dlam, self.cg_r, self.cg_p, self.cg_ap, self.u
+        dlam.fill(0)
+        _copy(self.rhs, r)
+        _copy(self.rhs, p)
+        rr = _dot(r, r)
+        tol = 1e-20 + 1e-12 * rr
+        for _ in range(self.cg_iterations):
+            if rr <= tol:
+                break
+            u.fill(0)
+            k["scatter"](ps.inv_mass, self.idx, self.jac, p, u)
+            pap = k["gather_dot"](self.idx, self.jac, u, self.diag, p, ap)
+            if pap <= EPS:
+                break
+            a = rr / pap
+            _axpy(a, p, dlam)
+            _axpy(-a, ap, r)
+            rr_new = _dot(r, r)
+            _xpay(r, rr_new / rr, p)
+            rr = rr_new
+        _axpy(1.0, dlam, self.lam)
+        u.fill(0)
+        k["scatter"](ps.inv_mass, self.idx, self.jac, dlam, u)     # dx = W J^T dlambda
+        _add_vectors(u, ps.x)
+
+    def residual(self, world):
+        if not self.count:
+            return {self.residual_key: 0.0}
+        err = self.kernels()["max_error"](world.particles.x, self.idx, self.q, self.active)
+        return {self.residual_key: float(err)}
+
+
+@ti.kernel
+def _add_vectors(src: ti.types.ndarray(), dst: ti.types.ndarray()):
+    for i in range(src.shape[0]):
+        dst[i] += src[i]

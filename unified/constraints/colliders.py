@@ -1,0 +1,170 @@
+"""Static colliders: planes, box containers and spheres, with friction and restitution.
+
+Each collider is a one-sided constraint C(x) = signed distance to its surface - r >= 0 on each
+particle; the particles are independent of each other here, so the pass writes x directly.
+Friction works as for particle contacts (Macklin et al. 2014, sec. 6.1) against a static body.
+Restitution acts on velocities at the end of the substep: a particle in contact whose normal
+velocity before the solve was approaching faster than 2 |g| h leaves at -e times it (slower
+ones are resting contacts and keep v_n = 0, so piles do not jitter).
+
+A box container keeps inside whatever started the substep inside it (its walls are one-sided),
+so things outside the box are not pulled in; with open_top the top face is left out.
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from .base import Constraint
+
+PLANE, BOX, SPHERE = 0, 1, 2
+
+
+@ti.func
+def _contacts_of(kind, a, b, s, xi, x0, r):
+    """Up to three (normal, penetration) pairs of one collider for one particle."""
+    normals = ti.Matrix.zero(float, 3, 3)
+    pens = ti.Vector([0.0, 0.0, 0.0])
+    if kind == PLANE:
+        pens[0] = r - (xi - a).dot(b)
+        normals[0, :] = b
+    elif kind == SPHERE:
+        d = xi - a
+        dist = d.norm()
+        if dist > 1e-12:
+            pens[0] = s + r - dist
+            normals[0, :] = d / dist
+    else:   # box container, a = lower, b = upper, s = 1 for an open top
+        top = b[1] + r if s == 0 else 1e30
+        inside = (x0[0] > a[0] - r and x0[0] < b[0] + r and x0[2] > a[2] - r and
+                  x0[2] < b[2] + r and x0[1] > a[1] - r and x0[1] < top)
+        if inside:
+            for ax in ti.static(range(3)):
+                lo, hi = a[ax] + r, b[ax] - r
+                if xi[ax] < lo:
+                    pens[ax] = lo - xi[ax]
+                    normals[ax, ax] = 1.0
+                elif xi[ax] > hi and not (ax == 1 and s != 0):
+                    pens[ax] = xi[ax] - hi
+                    normals[ax, ax] = -1.0
+    return normals, pens
+
+
+@ti.kernel
+def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             kind: ti.types.ndarray(), a: ti.types.ndarray(), b: ti.types.ndarray(),
+             s: ti.types.ndarray(), mat: ti.types.ndarray(), r: float, friction: ti.template(),
+             move_ref: ti.template()):
+    for i in range(x.shape[0]):
+        if inv_mass[i] > 0:
+            for c in range(kind.shape[0]):
+                normals, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x_ref[i], r)
+                for m in ti.static(range(3)):
+                    pen = pens[m]
+                    if pen > 0:
+                        n = normals[m, :]
+                        corr = pen * n
+                        if ti.static(friction):
+                            rel = x[i] + corr - x_ref[i]
+                            t = rel - rel.dot(n) * n
+                            lt = t.norm()
+                            if lt < mat[c][0] * pen:
+                                corr -= t
+                            elif lt > 0:
+                                corr -= t * ti.min(mat[c][1] * pen / lt, 1.0)
+                        x[i] += corr
+                        if ti.static(move_ref):
+                            x_ref[i] += corr
+
+
+@ti.kernel
+def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.ndarray(),
+               inv_mass: ti.types.ndarray(), kind: ti.types.ndarray(), a: ti.types.ndarray(),
+               b: ti.types.ndarray(), s: ti.types.ndarray(), mat: ti.types.ndarray(), r: float,
+               threshold: float):
+    for i in range(x.shape[0]):
+        if inv_mass[i] > 0:
+            for c in range(kind.shape[0]):
+                e = mat[c][2]
+                if e > 0:
+                    normals, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x[i], r)
+                    for m in ti.static(range(3)):
+                        if pens[m] > -1e-3 * r:
+                            n = normals[m, :]
+                            vn_pre = v_pre[i].dot(n)
+                            if n.norm_sqr() > 0 and vn_pre < -threshold:
+                                v[i] += n * (-e * vn_pre - v[i].dot(n))
+
+
+@ti.kernel
+def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                     kind: ti.types.ndarray(), a: ti.types.ndarray(), b: ti.types.ndarray(),
+                     s: ti.types.ndarray(), r: float) -> float:
+    worst = 0.0
+    for i in range(x.shape[0]):
+        if inv_mass[i] > 0:
+            for c in range(kind.shape[0]):
+                _, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x[i], r)
+                ti.atomic_max(worst, pens.max())
+    return worst
+
+
+@ti.kernel
+def _copy_vectors(src: ti.types.ndarray(), dst: ti.types.ndarray()):
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+class Colliders(Constraint):
+    """All static colliders of a scene. `shapes` is a list of dicts made by the Scene."""
+
+    name = "colliders"
+
+    def __init__(self, shapes, radius, gravity):
+        self.shapes = shapes
+        self.radius = float(radius)
+        self.gravity = float(np.linalg.norm(gravity))
+        self.bouncy = any(sh["restitution"] > 0 for sh in shapes)
+
+    def attach(self, world):
+        real, npr = runtime.real(), runtime.np_real()
+        k = len(self.shapes)
+        self.kind = ti.ndarray(ti.i32, k)
+        self.a, self.b = ti.Vector.ndarray(3, real, k), ti.Vector.ndarray(3, real, k)
+        self.s = ti.ndarray(real, k)
+        self.mat = ti.Vector.ndarray(3, real, k)
+        self.kind.from_numpy(np.array([sh["kind"] for sh in self.shapes], dtype=np.int32))
+        self.a.from_numpy(np.array([sh["a"] for sh in self.shapes], dtype=npr))
+        self.b.from_numpy(np.array([sh["b"] for sh in self.shapes], dtype=npr))
+        self.s.from_numpy(np.array([sh["s"] for sh in self.shapes], dtype=npr))
+        self.mat.from_numpy(np.array([[sh["static_friction"], sh["friction"], sh["restitution"]]
+                                      for sh in self.shapes], dtype=npr))
+        # Pre-solve velocities are kept only when something can bounce.
+        self.v_pre = ti.Vector.ndarray(3, real, world.particles.count) if self.bouncy else None
+
+    def _shape_args(self):
+        return self.kind, self.a, self.b, self.s
+
+    def begin_substep(self, world, h):
+        ps = world.particles
+        # Stabilization (Macklin et al. 2014, sec. 4.4): push start positions out of the
+        # colliders, moving x with them, so a particle spawned inside gains no velocity.
+        _collide(ps.x_prev, ps.x, ps.inv_mass, *self._shape_args(), self.mat, self.radius,
+                 False, True)
+        if self.bouncy:
+            _copy_vectors(ps.v, self.v_pre)
+
+    def project(self, world, h):
+        ps = world.particles
+        _collide(ps.x, ps.x_prev, ps.inv_mass, *self._shape_args(), self.mat, self.radius,
+                 True, False)
+
+    def end_substep(self, world, h):
+        if self.bouncy:
+            ps = world.particles
+            _restitute(ps.x, ps.v, self.v_pre, ps.inv_mass, *self._shape_args(), self.mat,
+                       self.radius, 2.0 * self.gravity * h)
+
+    def residual(self, world):
+        ps = world.particles
+        pen = _max_penetration(ps.x, ps.inv_mass, *self._shape_args(), self.radius)
+        return {"max_penetration": max(float(pen), 0.0)}

@@ -1,0 +1,109 @@
+"""Particle-particle contact: C(xi, xj) = |xi - xj| - 2r >= 0, with friction and phase filter.
+
+Macklin et al. 2014, sec. 6.1: after the normal correction, the relative tangential
+displacement over the substep, dt = [(xi - xi0) - (xj - xj0)] projected off n, is removed
+entirely while |dt| < mu_s d (static friction) and otherwise reduced by mu_k d (dynamic),
+where d is the penetration depth. Contacts change every substep, so they cannot be coloured:
+they are always solved Jacobi-style (each particle gathers from its neighbour list; averaged by
+the contact count, relaxed by the scene's SOR factor), as in FleX, whatever the solver mode.
+
+Overlaps present at the start of a substep (spawned overlapping, or left over) are resolved by
+the stabilization pass of sec. 4.4: contacts projected on the start positions move x and
+x_prev together, so separating adds no velocity and nothing explodes.
+"""
+import taichi as ti
+
+from ..particles import collides
+from .base import Constraint
+
+
+@ti.func
+def _separating_normal(i, j):
+    # Coincident particles: a fixed pseudo-random direction per pair, opposite for i and j.
+    a = ti.cast((ti.min(i, j) * 7919 + ti.max(i, j) * 104729) % 1000003, float) * 0.001
+    n = ti.Vector([ti.sin(a), ti.cos(1.3 * a), ti.sin(0.7 * a + 1.0)]).normalized()
+    return n if i < j else -n
+
+
+@ti.kernel
+def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                  phase: ti.types.ndarray(), nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
+                  dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
+                  mu_k: float, friction: ti.template()):
+    for i in range(x.shape[0]):
+        wi = inv_mass[i]
+        if wi > 0:
+            acc = ti.Vector([0.0, 0.0, 0.0])
+            cnt = 0.0
+            for k in range(nbr_count[i]):
+                j = nbr[i, k]
+                if collides(phase[i], phase[j]):
+                    d = x[i] - x[j]
+                    dist = d.norm()
+                    pen = rest - dist
+                    if pen > 0:
+                        n = d / dist if dist > 1e-6 * rest else _separating_normal(i, j)
+                        share = wi / (wi + inv_mass[j])
+                        corr = share * pen * n
+                        if ti.static(friction):
+                            rel = (x[i] + corr - x_ref[i]) - (x[j] - corr * inv_mass[j] / wi
+                                                               - x_ref[j])
+                            t = rel - rel.dot(n) * n
+                            lt = t.norm()
+                            if lt < mu_s * pen:
+                                corr -= share * t
+                            elif lt > 0:
+                                corr -= share * t * ti.min(mu_k * pen / lt, 1.0)
+                        acc += corr
+                        cnt += 1.0
+            dx[i] += acc
+            dn[i] += cnt
+
+
+@ti.kernel
+def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                 nbr_count: ti.types.ndarray(), rest: float) -> float:
+    m = 0.0
+    for i in range(x.shape[0]):
+        for k in range(nbr_count[i]):
+            j = nbr[i, k]
+            if collides(phase[i], phase[j]):
+                ti.atomic_max(m, rest - (x[i] - x[j]).norm())
+    return m
+
+
+class ParticleContacts(Constraint):
+    """Non-penetration |xi - xj| >= 2r between all colliding particles, with friction.
+
+    friction: dynamic coefficient mu_k; static_friction: mu_s (default: = friction);
+    stabilization_iterations: start-of-substep depenetration passes (0 turns them off).
+    """
+
+    needs_neighbors = True
+    name = "contacts"
+
+    def __init__(self, radius, friction=0.3, static_friction=None, stabilization_iterations=1,
+                 margin=0.1):
+        self.rest = 2.0 * radius
+        self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
+        self.mu_k = float(friction)
+        self.mu_s = float(friction if static_friction is None else static_friction)
+        self.stabilization_iterations = int(stabilization_iterations)
+
+    def begin_substep(self, world, h):
+        ps, g = world.particles, world.grid
+        for _ in range(self.stabilization_iterations):
+            _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.nbr, g.nbr_count,
+                          ps.dx, ps.dn, self.rest, 0.0, 0.0, False)
+            world.solver_impl.apply_jacobi(also_prev=True)
+
+    def project(self, world, h):
+        ps, g = world.particles, world.grid
+        _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.nbr, g.nbr_count, ps.dx, ps.dn,
+                      self.rest, self.mu_s, self.mu_k, True)
+        world.solver_impl.apply_jacobi()
+
+    def residual(self, world):
+        ps, g = world.particles, world.grid
+        over = _max_overlap(ps.x, ps.phase, g.nbr, g.nbr_count, self.rest)
+        return {"max_overlap": max(float(over), 0.0)}

@@ -1,0 +1,165 @@
+"""NeighborGrid: a uniform grid built by counting sort, and a neighbour list per particle.
+
+Build (once per substep, only in scenes where some group needs neighbours):
+count particles per cell (atomic add), exclusive prefix sum over the cells, scatter particle
+ids into cell order, then one pass over the 27 cells around each particle writes its neighbour
+list (all j != i with |x_i - x_j| < radius). Every group reads the list, so the 27-cell loop
+is compiled once and run once per substep however many iterations and groups use it.
+
+Particles outside the grid's domain are clamped into the boundary cells: clamping moves two
+cell coordinates closer, never apart, so every pair closer than one cell still lies in
+adjacent cells and the neighbour sets stay exact; far-away particles only cost extra distance
+checks. No access ever leaves the arrays.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+from . import runtime
+
+SCAN_BLOCK = 1024          # cells per block of the two-level parallel prefix sum
+MAX_CELLS = 1 << 24        # cap on memory: past it the cells grow (still exact)
+
+
+@ti.func
+def cell_of(p, origin, inv_cell, dims):
+    c = ti.cast(ti.floor((p - origin) * inv_cell), ti.i32)
+    return ti.max(0, ti.min(c, dims - 1))
+
+
+@ti.func
+def cell_id(c, dims):
+    return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+
+
+@ti.kernel
+def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell: ti.types.ndarray(),
+           origin: ti.types.vector(3, float), inv_cell: float, dims: ti.types.vector(3, ti.i32)):
+    for c in range(cell_count.shape[0]):
+        cell_count[c] = 0
+    for i in range(x.shape[0]):
+        cid = cell_id(cell_of(x[i], origin, inv_cell, dims), dims)
+        particle_cell[i] = cid
+        ti.atomic_add(cell_count[cid], 1)
+
+
+@ti.kernel
+def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n: ti.i32):
+    for b in range(block_sum.shape[0]):
+        s = 0
+        for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, n)):
+            s += cell_count[k]
+        block_sum[b] = s
+
+
+@ti.kernel
+def _scan_blocks(block_sum: ti.types.ndarray()):
+    ti.loop_config(serialize=True)
+    for b in range(1):
+        run = 0
+        for k in range(block_sum.shape[0]):
+            s = block_sum[k]
+            block_sum[k] = run
+            run += s
+
+
+@ti.kernel
+def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
+                cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(), n: ti.i32):
+    for b in range(block_sum.shape[0]):
+        run = block_sum[b]
+        for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, n)):
+            cell_start[k] = run
+            cursor[k] = run
+            run += cell_count[k]
+        if b == block_sum.shape[0] - 1:
+            cell_start[n] = run
+
+
+@ti.kernel
+def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
+             sorted_ids: ti.types.ndarray()):
+    for i in range(particle_cell.shape[0]):
+        slot = ti.atomic_add(cursor[particle_cell[i]], 1)
+        sorted_ids[slot] = i
+
+
+@ti.kernel
+def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
+                    sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                    nbr_count: ti.types.ndarray(), origin: ti.types.vector(3, float),
+                    inv_cell: float, dims: ti.types.vector(3, ti.i32), radius: float) -> ti.i32:
+    overflow = 0
+    max_k = nbr.shape[1]
+    for i in range(x.shape[0]):
+        p = x[i]
+        c = cell_of(p, origin, inv_cell, dims)
+        k = 0
+        for off in ti.grouped(ti.ndrange((-1, 2), (-1, 2), (-1, 2))):
+            cc = c + off
+            if (cc >= 0).all() and (cc < dims).all():
+                cid = cell_id(cc, dims)
+                for s in range(cell_start[cid], cell_start[cid + 1]):
+                    j = sorted_ids[s]
+                    if j != i and (p - x[j]).norm_sqr() < radius * radius:
+                        if k < max_k:
+                            nbr[i, k] = j
+                        k += 1
+        if k > max_k:
+            overflow += 1
+            k = max_k
+        nbr_count[i] = k
+    return overflow
+
+
+class NeighborGrid:
+    """Uniform grid over [lower, upper] with cells no smaller than `radius` [m].
+
+    After :meth:`build`, ``nbr[i, :nbr_count[i]]`` are the particles within `radius` of i
+    (at most `max_neighbors`; the number of particles that had more is ``overflow``).
+    """
+
+    def __init__(self, count, lower, upper, radius, max_neighbors=32):
+        if radius <= 0:
+            raise ValueError(f"radius={radius!r}: the neighbour radius must be positive")
+        lower = np.asarray(lower, dtype=float)
+        upper = np.maximum(np.asarray(upper, dtype=float), lower + radius)
+        cell = float(radius)
+        extent = upper - lower
+        while np.prod(np.ceil(extent / cell)) > MAX_CELLS:
+            cell *= 1.25
+        self.radius = float(radius)
+        self.cell_size = cell
+        self.origin = lower
+        self.dims = np.maximum(np.ceil(extent / cell).astype(np.int32), 1)
+        self.cell_count_total = n_cells = int(np.prod(self.dims))
+        self.max_neighbors = int(max_neighbors)
+        self.count = count
+        self.cell_count = ti.ndarray(ti.i32, n_cells)
+        self.cell_start = ti.ndarray(ti.i32, n_cells + 1)
+        self.cursor = ti.ndarray(ti.i32, n_cells)
+        self.block_sum = ti.ndarray(ti.i32, math.ceil(n_cells / SCAN_BLOCK))
+        self.particle_cell = ti.ndarray(ti.i32, count)
+        self.sorted_ids = ti.ndarray(ti.i32, count)
+        self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
+        self.nbr_count = ti.ndarray(ti.i32, count)
+        self.overflow = 0
+        self._args = (ti.Vector(list(self.origin), dt=runtime.real()), 1.0 / cell,
+                      ti.Vector(list(self.dims), dt=ti.i32))
+
+    def build(self, x):
+        origin, inv_cell, dims = self._args
+        n = self.cell_count_total
+        _count(x, self.cell_count, self.particle_cell, origin, inv_cell, dims)
+        _block_sums(self.cell_count, self.block_sum, n)
+        _scan_blocks(self.block_sum)
+        _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n)
+        _scatter(self.particle_cell, self.cursor, self.sorted_ids)
+        self.overflow = _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr,
+                                        self.nbr_count, origin, inv_cell, dims, self.radius)
+
+    def neighbor_sets(self):
+        """The neighbour lists as Python sets (for tests and debugging)."""
+        nbr, cnt = self.nbr.to_numpy(), self.nbr_count.to_numpy()
+        return [set(nbr[i, :cnt[i]].tolist()) for i in range(self.count)]

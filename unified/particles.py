@@ -1,0 +1,54 @@
+"""ParticleSet: the one structure-of-arrays particle store that every group works on.
+
+Arrays are Taichi ndarrays rather than fields: kernels that take ndarrays compile once per
+process and are shared by every World (fields would recompile each kernel per World).
+Shapes: x, x_prev, v, dx are (n, 3) [m, m, m/s, m]; inv_mass (n,) [1/kg], 0 = pinned;
+phase (n,) int32 = group id | flags; dn (n,) the Jacobi correction counts.
+"""
+import numpy as np
+import taichi as ti
+
+from . import runtime
+
+GROUP_MASK = (1 << 24) - 1
+SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
+FLUID = 1 << 25            # reserved for the fluid group
+
+
+@ti.func
+def collides(phase_i, phase_j):
+    """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged."""
+    same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
+    return (not same) or (phase_i & SELF_COLLIDE) != 0
+
+
+class ParticleSet:
+    def __init__(self, x, v, inv_mass, phase):
+        real = runtime.real()
+        self.count = n = len(x)
+        self.x = ti.Vector.ndarray(3, real, n)
+        self.x_prev = ti.Vector.ndarray(3, real, n)
+        self.v = ti.Vector.ndarray(3, real, n)
+        self.dx = ti.Vector.ndarray(3, real, n)
+        self.dn = ti.ndarray(real, n)
+        self.inv_mass = ti.ndarray(real, n)
+        self.phase = ti.ndarray(ti.i32, n)
+        npr = runtime.np_real()
+        self._initial = (x.astype(npr), v.astype(npr))
+        self.inv_mass.from_numpy(inv_mass.astype(npr))
+        self.phase.from_numpy(phase.astype(np.int32))
+        self.reset()
+
+    def reset(self):
+        x, v = self._initial
+        self.x.from_numpy(x)
+        self.x_prev.from_numpy(x)
+        self.v.from_numpy(v)
+        self.dx.fill(0)
+        self.dn.fill(0)
+
+    def positions(self):
+        return self.x.to_numpy()
+
+    def velocities(self):
+        return self.v.to_numpy()

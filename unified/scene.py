@@ -1,0 +1,314 @@
+"""Scene: the host-side builder. Collect particles, colliders and constraint groups in numpy,
+then `build()` allocates everything once, sized to what the scene holds, and returns a World.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import runtime
+from .constraints.base import Constraint
+from .constraints.colliders import BOX, PLANE, SPHERE
+from .constraints.distance import DistanceConstraints
+
+SOLVERS = ("jacobi", "gauss-seidel", "cg")
+
+PALETTE = [(0.90, 0.62, 0.20), (0.25, 0.55, 0.85), (0.80, 0.30, 0.30), (0.35, 0.70, 0.40),
+           (0.60, 0.45, 0.80), (0.85, 0.80, 0.35), (0.30, 0.75, 0.75), (0.75, 0.50, 0.60)]
+
+
+@dataclass
+class Handle:
+    """What an add_* call made: its particles are world.positions()[start:start + count]."""
+
+    name: str
+    start: int
+    count: int
+    kind: str = "particles"
+    color: tuple = (0.5, 0.5, 0.5)
+    constraints: list = field(default_factory=list)
+
+    @property
+    def indices(self):
+        return np.arange(self.start, self.start + self.count)
+
+    @property
+    def slice(self):
+        return slice(self.start, self.start + self.count)
+
+
+def _vec3(value, what):
+    try:
+        v = np.asarray(value, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}={value!r}: expected three numbers") from None
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{what}={value!r}: must be finite")
+    return v
+
+
+def _positive(value, what, allow_zero=False):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}={value!r}: expected a number") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ValueError(f"{what}={value!r}: must be {'>= 0' if allow_zero else '> 0'} and finite")
+    return v
+
+
+def _count(value, what, minimum=1):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{what}={value!r}: expected an integer >= {minimum}")
+    return int(value)
+
+
+def _material(friction, static_friction, restitution):
+    friction = _positive(friction, "friction", allow_zero=True)
+    static = friction if static_friction is None else _positive(
+        static_friction, "static_friction", allow_zero=True)
+    restitution = _positive(restitution, "restitution", allow_zero=True)
+    if restitution > 1:
+        raise ValueError(f"restitution={restitution!r}: must be in [0, 1]")
+    return dict(friction=friction, static_friction=static, restitution=restitution)
+
+
+class Scene:
+    """A simulation description. Units: SI (m, kg, s), y up.
+
+    dt: frame time [s]; substeps: substeps per frame; iterations: solver passes per substep;
+    radius: particle radius r [m] (rest spacing 2r); gravity [m/s^2]; solver: "jacobi",
+    "gauss-seidel" or "cg" (how scalar constraint groups are solved; contacts are always
+    Jacobi); sor: over-relaxation factor omega of the Jacobi averaging, in (0, 2);
+    damping: velocity damping [1/s]; friction / static_friction: particle-particle
+    coefficients; particle_collisions: False leaves particle contacts (and the grid) out;
+    check_nan: a frame that produces NaN or Inf raises SimulationError.
+    """
+
+    def __init__(self, dt=1 / 60, substeps=4, iterations=2, radius=0.02,
+                 gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.0, damping=0.0,
+                 friction=0.3, static_friction=None, particle_collisions=True,
+                 stabilization_iterations=1, check_nan=True, seed=None, name="scene"):
+        self.dt, self.substeps, self.iterations, self.radius = dt, substeps, iterations, radius
+        self.gravity, self.solver, self.sor, self.damping = gravity, solver, sor, damping
+        self.friction, self.static_friction = friction, static_friction
+        self.particle_collisions = particle_collisions
+        self.stabilization_iterations = stabilization_iterations
+        self.check_nan, self.name = check_nan, name
+        self.rng = np.random.default_rng(runtime.seed() if seed is None else seed)
+        self._validate_settings()
+        self._x, self._v, self._inv_mass, self._phase = [], [], [], []
+        self.count = 0
+        self.handles = {}
+        self.colliders = []
+        self.groups = []
+
+    def _validate_settings(self):
+        self.dt = _positive(self.dt, "dt")
+        self.substeps = _count(self.substeps, "substeps")
+        self.iterations = _count(self.iterations, "iterations")
+        self.radius = _positive(self.radius, "radius")
+        self.gravity = _vec3(self.gravity, "gravity")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver={self.solver!r}: expected one of {', '.join(SOLVERS)}")
+        self.sor = _positive(self.sor, "sor")
+        if self.sor >= 2:
+            raise ValueError(f"sor={self.sor!r}: the relaxation factor must be in (0, 2)")
+        self.damping = _positive(self.damping, "damping", allow_zero=True)
+        self.contact_material = _material(self.friction, self.static_friction, 0.0)
+        self.stabilization_iterations = _count(self.stabilization_iterations,
+                                               "stabilization_iterations", minimum=0)
+
+    # ---------------------------------------------------------------- particles
+    def add_particles(self, positions, velocities=None, mass=None, density=1000.0, name=None,
+                      fixed=None, self_collide=True, color=None, kind="particles"):
+        """Add particles at `positions` (n, 3) [m] with `velocities` (n, 3) [m/s].
+
+        mass [kg]: scalar or (n,); default density [kg/m^3] times the particle's cube (2r)^3.
+        fixed: indices (into these n) to pin in place (infinite mass).
+        self_collide: False turns contacts between particles of this group off.
+        """
+        x = np.asarray(positions, dtype=float)
+        if x.ndim != 2 or x.shape[1] != 3 or len(x) == 0:
+            raise ValueError(f"positions: expected an array of shape (n, 3) with n >= 1, "
+                             f"got shape {x.shape}")
+        if not np.all(np.isfinite(x)):
+            bad = np.argwhere(~np.isfinite(x))[0][0]
+            raise ValueError(f"positions: row {bad} is not finite ({x[bad].tolist()})")
+        n = len(x)
+        v = np.zeros_like(x) if velocities is None else np.asarray(velocities, dtype=float)
+        v = np.broadcast_to(v, x.shape).copy() if v.shape in ((3,), x.shape) else v
+        if v.shape != x.shape or not np.all(np.isfinite(v)):
+            raise ValueError(f"velocities: expected finite values of shape {x.shape} or (3,)")
+        if mass is None:
+            mass = _positive(density, "density") * (2 * self.radius) ** 3
+        m = np.broadcast_to(np.asarray(mass, dtype=float), (n,)).copy()
+        if not np.all(np.isfinite(m)) or np.any(m <= 0):
+            raise ValueError(f"mass: must be finite and > 0 (got {m[~(np.isfinite(m) & (m > 0))][0]})")
+        inv_mass = 1.0 / m
+        if fixed is not None:
+            fixed = np.atleast_1d(np.asarray(fixed))
+            if fixed.dtype == bool:
+                fixed = np.nonzero(fixed)[0]
+            if fixed.size and (fixed.min() < 0 or fixed.max() >= n):
+                raise ValueError(f"fixed: index {fixed[(fixed < 0) | (fixed >= n)][0]} out of "
+                                 f"range [0, {n})")
+            inv_mass[fixed.astype(int)] = 0.0
+        name = self._unique(name or kind)
+        gid = len(self.handles)
+        flags = (1 << 24) if self_collide else 0
+        handle = Handle(name, self.count, n, kind, tuple(color or PALETTE[gid % len(PALETTE)]))
+        self._x.append(x)
+        self._v.append(v)
+        self._inv_mass.append(inv_mass)
+        self._phase.append(np.full(n, gid | flags, dtype=np.int64))
+        self.count += n
+        self.handles[name] = handle
+        return handle
+
+    def add_particle_block(self, lower, upper, spacing=None, jitter=0.0, velocity=(0, 0, 0),
+                           **kw):
+        """Fill the box [lower, upper] [m] with particles on a grid of `spacing` (default 2r).
+
+        jitter: random offset per particle, as a fraction of the spacing, in [0, 0.5).
+        Other keywords as for add_particles.
+        """
+        lower, upper = _vec3(lower, "lower"), _vec3(upper, "upper")
+        spacing = 2 * self.radius if spacing is None else _positive(spacing, "spacing")
+        jitter = _positive(jitter, "jitter", allow_zero=True)
+        if jitter >= 0.5:
+            raise ValueError(f"jitter={jitter!r}: must be in [0, 0.5)")
+        counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
+        if np.any(counts < 1):
+            raise ValueError(f"block lower={lower.tolist()} upper={upper.tolist()} is smaller "
+                             f"than one particle spacing ({spacing})")
+        axes = [lower[a] + spacing * (0.5 + np.arange(counts[a])) for a in range(3)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        if jitter:
+            grid += self.rng.uniform(-jitter, jitter, grid.shape) * spacing
+        return self.add_particles(grid, velocities=_vec3(velocity, "velocity"), **kw)
+
+    # ---------------------------------------------------------------- constraints
+    def add_constraint(self, group):
+        """Add a constraint group (any Constraint subclass, built-in or the user's own)."""
+        if not isinstance(group, Constraint):
+            raise ValueError(f"add_constraint: expected a Constraint, got {type(group).__name__}")
+        indices = getattr(group, "indices", None)
+        if indices is not None and np.size(indices):
+            bad = indices[(indices < 0) | (indices >= self.count)]
+            if bad.size:
+                raise ValueError(f"{group.name}: particle index {bad[0]} out of range "
+                                 f"[0, {self.count})")
+        group.name = self._unique(group.name, taken=[g.name for g in self.groups])
+        self.groups.append(group)
+        return group
+
+    def add_distance_constraints(self, pairs, rest=None, compliance=0.0, name="distance"):
+        """Keep each pair (i, j) of particle ids at `rest` [m] (default: the current distance).
+
+        compliance [m/N]: 0 is inextensible.
+        """
+        pairs = np.asarray(pairs)
+        if pairs.ndim != 2 or pairs.shape[1] != 2 or not np.issubdtype(pairs.dtype, np.integer):
+            raise ValueError(f"pairs: expected integer pairs of shape (m, 2), got {pairs.shape}")
+        bad = pairs[(pairs < 0) | (pairs >= self.count)]
+        if bad.size:
+            raise ValueError(f"pairs: particle index {bad[0]} out of range [0, {self.count})")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise ValueError(f"pairs: a pair joins particle {pairs[pairs[:, 0] == pairs[:, 1]][0, 0]}"
+                             f" to itself")
+        if rest is None:
+            x = np.concatenate(self._x)
+            rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+        rest = np.broadcast_to(np.asarray(rest, dtype=float), (len(pairs),))
+        if not np.all(np.isfinite(rest)) or np.any(rest < 0):
+            raise ValueError("rest: lengths must be finite and >= 0")
+        return self.add_constraint(DistanceConstraints(pairs, rest[:, None], compliance, name))
+
+    def add_chain(self, start, end, links=None, compliance=0.0, fixed="first", name="chain",
+                  **kw):
+        """A chain of particles from `start` to `end` [m] joined by distance constraints.
+
+        links: number of particles (default: spaced 2r apart, touching); fixed: "first",
+        "both", "none" or a list of particle indices in the chain.
+        """
+        start, end = _vec3(start, "start"), _vec3(end, "end")
+        length = float(np.linalg.norm(end - start))
+        if length < 2 * self.radius:
+            raise ValueError(f"chain from {start.tolist()} to {end.tolist()} is shorter than "
+                             f"one link (2r = {2 * self.radius})")
+        n = int(round(length / (2 * self.radius))) + 1 if links is None else _count(
+            links, "links", minimum=2)
+        pins = {"first": [0], "both": [0, n - 1], "none": []}.get(fixed, fixed)
+        if isinstance(fixed, str) and fixed not in ("first", "both", "none"):
+            raise ValueError(f"fixed={fixed!r}: expected 'first', 'both', 'none' or indices")
+        pts = start + np.linspace(0.0, 1.0, n)[:, None] * (end - start)
+        handle = self.add_particles(pts, fixed=pins, name=name, kind="chain", **kw)
+        pairs = handle.start + np.stack([np.arange(n - 1), np.arange(1, n)], axis=1)
+        handle.constraints.append(self.add_distance_constraints(
+            pairs, compliance=compliance, name=f"{handle.name}.links"))
+        return handle
+
+    # ---------------------------------------------------------------- colliders
+    def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,
+                  restitution=0.0):
+        """A static half-space: particles stay on the side `normal` points to."""
+        point, normal = _vec3(point, "point"), _vec3(normal, "normal")
+        length = np.linalg.norm(normal)
+        if length < 1e-12:
+            raise ValueError(f"normal={normal.tolist()}: must not be zero")
+        return self._collider(PLANE, point, normal / length, 0.0,
+                              _material(friction, static_friction, restitution))
+
+    def add_box_container(self, lower, upper, friction=0.5, static_friction=None,
+                          restitution=0.0, open_top=True):
+        """A static box [lower, upper] [m] that keeps inside the particles that are inside."""
+        lower, upper = _vec3(lower, "lower"), _vec3(upper, "upper")
+        if np.any(upper - lower <= 2 * self.radius):
+            raise ValueError(f"box container lower={lower.tolist()} upper={upper.tolist()}: "
+                             f"each side must be longer than one particle (2r)")
+        return self._collider(BOX, lower, upper, 1.0 if open_top else 0.0,
+                              _material(friction, static_friction, restitution))
+
+    def add_sphere_collider(self, center, radius, friction=0.5, static_friction=None,
+                            restitution=0.0):
+        """A static solid sphere [m]; particles stay outside it."""
+        center = _vec3(center, "center")
+        return self._collider(SPHERE, center, np.zeros(3), _positive(radius, "radius"),
+                              _material(friction, static_friction, restitution))
+
+    def _collider(self, kind, a, b, s, material):
+        shape = dict(kind=kind, a=a, b=b, s=s, **material)
+        self.colliders.append(shape)
+        return shape
+
+    # ---------------------------------------------------------------- build
+    def _unique(self, name, taken=None):
+        taken = self.handles if taken is None else taken
+        base, k = name, 1
+        while name in taken:
+            k += 1
+            name = f"{base}{k}"
+        return name
+
+    def bounds(self):
+        """Axis-aligned bounds [m] of the particles and the bounded colliders."""
+        pts = [np.concatenate(self._x)] if self._x else []
+        for c in self.colliders:
+            if c["kind"] == BOX:
+                pts.append(np.stack([c["a"], c["b"]]))
+            elif c["kind"] == SPHERE:
+                pts.append(np.stack([c["a"] - c["s"], c["a"] + c["s"]]))
+        pts = np.concatenate(pts) if pts else np.zeros((1, 3))
+        return pts.min(axis=0), pts.max(axis=0)
+
+    def build(self):
+        """Check the scene, allocate its arrays and return a World."""
+        self._validate_settings()
+        if self.count == 0:
+            raise ValueError("scene has no particles: add some before build()")
+        from .world import World
+        return World(self)
+
+    def arrays(self):
+        return (np.concatenate(self._x), np.concatenate(self._v),
+                np.concatenate(self._inv_mass), np.concatenate(self._phase))

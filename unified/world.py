@@ -1,0 +1,128 @@
+"""World: a built scene. Step it, read positions and stats, look up bodies by name."""
+import time
+
+import numpy as np
+import taichi as ti
+
+from . import runtime
+from .constraints.colliders import Colliders
+from .constraints.contact import ParticleContacts
+from .grid import NeighborGrid
+from .particles import GROUP_MASK, ParticleSet
+from .solver import Solver
+from .stats import SimulationError, frame_stats
+
+
+class World:
+    """Made by Scene.build(). Order of groups in each iteration: colliders, particle contacts,
+    then the scene's groups in the order they were added."""
+
+    def __init__(self, scene):
+        self.name = scene.name
+        self.dt, self.substeps, self.iterations = scene.dt, scene.substeps, scene.iterations
+        self.radius, self.solver, self.sor = scene.radius, scene.solver, scene.sor
+        self.damping, self.check_nan = scene.damping, scene.check_nan
+        self.gravity = scene.gravity.copy()
+        self.gravity_vec = ti.Vector(list(self.gravity), dt=runtime.real())
+        x, v, inv_mass, phase = scene.arrays()
+        self.particles = ParticleSet(x, v, inv_mass, phase)
+        self.bodies = dict(scene.handles)
+        self._group_of = np.array([h.name for h in scene.handles.values()])
+        self.bounds = scene.bounds()
+        self.colliders = list(scene.colliders)
+
+        groups = []
+        if scene.colliders:
+            groups.append(Colliders(scene.colliders, scene.radius, scene.gravity))
+        if scene.particle_collisions and self._may_collide(phase):
+            mat = scene.contact_material
+            groups.append(ParticleContacts(scene.radius, mat["friction"],
+                                           mat["static_friction"],
+                                           scene.stabilization_iterations))
+        self.groups = groups + list(scene.groups)
+        radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
+        self.grid = None
+        if radius > 0:
+            lo, hi = self.bounds
+            pad = 0.05 * (hi - lo).max() + 2 * radius
+            self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius)
+        self.solver_impl = Solver(self)
+        for g in self.groups:
+            g.attach(self)
+        self._stats_buffer = ti.ndarray(runtime.real(), 4)
+        self.frame, self.time = 0, 0.0
+        self._last_stats = None
+
+    @staticmethod
+    def _may_collide(phase):
+        if len(phase) < 2:
+            return False
+        groups = np.unique(phase & GROUP_MASK)
+        return len(groups) > 1 or bool(np.any(phase & (1 << 24)))
+
+    def active_groups(self):
+        return [g for g in self.groups if g.enabled]
+
+    def group(self, name):
+        """The constraint group called `name` (e.g. "contacts", "chain.links")."""
+        for g in self.groups:
+            if g.name == name:
+                return g
+        raise KeyError(f"no constraint group {name!r}; have {[g.name for g in self.groups]}")
+
+    def step(self, frames=1):
+        """Advance `frames` frames of dt (each of `substeps` substeps). Returns the stats of the
+        last frame. Raises SimulationError if a frame produces NaN or Inf (unless the scene
+        was made with check_nan=False)."""
+        if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 0:
+            raise ValueError(f"frames={frames!r}: expected an integer >= 0")
+        h = self.dt / self.substeps
+        for _ in range(int(frames)):
+            t0 = time.perf_counter()
+            for _ in range(self.substeps):
+                self.solver_impl.substep(h)
+            ti.sync()
+            wall = time.perf_counter() - t0
+            self.frame += 1
+            self.time += self.dt
+            stats, first_bad = frame_stats(self, wall)
+            self._last_stats = stats
+            if stats["nan_count"] and self.check_nan:
+                raise SimulationError(
+                    f"frame {self.frame}: {stats['nan_count']} particle(s) became NaN or Inf, "
+                    f"first in group {self.group_of(first_bad)!r} (particle {first_bad}); try "
+                    f"more substeps, more compliance, or check the inputs")
+        return self.stats()
+
+    def group_of(self, index):
+        """The name of the particle group (handle) that particle `index` belongs to."""
+        for h in self.bodies.values():
+            if h.start <= index < h.start + h.count:
+                return h.name
+        raise IndexError(index)
+
+    def stats(self):
+        """The last frame's stats (computed now if no frame has run)."""
+        if self._last_stats is None:
+            self._last_stats = frame_stats(self, 0.0)[0]
+        return self._last_stats
+
+    def _select(self, arr, name):
+        if name is None:
+            return arr
+        if name not in self.bodies:
+            raise KeyError(f"no body {name!r}; have {sorted(self.bodies)}")
+        return arr[self.bodies[name].slice]
+
+    def positions(self, name=None):
+        """Positions [m], shape (n, 3), a numpy copy; `name` selects one body."""
+        return self._select(self.particles.positions(), name)
+
+    def velocities(self, name=None):
+        """Velocities [m/s], shape (n, 3), a numpy copy; `name` selects one body."""
+        return self._select(self.particles.velocities(), name)
+
+    def reset(self):
+        """Back to the initial state (frame 0)."""
+        self.particles.reset()
+        self.frame, self.time, self._last_stats = 0, 0.0, None
