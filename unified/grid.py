@@ -92,17 +92,21 @@ def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                     inv_cell: float, dims: ti.types.vector(3, ti.i32), radius: float) -> ti.i32:
     overflow = 0
     max_k = nbr.shape[1]
-    for i in range(x.shape[0]):
+    r2 = radius * radius
+    for s in range(x.shape[0]):
+        i = sorted_ids[s]          # cell order: neighbouring threads read neighbouring memory
         p = x[i]
         c = cell_of(p, origin, inv_cell, dims)
+        z0, z1 = ti.max(c[2] - 1, 0), ti.min(c[2] + 1, dims[2] - 1)
         k = 0
-        for off in ti.grouped(ti.ndrange((-1, 2), (-1, 2), (-1, 2))):
-            cc = c + off
-            if (cc >= 0).all() and (cc < dims).all():
-                cid = cell_id(cc, dims)
-                for s in range(cell_start[cid], cell_start[cid + 1]):
-                    j = sorted_ids[s]
-                    if j != i and (p - x[j]).norm_sqr() < radius * radius:
+        # The three cells along z are contiguous in cell order: 9 ranges, not 27 cells.
+        for off in ti.grouped(ti.ndrange((-1, 2), (-1, 2))):
+            cx, cy = c[0] + off[0], c[1] + off[1]
+            if 0 <= cx < dims[0] and 0 <= cy < dims[1]:
+                row = (cx * dims[1] + cy) * dims[2]
+                for t in range(cell_start[row + z0], cell_start[row + z1 + 1]):
+                    j = sorted_ids[t]
+                    if j != i and (p - x[j]).norm_sqr() < r2:
                         if k < max_k:
                             nbr[i, k] = j
                         k += 1

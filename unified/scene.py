@@ -81,18 +81,23 @@ class Scene:
     Jacobi); sor: over-relaxation factor omega of the Jacobi averaging, in (0, 2);
     damping: velocity damping [1/s]; friction / static_friction: particle-particle
     coefficients; particle_collisions: False leaves particle contacts (and the grid) out;
+    stabilization_iterations: start-of-substep contact passes that remove overlaps without
+    adding velocity; mass_scaling: contact mass ratio e^s per particle diameter of height,
+    which lets piles stand with few iterations (0 turns it off);
     check_nan: a frame that produces NaN or Inf raises SimulationError.
     """
 
     def __init__(self, dt=1 / 60, substeps=4, iterations=2, radius=0.02,
-                 gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.0, damping=0.0,
+                 gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.5, damping=0.0,
                  friction=0.3, static_friction=None, particle_collisions=True,
-                 stabilization_iterations=1, check_nan=True, seed=None, name="scene"):
+                 stabilization_iterations=1, mass_scaling=1.0, check_nan=True, seed=None,
+                 name="scene"):
         self.dt, self.substeps, self.iterations, self.radius = dt, substeps, iterations, radius
         self.gravity, self.solver, self.sor, self.damping = gravity, solver, sor, damping
         self.friction, self.static_friction = friction, static_friction
         self.particle_collisions = particle_collisions
         self.stabilization_iterations = stabilization_iterations
+        self.mass_scaling = mass_scaling
         self.check_nan, self.name = check_nan, name
         self.rng = np.random.default_rng(runtime.seed() if seed is None else seed)
         self._validate_settings()
@@ -117,6 +122,7 @@ class Scene:
         self.contact_material = _material(self.friction, self.static_friction, 0.0)
         self.stabilization_iterations = _count(self.stabilization_iterations,
                                                "stabilization_iterations", minimum=0)
+        self.mass_scaling = _positive(self.mass_scaling, "mass_scaling", allow_zero=True)
 
     # ---------------------------------------------------------------- particles
     def add_particles(self, positions, velocities=None, mass=None, density=1000.0, name=None,

@@ -29,14 +29,17 @@ def _reduce(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.nda
     out[0], out[1], out[2], out[3] = ke, vmax, bad, first
 
 
+def residuals(world):
+    return {g.name: g.residual(world) for g in world.active_groups()}
+
+
 def frame_stats(world, wall):
     out = world._stats_buffer
     ps = world.particles
     _reduce(ps.x, ps.v, ps.inv_mass, out)
     ke, vmax, bad, first = out.to_numpy().tolist()
     stats = dict(frame=world.frame, time=world.time, wall=wall, particles=ps.count,
-                 kinetic_energy=ke, max_speed=vmax, nan_count=int(bad),
-                 residuals={g.name: g.residual(world) for g in world.active_groups()})
+                 kinetic_energy=ke, max_speed=vmax, nan_count=int(bad), residuals=None)
     if world.grid is not None:
         stats["neighbor_overflow"] = int(world.grid.overflow)
     return stats, int(first)

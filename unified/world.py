@@ -10,7 +10,7 @@ from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
 from .particles import GROUP_MASK, ParticleSet
 from .solver import Solver
-from .stats import SimulationError, frame_stats
+from .stats import SimulationError, frame_stats, residuals
 
 
 class World:
@@ -38,7 +38,8 @@ class World:
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
                                            mat["static_friction"],
-                                           scene.stabilization_iterations))
+                                           scene.stabilization_iterations,
+                                           scene.mass_scaling, self._up()))
         self.groups = groups + list(scene.groups)
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
         self.grid = None
@@ -52,6 +53,10 @@ class World:
         self._stats_buffer = ti.ndarray(runtime.real(), 4)
         self.frame, self.time = 0, 0.0
         self._last_stats = None
+
+    def _up(self):
+        g = np.linalg.norm(self.gravity)
+        return tuple(-self.gravity / g) if g > 0 else (0.0, 1.0, 0.0)
 
     @staticmethod
     def _may_collide(phase):
@@ -102,9 +107,14 @@ class World:
         raise IndexError(index)
 
     def stats(self):
-        """The last frame's stats (computed now if no frame has run)."""
+        """The last frame's stats: frame, time [s], wall [s] (simulation only), particles,
+        kinetic_energy [J], max_speed [m/s], nan_count, residuals {group: {measure: value}}.
+        Residuals are measured when asked for, on the current state, so stepping without
+        reading stats does not pay for them."""
         if self._last_stats is None:
             self._last_stats = frame_stats(self, 0.0)[0]
+        if self._last_stats["residuals"] is None:
+            self._last_stats["residuals"] = residuals(self)
         return self._last_stats
 
     def _select(self, arr, name):

@@ -13,6 +13,7 @@ x_prev together, so separating adds no velocity and nothing explodes.
 """
 import taichi as ti
 
+from .. import runtime
 from ..particles import collides
 from .base import Constraint
 
@@ -27,10 +28,12 @@ def _separating_normal(i, j):
 
 @ti.kernel
 def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                  phase: ti.types.ndarray(), nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
-                  dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
-                  mu_k: float, friction: ti.template()):
-    for i in range(x.shape[0]):
+                  phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                  nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
+                  mu_k: float, up: ti.types.vector(3, float), k_scale: float,
+                  friction: ti.template()):
+    for s in range(x.shape[0]):
+        i = order[s]            # the grid's cell order keeps neighbours close in memory
         wi = inv_mass[i]
         if wi > 0:
             acc = ti.Vector([0.0, 0.0, 0.0])
@@ -42,12 +45,18 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
                     dist = d.norm()
                     pen = rest - dist
                     if pen > 0:
-                        n = d / dist if dist > 1e-6 * rest else _separating_normal(i, j)
-                        share = wi / (wi + inv_mass[j])
+                        n = ti.Vector([0.0, 0.0, 0.0])
+                        if dist > 1e-6 * rest:
+                            n = d / dist
+                        else:
+                            n = _separating_normal(i, j)
+                        # Mass scaling (sec. 4.3): w* = w exp(k height), so the lower particle
+                        # of a pair acts heavier and support propagates up a pile quickly.
+                        ratio = inv_mass[j] / wi * ti.exp(k_scale * (x[j] - x[i]).dot(up))
+                        share = 1.0 / (1.0 + ratio)
                         corr = share * pen * n
                         if ti.static(friction):
-                            rel = (x[i] + corr - x_ref[i]) - (x[j] - corr * inv_mass[j] / wi
-                                                               - x_ref[j])
+                            rel = (x[i] + corr - x_ref[i]) - (x[j] - corr * ratio - x_ref[j])
                             t = rel - rel.dot(n) * n
                             lt = t.norm()
                             if lt < mu_s * pen:
@@ -77,30 +86,38 @@ class ParticleContacts(Constraint):
 
     friction: dynamic coefficient mu_k; static_friction: mu_s (default: = friction);
     stabilization_iterations: start-of-substep depenetration passes (0 turns them off).
+    mass_scaling: s >= 0, the effective mass ratio per particle diameter of height is e^s
+    (Macklin et al. 2014, sec. 4.3; 0 turns it off). `up` is the direction against gravity.
     """
 
     needs_neighbors = True
     name = "contacts"
 
     def __init__(self, radius, friction=0.3, static_friction=None, stabilization_iterations=1,
-                 margin=0.1):
+                 mass_scaling=1.0, up=(0.0, 1.0, 0.0), margin=0.1):
         self.rest = 2.0 * radius
         self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
         self.mu_k = float(friction)
         self.mu_s = float(friction if static_friction is None else static_friction)
         self.stabilization_iterations = int(stabilization_iterations)
+        self.k_scale = float(mass_scaling) / self.rest
+        self.up = up
+
+    def attach(self, world):
+        self._up = ti.Vector(list(self.up), dt=runtime.real())
 
     def begin_substep(self, world, h):
         ps, g = world.particles, world.grid
         for _ in range(self.stabilization_iterations):
-            _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.nbr, g.nbr_count,
-                          ps.dx, ps.dn, self.rest, 0.0, 0.0, False)
+            _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
+                          g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale, False)
             world.solver_impl.apply_jacobi(also_prev=True)
 
     def project(self, world, h):
         ps, g = world.particles, world.grid
-        _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.nbr, g.nbr_count, ps.dx, ps.dn,
-                      self.rest, self.mu_s, self.mu_k, True)
+        _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
+                      ps.dx, ps.dn,
+                      self.rest, self.mu_s, self.mu_k, self._up, self.k_scale, True)
         world.solver_impl.apply_jacobi()
 
     def residual(self, world):

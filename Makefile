@@ -1,0 +1,40 @@
+# The README's commands: `make demo` runs a demo end to end, `make test` passes the tests.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DEMO ?= granular
+FRAMES ?= 240
+
+.PHONY: setup demo test bench vulkan clean
+
+setup: $(STAMP) vulkan
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $(STAMP)
+
+# GGUI needs a Vulkan driver; Mesa's software one (lavapipe) serves on machines without a GPU.
+vulkan:
+	@if ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1 || ls /etc/vulkan/icd.d/*.json >/dev/null 2>&1; then \
+		true; \
+	elif [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+		echo "installing Mesa's software Vulkan (mesa-vulkan-drivers)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers >/dev/null; \
+	else \
+		echo "No Vulkan driver found; rendering needs one. Run: sudo apt-get install -y mesa-vulkan-drivers"; \
+	fi
+
+demo: setup
+	$(BIN)/unified run $(DEMO) --headless --frames $(FRAMES) --video out/$(DEMO).mp4 --out out/$(DEMO)_frames --stats out/$(DEMO).jsonl --check
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/python benchmarks/bench_granular.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,30 @@
+"""Granular column collapse: a tall block of sand drops into a box and spreads into a pile."""
+import numpy as np
+
+import unified as u
+
+name = "granular"
+description = "about 20k sand particles poured into a box, piling up with friction"
+frames = 240
+camera = dict(position=(1.9, 1.3, 2.3), lookat=(0.5, 0.25, 0.5))
+
+
+def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, **settings):
+    """A column of about `particles` grains [radius m] released above a 1 m box."""
+    scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
+                    friction=friction, **settings)
+    spacing = 2.0 * radius
+    side = max(2, int(round((particles / 3.0) ** (1 / 3))))   # column 1 x 3 x 1 in shape
+    width = side * spacing
+    lower = np.array([0.5 - width / 2, 0.02, 0.5 - width / 2])
+    upper = lower + np.array([width, 3 * side * spacing, width])
+    scene.add_particle_block(lower, upper, jitter=0.1, name="sand")
+    scene.add_box_container((0, 0, 0), (1, 1.2, 1), friction=friction)
+    return scene
+
+
+def check(world):
+    x = world.positions()
+    assert np.all(np.isfinite(x)), "NaN in the sand"
+    assert x[:, 1].min() > -1e-3, "sand below the floor"
+    assert np.all((x[:, [0, 2]] > -1e-3) & (x[:, [0, 2]] < 1 + 1e-3)), "sand left the box"

@@ -1,0 +1,115 @@
+"""Frames to PNG files, MP4 or GIF through imageio, safe on interruption, with progress.
+
+MP4 is written as fragmented MP4 (moov atom first, one fragment per keyframe), so a capture
+cut short, even by a kill, leaves a playable file of the frames done; on Ctrl-C or an
+exception the writer is closed normally. GIF frames are kept and written on close.
+"""
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+VIDEO_EXTS = (".mp4", ".gif")
+
+
+def check_output(out_dir=None, video=None):
+    """Raise ValueError naming the path if a capture could not be written there."""
+    if out_dir is not None:
+        p = Path(out_dir)
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ValueError(f"--out {out_dir}: cannot create folder ({e.strerror})") from None
+        if not os.access(p, os.W_OK):
+            raise ValueError(f"--out {out_dir}: folder is not writable")
+    if video is not None:
+        v = Path(video)
+        if v.suffix.lower() not in VIDEO_EXTS:
+            raise ValueError(f"--video {video}: the file must end in .mp4 or .gif")
+        parent = v.parent if str(v.parent) else Path(".")
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ValueError(f"--video {video}: cannot create folder ({e.strerror})") from None
+        if not os.access(parent, os.W_OK) or (v.exists() and not os.access(v, os.W_OK)):
+            raise ValueError(f"--video {video}: not writable")
+
+
+class FrameSink:
+    """Writes each frame to out_dir/frame_00000.png ... and/or a video file."""
+
+    def __init__(self, out_dir=None, video=None, fps=30):
+        check_output(out_dir, video)
+        self.out_dir = Path(out_dir) if out_dir else None
+        self.video, self.fps, self.count = video, fps, 0
+        self._writer, self._gif = None, None
+        if video and video.lower().endswith(".gif"):
+            self._gif = []
+        elif video:
+            import imageio.v2 as iio2
+            self._writer = iio2.get_writer(
+                video, fps=fps, codec="libx264", quality=7, macro_block_size=2,
+                pixelformat="yuv420p",
+                output_params=["-movflags", "frag_keyframe+empty_moov+default_base_moof"],
+                ffmpeg_log_level="error")
+
+    def write(self, image):
+        import imageio.v3 as iio
+        if self.out_dir is not None:
+            iio.imwrite(self.out_dir / f"frame_{self.count:05d}.png", image)
+        if self._writer is not None:
+            self._writer.append_data(image)
+        if self._gif is not None:
+            self._gif.append(image)
+        self.count += 1
+
+    def close(self):
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        if self._gif:
+            import imageio.v3 as iio
+            iio.imwrite(self.video, np.stack(self._gif), duration=1000.0 / self.fps, loop=0)
+            self._gif = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class ProgressBar:
+    """`frames 12/100 [###.......] 4.1 frames/s ETA 21s` on stderr; redrawn in place on a
+    terminal, a line every 10% otherwise (logs, CI)."""
+
+    def __init__(self, total, label="frames", stream=None, width=28):
+        self.total, self.label, self.width = max(int(total), 1), label, width
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0, self.done, self._last_decile = time.perf_counter(), 0, -1
+
+    def update(self, done):
+        self.done = done
+        elapsed = time.perf_counter() - self.t0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - done) / rate if rate > 0 else float("inf")
+        filled = int(self.width * done / self.total)
+        line = (f"{self.label} {done}/{self.total} [{'#' * filled}{'.' * (self.width - filled)}]"
+                f" {rate:.1f} frames/s ETA {eta:.0f}s" if eta != float("inf") else
+                f"{self.label} {done}/{self.total}")
+        if self.tty:
+            self.stream.write("\r" + line)
+            self.stream.flush()
+        elif done * 10 // self.total != self._last_decile:
+            self._last_decile = done * 10 // self.total
+            self.stream.write(line + "\n")
+            self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()

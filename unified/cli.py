@@ -1,0 +1,212 @@
+"""The command line: `unified list`, `unified run NAME|FILE.py`, `unified --version`.
+
+Bad input exits with status 2 and one line naming the bad value; a simulation that fails
+(NaN, a failed check) exits 1; an interrupted capture still closes its video.
+"""
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from . import __version__
+
+
+class UsageError(Exception):
+    """Bad input from the command line: exit status 2."""
+
+
+def _nonneg_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be >= 0")
+    return v
+
+
+def _pos_int(text):
+    v = _nonneg_int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
+    return v
+
+
+def _resolution(text):
+    try:
+        w, h = (int(p) for p in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"{text}: width and height must be in 16..8192")
+    return w, h
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="unified", description="Unified particle physics demos.")
+    p.add_argument("--version", action="version", version=f"unified {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    ls = sub.add_parser("list", help="list the demo scenes")
+    ls.add_argument("--path", help="list the scene files in this folder instead")
+    run = sub.add_parser("run", help="run a demo (a window if there is a display, else capture)")
+    run.add_argument("scene", help="a demo name (see `unified list`) or a scene file .py")
+    run.add_argument("--frames", type=_nonneg_int, help="frames to run (default: the demo's)")
+    run.add_argument("--headless", action="store_true", help="no window: capture frames")
+    run.add_argument("--no-render", action="store_true",
+                     help="simulate only: no window, no capture, no GGUI or Vulkan")
+    run.add_argument("--out", help="write PNG frames DIR/frame_00000.png, ...")
+    run.add_argument("--video", help="write a video, MP4 or GIF by extension")
+    run.add_argument("--res", type=_resolution, default=(1280, 720), help="WxH (1280x720)")
+    run.add_argument("--fps", type=_pos_int, default=30, help="video frame rate (30)")
+    run.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"])
+    run.add_argument("--precision", default="f32", choices=["f32", "f64"])
+    run.add_argument("--substeps", type=_pos_int, help="override the scene's substeps")
+    run.add_argument("--iterations", type=_pos_int, help="override the scene's iterations")
+    run.add_argument("--seed", type=_nonneg_int, help="random seed (jitter, ti.random)")
+    run.add_argument("--stats", help="write per-frame stats as JSON Lines to this file")
+    run.add_argument("--check", action="store_true",
+                     help="after the run, assert the demo's physical claims (exit 1 if not)")
+    run.add_argument("--path", help="folder to look for the scene in (default: demos/)")
+    return p
+
+
+def cmd_list(args):
+    from . import demos
+    if args.path and not Path(args.path).is_dir():
+        raise UsageError(f"--path {args.path}: not a folder")
+    found = demos.available(args.path)
+    if not found:
+        print(f"no scene files in {args.path or demos.DEMO_DIR}")
+    for name, path in found.items():
+        try:
+            desc = demos.load(path).description
+        except demos.SceneFileError as e:
+            desc = f"(broken: {e})"
+        print(f"{name:<20} {desc}")
+    return 0
+
+
+def cmd_run(args):
+    from . import demos, render
+    from .capture import check_output
+    import unified as u
+
+    headless = args.headless or bool(args.out or args.video) or not render.has_display()
+    if args.no_render and (args.out or args.video):
+        raise UsageError("--no-render cannot be combined with --out or --video")
+    module = demos.find(args.scene, args.path)
+    if headless and not args.no_render and not (args.out or args.video):
+        args.video = f"{module.name}.mp4"
+    if args.video and args.video.lower().endswith(".mp4") and (args.res[0] % 2 or args.res[1] % 2):
+        raise UsageError(f"--res {args.res[0]}x{args.res[1]}: MP4 needs an even width and height")
+    try:
+        check_output(args.out, args.video)
+        if args.stats:
+            check_output(None, None)
+            Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
+            open(args.stats, "a").close()
+    except (ValueError, OSError) as e:
+        raise UsageError(str(e)) from None
+    u.init(arch=args.arch, precision=args.precision, seed=args.seed)
+    try:
+        scene = module.build()
+    except Exception as e:
+        raise demos.SceneFileError(f"{module.path}: build() failed: {type(e).__name__}: {e}")
+    if args.substeps:
+        scene.substeps = args.substeps
+    if args.iterations:
+        scene.iterations = args.iterations
+    world = scene.build()
+    frames = module.frames if args.frames is None else args.frames
+
+    from .stats import StatsWriter
+    writer = StatsWriter(args.stats) if args.stats else None
+    try:
+        if args.no_render:
+            _simulate(world, frames, writer)
+        elif headless:
+            _capture(world, module, frames, args, writer)
+        else:
+            render.interactive(world, args.res, getattr(module, "camera", None),
+                               title=f"unified: {module.name}", stats_writer=writer)
+    finally:
+        if writer:
+            writer.close()
+    s = world.stats()
+    print(f"{module.name}: {world.frame} frames, {s['particles']} particles, "
+          f"t = {world.time:.2f} s, max speed {s['max_speed']:.3g} m/s")
+    if args.check and hasattr(module, "check"):
+        module.check(world)
+        print(f"{module.name}: check passed")
+    return 0
+
+
+def _simulate(world, frames, writer):
+    from .capture import ProgressBar
+    bar = ProgressBar(frames)
+    for f in range(frames):
+        world.step()
+        if writer:
+            writer.write(world.stats())
+        bar.update(f + 1)
+    bar.close()
+
+
+def _capture(world, module, frames, args, writer):
+    from .capture import FrameSink, ProgressBar
+    from .render import Renderer
+    r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
+    r.warm_up()
+    bar = ProgressBar(frames)
+    with FrameSink(args.out, args.video, args.fps) as sink:
+        try:
+            for f in range(frames):
+                world.step()
+                if writer:
+                    writer.write(world.stats())
+                r.draw()
+                sink.write(r.image())
+                bar.update(f + 1)
+        finally:
+            bar.close()
+            where = ", ".join(str(p) for p in (args.out, args.video) if p)
+            print(f"wrote {sink.count} frames to {where}", file=sys.stderr)
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # run the same clean-up as Ctrl-C: close the video
+
+
+def main(argv=None):
+    from .demos import SceneFileError
+    from .stats import SimulationError
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return cmd_list(args) if args.command == "list" else cmd_run(args)
+    except (UsageError, SceneFileError, ValueError) as e:
+        print(f"unified: error: {e}", file=sys.stderr)
+        return 2
+    except SimulationError as e:
+        print(f"unified: simulation failed: {e}", file=sys.stderr)
+        return 1
+    except AssertionError as e:
+        print(f"unified: check failed: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("unified: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        from .render import RenderError
+        if isinstance(e, RenderError):
+            print(f"unified: error: {e}", file=sys.stderr)
+            return 1
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

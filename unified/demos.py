@@ -1,0 +1,64 @@
+"""Finding and loading scene files: the built-in demos/ and the user's own .py files.
+
+A scene file is a module with `name`, `description`, `frames` (default frame count),
+optional `camera` (dict of position, lookat, up, fov), `build(**settings) -> Scene` and
+optional `check(world)` asserting what must hold after any number of frames.
+"""
+import difflib
+import importlib.util
+import sys
+import traceback
+from pathlib import Path
+
+DEMO_DIR = Path(__file__).resolve().parent.parent / "demos"
+
+
+class SceneFileError(Exception):
+    """A scene file that cannot be used; the message names the file (and line)."""
+
+
+def _scene_files(folder):
+    return sorted(p for p in Path(folder).glob("*.py") if not p.name.startswith("_"))
+
+
+def load(path):
+    """Import a scene file by path and check its contract."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise SceneFileError(f"{path}: no such scene file")
+    mod_name = f"unified_scene_{path.stem}"
+    spec = importlib.util.spec_from_file_location(mod_name, path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        sys.modules[mod_name] = module
+        spec.loader.exec_module(module)
+    except Exception as e:  # report the user's file and line, not our traceback
+        frames = [f for f in traceback.extract_tb(e.__traceback__) if f.filename == str(path)]
+        where = f"{path}:{frames[-1].lineno}" if frames else (
+            f"{path}:{e.lineno}" if isinstance(e, SyntaxError) else str(path))
+        raise SceneFileError(f"{where}: {type(e).__name__}: {e}") from None
+    if not callable(getattr(module, "build", None)):
+        raise SceneFileError(f"{path}: a scene file must define build(**settings) -> Scene")
+    module.name = getattr(module, "name", path.stem)
+    module.description = getattr(module, "description", (module.__doc__ or "").strip()
+                                 .split("\n")[0])
+    module.frames = getattr(module, "frames", 120)
+    module.path = path
+    return module
+
+
+def available(folder=None):
+    """{name: path} of the scene files in `folder` (default: the built-in demos)."""
+    return {p.stem: p for p in _scene_files(folder or DEMO_DIR)}
+
+
+def find(name_or_path, folder=None):
+    """The scene module for a demo name or a path to a .py file."""
+    if str(name_or_path).endswith(".py"):
+        return load(name_or_path)
+    demos = available(folder)
+    if name_or_path not in demos:
+        close = difflib.get_close_matches(name_or_path, demos, n=3, cutoff=0.4)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise SceneFileError(f"unknown scene {name_or_path!r}{hint} (`unified list` shows all)")
+    return load(demos[name_or_path])

@@ -1,0 +1,222 @@
+"""GGUI drawing of a World: a window when there is a display, an offscreen one otherwise.
+
+Imported only when a window or a capture is asked for, so a plain simulation never touches
+GGUI or Vulkan. Particles are coloured by group; static colliders are drawn too (a plane as a
+large quad, a box container as its edges, a sphere as one big sphere).
+"""
+import math
+import os
+
+import numpy as np
+import taichi as ti
+
+from . import runtime
+from .constraints.colliders import BOX, PLANE, SPHERE
+
+VULKAN_HINT = ("GGUI needs Vulkan. On a machine without a GPU install Mesa's software Vulkan: "
+               "apt-get install -y mesa-vulkan-drivers (as root), or run `make setup`.")
+
+
+class RenderError(RuntimeError):
+    pass
+
+
+def has_display():
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class OrbitCamera:
+    """A camera orbiting `lookat` at `distance`, from yaw/pitch angles [rad]."""
+
+    def __init__(self, position, lookat, up=(0, 1, 0), fov=45.0):
+        self.lookat = np.asarray(lookat, dtype=float)
+        offset = np.asarray(position, dtype=float) - self.lookat
+        self.distance = max(float(np.linalg.norm(offset)), 1e-6)
+        self.yaw = math.atan2(offset[0], offset[2])
+        self.pitch = math.asin(np.clip(offset[1] / self.distance, -1, 1))
+        self.up, self.fov = tuple(up), float(fov)
+
+    @classmethod
+    def framing(cls, lower, upper, fov=45.0):
+        """A camera that sees the whole box [lower, upper] from the front, a little above."""
+        lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+        center = 0.5 * (lower + upper)
+        radius = max(0.5 * float(np.linalg.norm(upper - lower)), 1e-3)
+        distance = 1.1 * radius / math.sin(math.radians(fov) / 2)
+        direction = np.array([0.45, 0.4, 0.8])
+        direction /= np.linalg.norm(direction)
+        return cls(center + distance * direction, center, fov=fov)
+
+    def position(self):
+        cp = math.cos(self.pitch)
+        return self.lookat + self.distance * np.array(
+            [cp * math.sin(self.yaw), math.sin(self.pitch), cp * math.cos(self.yaw)])
+
+    def orbit(self, d_yaw, d_pitch):
+        self.yaw += d_yaw
+        self.pitch = float(np.clip(self.pitch + d_pitch, -1.5, 1.5))
+
+    def zoom(self, factor):
+        self.distance = float(np.clip(self.distance * factor, 1e-3, 1e4))
+
+    def apply(self, cam):
+        cam.position(*self.position())
+        cam.lookat(*self.lookat)
+        cam.up(*self.up)
+        cam.fov(self.fov)
+
+
+class Renderer:
+    def __init__(self, world, res=(1280, 720), camera=None, show_window=False,
+                 title="unified", background=(0.93, 0.94, 0.96)):
+        self.world = world
+        self.res = tuple(int(v) for v in res)
+        try:
+            self.window = ti.ui.Window(title, self.res, show_window=show_window, vsync=True)
+        except Exception as e:  # Taichi raises RuntimeError with a Vulkan message
+            raise RenderError(f"cannot open a GGUI window ({e}). {VULKAN_HINT}") from None
+        self.show_window = show_window
+        self.canvas = self.window.get_canvas()
+        self.scene = self.window.get_scene()
+        self.cam = ti.ui.Camera()
+        self.background = background
+        self.camera = (OrbitCamera(**camera) if isinstance(camera, dict) else camera) or \
+            OrbitCamera.framing(*world.bounds)
+        self._colors()
+        self._colliders()
+
+    def _colors(self):
+        n = self.world.particles.count
+        colors = np.zeros((n, 3), dtype=np.float32)
+        for h in self.world.bodies.values():
+            colors[h.slice] = h.color
+        self.color = ti.Vector.ndarray(3, ti.f32, n)
+        self.color.from_numpy(colors)
+        if runtime.real() == ti.f32:
+            self.centers = None     # draw the particle positions directly
+        else:
+            self.centers = ti.Vector.ndarray(3, ti.f32, n)
+
+    def _colliders(self):
+        lo, hi = self.world.bounds
+        size = 2.0 * float(np.max(hi - lo)) + 1.0
+        quads, lines, self.spheres = [], [], []
+        for c in self.world.colliders:
+            if c["kind"] == PLANE:
+                n = c["b"]
+                t = np.cross(n, [1, 0, 0] if abs(n[0]) < 0.9 else [0, 1, 0])
+                t /= np.linalg.norm(t)
+                b = np.cross(n, t)
+                center = c["a"] + np.dot(0.5 * (lo + hi) - c["a"], t) * t + np.dot(
+                    0.5 * (lo + hi) - c["a"], b) * b
+                quads += [center + size * (sx * t + sy * b) for sx, sy in
+                          ((-1, -1), (1, -1), (1, 1), (-1, -1), (1, 1), (-1, 1))]
+            elif c["kind"] == BOX:
+                a, b = c["a"], c["b"]
+                corners = [np.array([(a, b)[i >> k & 1][k] for k in range(3)]) for i in range(8)]
+                for i in range(8):
+                    for k in range(3):
+                        j = i | (1 << k)
+                        if j != i:
+                            lines += [corners[i], corners[j]]
+            elif c["kind"] == SPHERE:
+                self.spheres.append((c["a"], c["s"]))
+        self.quads = self._vectors(quads)
+        self.lines = self._vectors(lines)
+        self.sphere_centers = self._vectors([s[0] for s in self.spheres])
+
+    @staticmethod
+    def _vectors(points):
+        if not points:
+            return None
+        arr = ti.Vector.ndarray(3, ti.f32, len(points))
+        arr.from_numpy(np.asarray(points, dtype=np.float32))
+        return arr
+
+    def draw(self):
+        self.canvas.set_background_color(self.background)
+        self.camera.apply(self.cam)
+        self.scene.set_camera(self.cam)
+        self.scene.ambient_light((0.35, 0.35, 0.35))
+        p = self.camera.position()
+        self.scene.point_light(tuple(p + np.array([0.0, 2.0 * self.camera.distance, 0.0])),
+                               (0.9, 0.9, 0.9))
+        if self.quads is not None:
+            self.scene.mesh(self.quads, color=(0.78, 0.80, 0.84), two_sided=True)
+        if self.lines is not None:
+            self.scene.lines(self.lines, width=2.0, color=(0.35, 0.38, 0.45))
+        for k, (_, radius) in enumerate(self.spheres):
+            self.scene.particles(self.sphere_centers, radius=float(radius),
+                                 color=(0.6, 0.62, 0.66), index_offset=k, index_count=1)
+        x = self.world.particles.x
+        if self.centers is not None:
+            self.centers.from_numpy(x.to_numpy().astype(np.float32))
+            x = self.centers
+        self.scene.particles(x, radius=self.world.radius, per_vertex_color=self.color)
+        self.canvas.scene(self.scene)
+
+    def image(self):
+        """The current frame as uint8 (height, width, 3). Call draw() first."""
+        buf = self.window.get_image_buffer_as_numpy()         # (width, height, 4) in [0, 1]
+        rgb = np.flip(np.transpose(buf[:, :, :3], (1, 0, 2)), axis=0)
+        return np.ascontiguousarray(np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8))
+
+    def warm_up(self, passes=3):
+        # The first read-backs of a new offscreen window can be stale: render a few first.
+        for _ in range(passes):
+            self.draw()
+            self.window.get_image_buffer_as_numpy()
+
+    def save(self, path):
+        import imageio.v3 as iio
+        iio.imwrite(path, self.image())
+
+
+def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames=None,
+                stats_writer=None):
+    """A real-time window: drag with the left mouse button to orbit, with the right to zoom
+    (or +/-), space pauses, R resets, S saves a screenshot, Esc quits."""
+    r = Renderer(world, res, camera, show_window=True, title=title)
+    win = r.window
+    last, paused, shots, fps = None, False, 0, 0.0
+    import time
+    t_last = time.perf_counter()
+    while win.running and (max_frames is None or world.frame < max_frames):
+        for e in win.get_events(ti.ui.PRESS):
+            if e.key == ti.ui.SPACE:
+                paused = not paused
+            elif e.key in ("r", "R"):
+                world.reset()
+            elif e.key in ("s", "S"):
+                path = f"{world.name}_{shots:03d}.png"
+                r.save(path)
+                shots += 1
+                print(f"saved {path}")
+            elif e.key in ("=", "+"):
+                r.camera.zoom(0.9)
+            elif e.key == "-":
+                r.camera.zoom(1.1)
+            elif e.key == ti.ui.ESCAPE:
+                win.running = False
+        cursor = np.array(win.get_cursor_pos())
+        if last is not None:
+            d = cursor - last
+            if win.is_pressed(ti.ui.LMB):
+                r.camera.orbit(-3.0 * d[0], -3.0 * d[1])
+            elif win.is_pressed(ti.ui.RMB):
+                r.camera.zoom(math.exp(-2.0 * d[1]))
+        last = cursor
+        if not paused:
+            world.step()
+            if stats_writer:
+                stats_writer.write(world.stats())
+        now = time.perf_counter()
+        fps = 0.9 * fps + 0.1 / max(now - t_last, 1e-6)
+        t_last = now
+        r.draw()
+        gui = win.get_gui()
+        with gui.sub_window("unified", 0.01, 0.01, 0.28, 0.14):
+            gui.text(f"{fps:5.1f} frames/s{'   (paused)' if paused else ''}")
+            gui.text(f"{world.particles.count} particles")
+            gui.text(f"t = {world.time:.2f} s, frame {world.frame}")
+        win.show()
