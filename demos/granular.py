@@ -9,10 +9,11 @@ frames = 240
 camera = dict(position=(1.9, 1.3, 2.3), lookat=(0.5, 0.25, 0.5))
 
 
-def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, **settings):
+def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, sor=1.5,
+          **settings):
     """A column of about `particles` grains [radius m] released above a 1 m box."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
-                    friction=friction, **settings)
+                    friction=friction, sor=sor, **settings)
     spacing = 2.0 * radius
     side = max(2, int(round((particles / 3.0) ** (1 / 3))))   # column 1 x 3 x 1 in shape
     width = side * spacing

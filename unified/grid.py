@@ -16,7 +16,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from . import runtime
+from .particles import vector_arg
 
 SCAN_BLOCK = 1024          # cells per block of the two-level parallel prefix sum
 MAX_CELLS = 1 << 24        # cap on memory: past it the cells grow (still exact)
@@ -35,7 +35,8 @@ def cell_id(c, dims):
 
 @ti.kernel
 def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell: ti.types.ndarray(),
-           origin: ti.types.vector(3, float), inv_cell: float, dims: ti.types.vector(3, ti.i32)):
+           box: ti.types.ndarray(), inv_cell: float, dims_arg: ti.types.ndarray()):
+    origin, dims = box[0], dims_arg[0]
     for c in range(cell_count.shape[0]):
         cell_count[c] = 0
     for i in range(x.shape[0]):
@@ -88,8 +89,9 @@ def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
 @ti.kernel
 def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                     sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                    nbr_count: ti.types.ndarray(), origin: ti.types.vector(3, float),
-                    inv_cell: float, dims: ti.types.vector(3, ti.i32), radius: float) -> ti.i32:
+                    nbr_count: ti.types.ndarray(), box: ti.types.ndarray(),
+                    inv_cell: float, dims_arg: ti.types.ndarray(), radius: float) -> ti.i32:
+    origin, dims = box[0], dims_arg[0]
     overflow = 0
     max_k = nbr.shape[1]
     r2 = radius * radius
@@ -149,8 +151,7 @@ class NeighborGrid:
         self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
         self.nbr_count = ti.ndarray(ti.i32, count)
         self.overflow = 0
-        self._args = (ti.Vector(list(self.origin), dt=runtime.real()), 1.0 / cell,
-                      ti.Vector(list(self.dims), dt=ti.i32))
+        self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
 
     def build(self, x):
         origin, inv_cell, dims = self._args

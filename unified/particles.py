@@ -22,6 +22,15 @@ def collides(phase_i, phase_j):
     return (not same) or (phase_i & SELF_COLLIDE) != 0
 
 
+def vector_arg(values, dtype=None):
+    """A (1,)-ndarray of one 3-vector: kernel vector arguments must not be typed at import
+    time (the float type is only known after init), so vectors travel as tiny ndarrays."""
+    arr = ti.Vector.ndarray(3, dtype or runtime.real(), 1)
+    arr.from_numpy(np.asarray([values], dtype=np.int32 if dtype == ti.i32 else
+                              runtime.np_real()))
+    return arr
+
+
 class ParticleSet:
     def __init__(self, x, v, inv_mass, phase):
         real = runtime.real()

@@ -83,14 +83,16 @@ class Scene:
     coefficients; particle_collisions: False leaves particle contacts (and the grid) out;
     stabilization_iterations: start-of-substep contact passes that remove overlaps without
     adding velocity; mass_scaling: contact mass ratio e^s per particle diameter of height,
-    which lets piles stand with few iterations (0 turns it off);
+    which lets piles stand with few iterations (0 turns it off); max_depenetration_speed
+    [m/s]: how fast overlap already present at a substep's start may be pushed apart;
     check_nan: a frame that produces NaN or Inf raises SimulationError.
     """
 
     def __init__(self, dt=1 / 60, substeps=4, iterations=2, radius=0.02,
-                 gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.5, damping=0.0,
+                 gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.0, damping=0.0,
                  friction=0.3, static_friction=None, particle_collisions=True,
-                 stabilization_iterations=1, mass_scaling=1.0, check_nan=True, seed=None,
+                 stabilization_iterations=2, mass_scaling=1.0, max_depenetration_speed=0.1,
+                 check_nan=True, seed=None,
                  name="scene"):
         self.dt, self.substeps, self.iterations, self.radius = dt, substeps, iterations, radius
         self.gravity, self.solver, self.sor, self.damping = gravity, solver, sor, damping
@@ -98,6 +100,7 @@ class Scene:
         self.particle_collisions = particle_collisions
         self.stabilization_iterations = stabilization_iterations
         self.mass_scaling = mass_scaling
+        self.max_depenetration_speed = max_depenetration_speed
         self.check_nan, self.name = check_nan, name
         self.rng = np.random.default_rng(runtime.seed() if seed is None else seed)
         self._validate_settings()
@@ -123,6 +126,8 @@ class Scene:
         self.stabilization_iterations = _count(self.stabilization_iterations,
                                                "stabilization_iterations", minimum=0)
         self.mass_scaling = _positive(self.mass_scaling, "mass_scaling", allow_zero=True)
+        self.max_depenetration_speed = _positive(self.max_depenetration_speed,
+                                                 "max_depenetration_speed")
 
     # ---------------------------------------------------------------- particles
     def add_particles(self, positions, velocities=None, mass=None, density=1000.0, name=None,

@@ -3,7 +3,8 @@
 One frame = `substeps` substeps of h = dt / substeps; each substep:
   1. v += h g (external forces)            2. x_prev = x; x += h v (predict)
   3. rebuild the NeighborGrid if any group needs neighbours
-  4. every group's begin_substep           5. `iterations` x every group's project, in order
+  4. every group's begin_substep, then `stabilization_iterations` x every group's stabilize
+  5. `iterations` x every group's project, in order
   6. v = (x - x_prev) / h                  7. every group's end_substep
 """
 import taichi as ti
@@ -11,8 +12,9 @@ import taichi as ti
 
 @ti.kernel
 def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-             inv_mass: ti.types.ndarray(), g: ti.types.vector(3, float), h: float,
+             inv_mass: ti.types.ndarray(), gravity: ti.types.ndarray(), h: float,
              damping: float):
+    g = gravity[0]
     for i in range(x.shape[0]):
         x_prev[i] = x[i]
         if inv_mass[i] > 0:
@@ -63,6 +65,9 @@ class Solver:
             t = self._mark("grid", t)
         for g in groups:
             g.begin_substep(w, h)
+        for _ in range(w.stabilization_iterations):
+            for g in reversed(groups):      # colliders last: nothing is left inside them
+                g.stabilize(w, h)
         t = self._mark("begin", t)
         for _ in range(w.iterations):
             for g in groups:

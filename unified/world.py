@@ -8,7 +8,7 @@ from . import runtime
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
-from .particles import GROUP_MASK, ParticleSet
+from .particles import GROUP_MASK, ParticleSet, vector_arg
 from .solver import Solver
 from .stats import SimulationError, frame_stats, residuals
 
@@ -22,8 +22,9 @@ class World:
         self.dt, self.substeps, self.iterations = scene.dt, scene.substeps, scene.iterations
         self.radius, self.solver, self.sor = scene.radius, scene.solver, scene.sor
         self.damping, self.check_nan = scene.damping, scene.check_nan
+        self.stabilization_iterations = scene.stabilization_iterations
         self.gravity = scene.gravity.copy()
-        self.gravity_vec = ti.Vector(list(self.gravity), dt=runtime.real())
+        self.gravity_vec = vector_arg(self.gravity)
         x, v, inv_mass, phase = scene.arrays()
         self.particles = ParticleSet(x, v, inv_mass, phase)
         self.bodies = dict(scene.handles)
@@ -37,9 +38,8 @@ class World:
         if scene.particle_collisions and self._may_collide(phase):
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
-                                           mat["static_friction"],
-                                           scene.stabilization_iterations,
-                                           scene.mass_scaling, self._up()))
+                                           mat["static_friction"], scene.mass_scaling,
+                                           scene.max_depenetration_speed, self._up()))
         self.groups = groups + list(scene.groups)
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
         self.grid = None

@@ -1,8 +1,8 @@
 """The constraint interface: every interaction in a scene is a group behind these methods.
 
 The solver (solver.py) only ever calls, per substep of length h:
-    begin_substep(world, h) once, project(world, h) once per iteration, end_substep(world, h)
-once; groups run in a fixed order inside each iteration, so they are interleaved
+    begin_substep(world, h) once, stabilize(world, h) once per stabilization iteration,
+    project(world, h) once per iteration, end_substep(world, h) once; groups run in a fixed order inside each iteration, so they are interleaved
 (Gauss-Seidel across groups) and two-way coupling works. `residual(world)` feeds the stats.
 
 `ScalarConstraint` covers every constraint that is one scalar C(x) over a fixed tuple of
@@ -38,6 +38,10 @@ class Constraint:
     def begin_substep(self, world, h):
         """Once per substep, after prediction and the grid build, before the iterations."""
 
+    def stabilize(self, world, h):
+        """One pass that removes overlap at the substep's start positions, moving x_prev and x
+        together so no velocity is added (Macklin et al. 2014, sec. 4.4). Optional."""
+
     def project(self, world, h):
         """One pass of position corrections on world.particles.x."""
 
@@ -58,11 +62,11 @@ def _build_kernels(cls):
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
 
     @ti.func
-    def params(q, j):
+    def params(q: ti.template(), j):
         return ti.Vector([q[j, k] for k in ti.static(range(n_par))])
 
     @ti.func
-    def constraint(x, idx, q, j):
+    def constraint(x: ti.template(), idx: ti.template(), q: ti.template(), j):
         ids = idx[j]
         p = ti.Matrix.rows([x[ids[k]] for k in ti.static(range(arity))])
         return evaluate(p, params(q, j))

@@ -145,13 +145,15 @@ class Colliders(Constraint):
         return self.kind, self.a, self.b, self.s
 
     def begin_substep(self, world, h):
+        if self.bouncy:
+            _copy_vectors(world.particles.v, self.v_pre)
+
+    def stabilize(self, world, h):
+        # Push start positions out of the colliders, moving x with them, so a particle
+        # spawned inside (or pushed in by the contacts' stabilization) gains no velocity.
         ps = world.particles
-        # Stabilization (Macklin et al. 2014, sec. 4.4): push start positions out of the
-        # colliders, moving x with them, so a particle spawned inside gains no velocity.
         _collide(ps.x_prev, ps.x, ps.inv_mass, *self._shape_args(), self.mat, self.radius,
                  False, True)
-        if self.bouncy:
-            _copy_vectors(ps.v, self.v_pre)
 
     def project(self, world, h):
         ps = world.particles

@@ -9,12 +9,13 @@ the contact count, relaxed by the scene's SOR factor), as in FleX, whatever the 
 
 Overlaps present at the start of a substep (spawned overlapping, or left over) are resolved by
 the stabilization pass of sec. 4.4: contacts projected on the start positions move x and
-x_prev together, so separating adds no velocity and nothing explodes.
+x_prev together, so separating adds no velocity. The main pass corrects the penetration that
+arises during the substep in full, and older overlap at no more than a bounded speed, so
+particles spawned inside each other drift apart instead of exploding.
 """
 import taichi as ti
 
-from .. import runtime
-from ..particles import collides
+from ..particles import collides, vector_arg
 from .base import Constraint
 
 
@@ -30,8 +31,9 @@ def _separating_normal(i, j):
 def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                   phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
-                  mu_k: float, up: ti.types.vector(3, float), k_scale: float,
+                  mu_k: float, up_arg: ti.types.ndarray(), k_scale: float, dep_step: float,
                   friction: ti.template()):
+    up = up_arg[0]
     for s in range(x.shape[0]):
         i = order[s]            # the grid's cell order keeps neighbours close in memory
         wi = inv_mass[i]
@@ -43,7 +45,13 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
                 if collides(phase[i], phase[j]):
                     d = x[i] - x[j]
                     dist = d.norm()
-                    pen = rest - dist
+                    target = rest
+                    if ti.static(friction):
+                        # Overlap left at the start of the substep is pushed apart here at no
+                        # more than dep_step (= max depenetration speed x h) per substep; the
+                        # stabilization pass removes the rest without adding speed.
+                        target = ti.min(rest, (x_ref[i] - x_ref[j]).norm() + dep_step)
+                    pen = target - dist
                     if pen > 0:
                         n = ti.Vector([0.0, 0.0, 0.0])
                         if dist > 1e-6 * rest:
@@ -85,39 +93,41 @@ class ParticleContacts(Constraint):
     """Non-penetration |xi - xj| >= 2r between all colliding particles, with friction.
 
     friction: dynamic coefficient mu_k; static_friction: mu_s (default: = friction);
-    stabilization_iterations: start-of-substep depenetration passes (0 turns them off).
     mass_scaling: s >= 0, the effective mass ratio per particle diameter of height is e^s
     (Macklin et al. 2014, sec. 4.3; 0 turns it off). `up` is the direction against gravity.
+    max_depenetration_speed [m/s]: the fastest that overlap present at the start of a substep
+    is pushed apart by the main pass (the stabilization pass removes it without speed).
     """
 
     needs_neighbors = True
     name = "contacts"
 
-    def __init__(self, radius, friction=0.3, static_friction=None, stabilization_iterations=1,
-                 mass_scaling=1.0, up=(0.0, 1.0, 0.0), margin=0.1):
+    def __init__(self, radius, friction=0.3, static_friction=None, mass_scaling=1.0,
+                 max_depenetration_speed=0.1, up=(0.0, 1.0, 0.0), margin=0.1):
         self.rest = 2.0 * radius
         self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
         self.mu_k = float(friction)
         self.mu_s = float(friction if static_friction is None else static_friction)
-        self.stabilization_iterations = int(stabilization_iterations)
         self.k_scale = float(mass_scaling) / self.rest
+        self.max_depenetration_speed = float(max_depenetration_speed)
         self.up = up
 
     def attach(self, world):
-        self._up = ti.Vector(list(self.up), dt=runtime.real())
+        self._up = vector_arg(self.up)
 
-    def begin_substep(self, world, h):
+    def stabilize(self, world, h):
         ps, g = world.particles, world.grid
-        for _ in range(self.stabilization_iterations):
-            _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
-                          g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale, False)
-            world.solver_impl.apply_jacobi(also_prev=True)
+        _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
+                      g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale,
+                      0.0, False)
+        world.solver_impl.apply_jacobi(also_prev=True)
 
     def project(self, world, h):
         ps, g = world.particles, world.grid
         _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
                       ps.dx, ps.dn,
-                      self.rest, self.mu_s, self.mu_k, self._up, self.k_scale, True)
+                      self.rest, self.mu_s, self.mu_k, self._up, self.k_scale,
+                      self.max_depenetration_speed * h, True)
         world.solver_impl.apply_jacobi()
 
     def residual(self, world):

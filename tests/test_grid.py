@@ -1,0 +1,51 @@
+"""NeighborGrid: the counting-sort grid gives exactly the brute-force neighbour sets."""
+import numpy as np
+import pytest
+import taichi as ti
+
+from unified.grid import NeighborGrid
+
+
+def brute_force(x, radius):
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    return d2 < radius * radius
+
+
+def check_sets(x, radius, lower=(0, 0, 0), upper=(1, 1, 1)):
+    x = x.astype(np.float32)
+    arr = ti.Vector.ndarray(3, ti.f32, len(x))
+    arr.from_numpy(x)
+    grid = NeighborGrid(len(x), lower, upper, radius, max_neighbors=len(x))
+    grid.build(arr)
+    assert grid.overflow == 0
+    near = brute_force(x.astype(np.float64), radius)
+    # Pairs within 1e-5 of the radius may round either way in float32: leave them out.
+    d = np.sqrt(((x[:, None, :].astype(np.float64) - x[None, :, :]) ** 2).sum(-1))
+    ambiguous = np.abs(d - radius) < 1e-5
+    for i, got in enumerate(grid.neighbor_sets()):
+        want = set(np.nonzero(near[i] & ~ambiguous[i])[0].tolist()) - {i}
+        amb = set(np.nonzero(ambiguous[i])[0].tolist())
+        assert want <= got and got - want <= amb, f"particle {i}"
+    return grid
+
+
+def test_random_points_match_brute_force():
+    rng = np.random.default_rng(1)
+    grid = check_sets(rng.random((1500, 3)), 0.06)
+    assert np.mean(grid.nbr_count.to_numpy()) > 0.5      # the test is not vacuous
+
+
+def test_clustered_points_match_brute_force():
+    rng = np.random.default_rng(2)
+    x = np.concatenate([0.5 + rng.normal(0, 0.01, (600, 3)), rng.random((300, 3))])
+    grid = check_sets(x, 0.03)
+    assert grid.nbr_count.to_numpy().max() > 100
+
+
+@pytest.mark.parametrize("spread", [3.0, 50.0])
+def test_points_outside_the_domain_are_clamped_not_lost(spread):
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-spread, spread, (800, 3))
+    x[:200] = x[0] + rng.normal(0, 0.02, (200, 3))     # a cluster far outside [0, 1]^3
+    grid = check_sets(x, 0.05)
+    assert grid.nbr_count.to_numpy()[:200].min() > 10

@@ -1,0 +1,158 @@
+"""Physics validation against analytic results: free fall, pendulum, friction, piles."""
+import math
+
+import numpy as np
+import pytest
+
+import unified as u
+from conftest import min_pair_distance
+
+G = 9.81
+
+
+FREE_FALL = """
+import numpy as np, unified as u
+u.init(precision="{precision}")
+scene = u.Scene(dt=1 / 60, substeps=4)
+scene.add_particles([[0.0, 10.0, 0.0]], velocities=[[1.0, 2.0, -0.5]])
+world = scene.build()
+world.step(30)
+print(repr(world.positions()[0].tolist()), world.time)
+"""
+
+
+@pytest.mark.parametrize("precision, tol", [("f64", 1e-9), ("f32", 4e-3)])
+def test_free_fall_matches_the_symplectic_euler_solution(precision, tol):
+    from conftest import run_python
+    out = run_python(FREE_FALL.format(precision=precision))
+    assert out.returncode == 0, out.stderr
+    pos, t = out.stdout.strip().splitlines()[-1].rsplit(" ", 1)
+    got, t, h = np.array(eval(pos)), float(t), 1 / 240
+    x0, v0 = np.array([0.0, 10.0, 0.0]), np.array([1.0, 2.0, -0.5])
+    exact = x0 + v0 * t - 0.5 * np.array([0, G, 0]) * t * t
+    # Symplectic Euler (v += h g; x += h v) lags the parabola by exactly g t h / 2; in f32
+    # the velocity v = (x - x_prev) / h also carries round-off of x / h at |x| = 10 m.
+    lag = 0.5 * G * t * h
+    assert abs(got[1] - (exact[1] - lag)) < tol
+    assert np.allclose(got[[0, 2]], exact[[0, 2]], atol=max(tol, 1e-6))
+
+
+@pytest.mark.parametrize("solver", ["gauss-seidel", "jacobi"])
+def test_small_pendulum_period(solver):
+    length, theta0 = 0.5, math.radians(5)
+    scene = u.Scene(dt=1 / 60, substeps=32, iterations=1, solver=solver,
+                    particle_collisions=False)
+    pivot = np.array([0.0, 1.0, 0.0])
+    bob = pivot + length * np.array([math.sin(theta0), -math.cos(theta0), 0.0])
+    h = scene.add_particles([pivot, bob], fixed=[0])
+    scene.add_distance_constraints([[h.start, h.start + 1]])
+    world = scene.build()
+    xs, ts = [], []
+    for _ in range(300):
+        world.step()
+        xs.append(world.positions()[1, 0])
+        ts.append(world.time)
+    xs, ts = np.array(xs), np.array(ts)
+    up = np.nonzero((xs[:-1] < 0) & (xs[1:] >= 0))[0]     # upward zero crossings
+    tc = ts[up] - xs[up] * (ts[up + 1] - ts[up]) / (xs[up + 1] - xs[up])
+    period = np.mean(np.diff(tc))
+    exact = 2 * math.pi * math.sqrt(length / G) * (1 + theta0 ** 2 / 16)
+    assert len(tc) >= 3
+    assert period == pytest.approx(exact, rel=0.02)
+    r = np.linalg.norm(world.positions()[1] - pivot)
+    assert r == pytest.approx(length, rel=1e-3)
+
+
+def incline_scene(mu, theta):
+    scene = u.Scene(dt=1 / 60, substeps=16, iterations=2, radius=0.02, friction=mu)
+    down = np.array([math.cos(theta), -math.sin(theta), 0.0])
+    n = np.array([math.sin(theta), math.cos(theta), 0.0])
+    r = scene.radius
+    pts = [a * 2 * r * down + b * 2 * r * np.array([0, 0, 1.0]) + r * n
+           for a in range(4) for b in range(4)]
+    scene.add_particles(pts, name="block")
+    scene.add_plane((0, 0, 0), n, friction=mu)
+    return scene, down
+
+
+@pytest.mark.parametrize("mu", [0.7, 0.9])
+def test_block_on_incline_sticks_when_friction_exceeds_the_slope(mu):
+    theta = math.atan(0.5)
+    scene, down = incline_scene(mu, theta)
+    world = scene.build()
+    start = world.positions().mean(axis=0)
+    world.step(60)
+    moved = np.dot(world.positions().mean(axis=0) - start, down)
+    assert abs(moved) < 1e-3           # under 1 mm in one second
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.2, 0.35])
+def test_block_on_incline_slides_with_coulomb_acceleration(mu):
+    theta = math.atan(0.5)
+    scene, down = incline_scene(mu, theta)
+    world = scene.build()
+    start = world.positions().mean(axis=0)
+    ts, ss = [], []
+    for _ in range(45):
+        world.step()
+        ts.append(world.time)
+        ss.append(np.dot(world.positions().mean(axis=0) - start, down))
+    a_fit = np.polyfit(ts[5:], ss[5:], 2)[0] * 2
+    expected = G * (math.sin(theta) - mu * math.cos(theta))
+    assert a_fit == pytest.approx(expected, rel=0.10)
+
+
+def test_settled_pile_has_no_overlap_and_nothing_below_the_floor():
+    scene = u.Scene(dt=1 / 60, substeps=20, iterations=4, radius=0.02, friction=0.5)
+    scene.add_particle_block((0.3, 0.02, 0.3), (0.54, 0.14, 0.54), jitter=0.1, name="pile")
+    scene.add_box_container((0, 0, 0), (0.84, 1.0, 0.84))
+    world = scene.build()
+    world.step(120)
+    x = world.positions()
+    r = scene.radius
+    assert min_pair_distance(x) > 2 * r - 0.01 * r
+    assert x[:, 1].min() > r - 0.01 * r
+    assert world.stats()["max_speed"] < 0.05          # it has settled
+
+
+def overlapping_cloud(gravity):
+    rng = np.random.default_rng(4)
+    scene = u.Scene(dt=1 / 60, substeps=4, iterations=2, radius=0.02, gravity=gravity)
+    scene.add_particles(0.5 + rng.uniform(-0.05, 0.05, (400, 3)), name="cloud")  # 26x too dense
+    scene.add_particles([[0.5, 0.5, 0.5]] * 5, name="stacked")                   # coincident
+    scene.add_box_container((0, 0, 0), (1, 1, 1))
+    world = scene.build()
+    peak = max(world.step()["max_speed"] for _ in range(120))
+    return world, peak
+
+
+def test_overlapping_spawn_separates_slowly_without_gravity():
+    world, peak = overlapping_cloud((0, 0, 0))
+    # Bound: separation runs through the stabilization pass (no speed) and the main pass at
+    # max_depenetration_speed (0.1 m/s) per pair; a cloud many layers deep stays under 1 m/s.
+    assert peak < 1.0
+    assert world.stats()["nan_count"] == 0
+    assert min_pair_distance(world.positions()) > 1.9 * 0.02
+
+
+def test_overlapping_spawn_under_gravity_is_no_faster_than_free_fall():
+    world, peak = overlapping_cloud((0, -G, 0))
+    assert peak < 1.1 * math.sqrt(2 * G * 1.0)       # falling from the top of the 1 m box
+    assert world.stats()["nan_count"] == 0
+    assert world.positions()[:, 1].min() > 0.019
+
+
+def hanging_chain_stretch(solver, iterations):
+    scene = u.Scene(dt=1 / 60, substeps=1, iterations=iterations, solver=solver,
+                    radius=0.01, particle_collisions=False)
+    scene.add_chain((0, 1, 0), (0, 0.4, 0), links=31, name="chain")
+    world = scene.build()
+    world.step(1)
+    return world.stats()["residuals"]["chain.links"]["max_stretch"]
+
+
+@pytest.mark.parametrize("solver", ["jacobi", "gauss-seidel", "cg"])
+def test_chain_stretch_falls_as_iterations_grow(solver):
+    stretch = [hanging_chain_stretch(solver, k) for k in (1, 4, 16, 64)]
+    assert all(b < a for a, b in zip(stretch, stretch[1:])), stretch
+    assert stretch[-1] < 0.5 * stretch[0], stretch
