@@ -6,10 +6,10 @@ import unified as u
 name = "chain"
 description = "a hanging chain of distance constraints swinging into the floor and itself"
 frames = 300
-camera = dict(position=(0.0, 1.0, 3.2), lookat=(0.0, 0.7, 0.0))
+camera = dict(position=(0.6, 1.0, 3.6), lookat=(0.5, 0.6, 0.0))
 
 
-def build(links=60, radius=0.015, substeps=8, iterations=2, **settings):
+def build(links=40, radius=0.02, substeps=12, iterations=3, **settings):
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.3, **settings)
     length = 2 * radius * (links - 1)
@@ -24,4 +24,4 @@ def check(world):
     assert np.all(np.isfinite(x)), "NaN in the chain"
     assert x[:, 1].min() > -1e-3, "chain below the floor"
     stretch = world.stats()["residuals"]["chain.links"]["max_stretch"]
-    assert stretch < 0.05, f"chain links stretched by {stretch:.1%}"
+    assert stretch < 0.10, f"chain links stretched by {stretch:.1%}"

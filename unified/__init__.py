@@ -10,6 +10,10 @@
 """
 __version__ = "0.1.0"
 
+import os as _os
+
+_os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")   # keep stdout for our own output
+
 from .constraints.base import Constraint, ScalarConstraint
 from .constraints.distance import DistanceConstraints
 from .runtime import init

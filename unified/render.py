@@ -127,9 +127,10 @@ class Renderer:
 
     @staticmethod
     def _vectors(points):
+        # GGUI's mesh and lines take fields; these exist only while something is rendered.
         if not points:
             return None
-        arr = ti.Vector.ndarray(3, ti.f32, len(points))
+        arr = ti.Vector.field(3, ti.f32, len(points))
         arr.from_numpy(np.asarray(points, dtype=np.float32))
         return arr
 

@@ -1,0 +1,113 @@
+"""The Python API: handles, bad input (ValueError naming the argument), NaN detection."""
+import numpy as np
+import pytest
+
+import unified as u
+
+
+def small_scene(**kw):
+    scene = u.Scene(**kw)
+    scene.add_particle_block((0, 0.1, 0), (0.2, 0.3, 0.2), name="block")
+    scene.add_plane()
+    return scene
+
+
+def test_handles_name_their_particle_ranges():
+    scene = u.Scene(radius=0.02)
+    a = scene.add_particles([[0, 1, 0], [0.1, 1, 0]], name="a")
+    b = scene.add_particle_block((0, 0, 0), (0.08, 0.08, 0.08), name="b")
+    chain = scene.add_chain((0, 2, 0), (0.4, 2, 0))
+    assert (a.start, a.count) == (0, 2)
+    assert (b.start, b.count) == (2, 8)
+    assert chain.start == 10 and chain.count == 11
+    world = scene.build()
+    assert set(world.bodies) == {"a", "b", "chain"}
+    assert world.positions("b").shape == (8, 3)
+    assert np.allclose(world.positions("a"), [[0, 1, 0], [0.1, 1, 0]])
+    assert world.velocities().shape == (21, 3)
+    with pytest.raises(KeyError, match="nope"):
+        world.positions("nope")
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda s: s.add_particles([[0, np.nan, 0]]), "positions"),
+    (lambda s: s.add_particles([[0, np.inf, 0]]), "positions"),
+    (lambda s: s.add_particles([[0, 0, 0]], mass=-1.0), "mass"),
+    (lambda s: s.add_particles(np.zeros((0, 3))), "positions"),
+    (lambda s: s.add_particle_block((0, 0, 0), (0.01, 1, 1)), "smaller than one particle"),
+    (lambda s: s.add_particle_block((0, 0, 0), (1, 1, 1), spacing=-0.1), "spacing"),
+    (lambda s: s.add_distance_constraints([[0, 99]]), "out of range"),
+    (lambda s: s.add_distance_constraints([[0, 0]]), "itself"),
+    (lambda s: s.add_distance_constraints([[0, 1]], compliance=-1), "compliance"),
+    (lambda s: s.add_plane(normal=(0, 0, 0)), "normal"),
+    (lambda s: s.add_sphere_collider((0, 0, 0), radius=0), "radius"),
+    (lambda s: s.add_box_container((0, 0, 0), (-1, 1, 1)), "box container"),
+    (lambda s: s.add_plane(restitution=2), "restitution"),
+])
+def test_bad_input_raises_value_error_naming_it(call, match):
+    scene = u.Scene(radius=0.02)
+    scene.add_particles([[0, 0, 0], [0.1, 0, 0]])
+    with pytest.raises(ValueError, match=match):
+        call(scene)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(radius=0), "radius"), (dict(radius=-1), "radius"), (dict(substeps=0), "substeps"),
+    (dict(iterations=0), "iterations"), (dict(solver="newton"), "solver"),
+    (dict(sor=2.5), "sor"), (dict(dt=0), "dt"), (dict(gravity=(0, np.nan, 0)), "gravity"),
+])
+def test_bad_settings_raise_value_error(kw, match):
+    with pytest.raises(ValueError, match=match):
+        u.Scene(**kw)
+
+
+def test_settings_changed_after_construction_are_checked_at_build():
+    scene = small_scene()
+    scene.substeps = -3
+    with pytest.raises(ValueError, match="substeps"):
+        scene.build()
+
+
+def test_empty_scene_is_rejected():
+    with pytest.raises(ValueError, match="no particles"):
+        u.Scene().build()
+
+
+def test_bad_frame_count_is_rejected():
+    world = small_scene().build()
+    with pytest.raises(ValueError, match="frames"):
+        world.step(-1)
+
+
+def test_nan_is_reported_with_group_and_frame():
+    scene = u.Scene(gravity=(0, -1e38, 0), particle_collisions=False)
+    scene.add_particles([[0, 0, 0]], name="doomed")
+    world = scene.build()
+    with pytest.raises(u.SimulationError, match=r"frame \d+.*'doomed'"):
+        world.step(20)
+
+
+def test_nan_check_can_be_turned_off():
+    scene = u.Scene(gravity=(0, -1e38, 0), particle_collisions=False, check_nan=False)
+    scene.add_particles([[0, 0, 0]], name="doomed")
+    world = scene.build()
+    assert world.step(20)["nan_count"] == 1
+
+
+def test_stats_have_the_documented_fields():
+    world = small_scene().build()
+    s = world.step(2)
+    for key in ("frame", "time", "wall", "particles", "kinetic_energy", "max_speed",
+                "nan_count", "residuals"):
+        assert key in s
+    assert s["frame"] == 2 and s["time"] == pytest.approx(2 / 60)
+    assert set(s["residuals"]) == {"colliders", "contacts"}
+    assert s["kinetic_energy"] > 0
+
+
+def test_reset_returns_to_the_initial_state():
+    world = small_scene().build()
+    x0 = world.positions()
+    world.step(5)
+    world.reset()
+    assert world.frame == 0 and np.allclose(world.positions(), x0)

@@ -1,0 +1,116 @@
+"""The command line end to end, in subprocesses (a fresh Taichi runtime each)."""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+
+
+def test_list_shows_demos_with_descriptions():
+    out = run_cli("list")
+    assert out.returncode == 0, out.stderr
+    lines = {line.split()[0]: line for line in out.stdout.splitlines() if line.strip()}
+    assert "granular" in lines and "chain" in lines
+    assert len(lines["granular"].split()) > 3
+
+
+def test_version():
+    out = run_cli("--version")
+    assert out.returncode == 0 and out.stdout.startswith("unified ")
+
+
+def test_headless_capture_end_to_end(tmp_path):
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+    d = tmp_path / "cap"
+    out = run_cli("run", "granular", "--headless", "--frames", 10, "--out", d,
+                  "--video", d / "v.mp4", "--stats", d / "s.jsonl", "--res", "320x240")
+    assert out.returncode == 0, out.stderr
+    pngs = sorted(d.glob("frame_*.png"))
+    assert [p.name for p in pngs] == [f"frame_{k:05d}.png" for k in range(10)]
+    for p in pngs:
+        img = iio.imread(p)
+        assert img.shape == (240, 320, 3)
+        assert img.std() > 5            # not blank: particles and walls on a background
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(d / "v.mp4"))
+    assert frames == 10
+    stats = [json.loads(line) for line in (d / "s.jsonl").read_text().splitlines()]
+    assert [s["frame"] for s in stats] == list(range(1, 11))
+    assert all(s["nan_count"] == 0 and "contacts" in s["residuals"] for s in stats)
+    assert "frames 10/10" in out.stderr          # the progress bar
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["run", "granular", "--frames", "-1"], "--frames"),
+    (["run", "granular", "--res", "12x"], "--res"),
+    (["run", "granular", "--res", "0x100"], "--res"),
+    (["run", "granulr", "--no-render"], "granular"),        # closest names
+    (["run", "granular", "--out", "/proc/nope/frames"], "/proc/nope"),
+    (["run", "granular", "--video", "out.avi"], ".mp4 or .gif"),
+    (["run", "granular", "--res", "321x240", "--video", "x.mp4"], "even"),
+    (["run", "granular", "--substeps", "0"], "--substeps"),
+    (["list", "--path", "/nonexistent"], "/nonexistent"),
+])
+def test_bad_arguments_exit_2_with_a_message(args, needle, tmp_path):
+    out = run_cli(*args, cwd=tmp_path)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert needle in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+USER_SCENE = '''
+"""A user's scene: two particles falling on a floor."""
+import unified as u
+name = "two_balls"
+frames = 5
+def build():
+    s = u.Scene()
+    s.add_particles([[0, 0.5, 0], [0.1, 0.6, 0]])
+    s.add_plane()
+    return s
+'''
+
+
+def test_user_scene_file_runs(tmp_path):
+    f = tmp_path / "my_scene.py"
+    f.write_text(USER_SCENE)
+    out = run_cli("run", f, "--no-render", "--stats", tmp_path / "s.jsonl")
+    assert out.returncode == 0, out.stderr
+    assert len((tmp_path / "s.jsonl").read_text().splitlines()) == 5
+    listed = run_cli("list", "--path", tmp_path)
+    assert "my_scene" in listed.stdout and "two particles" in listed.stdout
+
+
+@pytest.mark.parametrize("source, line", [("import numpy\nimport not_a_module\n", 2),
+                                          ("x = 1\n", None)])
+def test_broken_user_scene_exits_2_naming_the_file(tmp_path, source, line):
+    f = tmp_path / "broken.py"
+    f.write_text(source)
+    out = run_cli("run", f, "--no-render")
+    assert out.returncode == 2
+    assert str(f) in out.stderr and "Traceback" not in out.stderr
+    if line:
+        assert f"{f}:{line}" in out.stderr
+
+
+def test_interrupted_capture_leaves_a_playable_video(tmp_path):
+    import imageio_ffmpeg
+    video, frames_dir = tmp_path / "v.mp4", tmp_path / "f"
+    proc = subprocess.Popen([sys.executable, "-m", "unified", "run", "chain", "--frames", "500",
+                             "--video", video, "--out", frames_dir, "--res", "160x120"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(list(frames_dir.glob("*.png"))) < 4:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    written = len(list(frames_dir.glob("*.png")))
+    assert written >= 4
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames >= written - 1          # at most the frame in flight is missing

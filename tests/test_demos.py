@@ -1,0 +1,34 @@
+"""Every demo builds, runs a few frames and passes its own check."""
+import pytest
+
+from unified import demos
+
+NAMES = sorted(demos.available())
+
+
+def test_the_foundation_demos_exist():
+    assert {"granular", "chain"} <= set(NAMES)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_demo_runs_and_passes_its_check(name):
+    module = demos.find(name)
+    assert module.description and module.frames > 0
+    world = module.build().build()
+    world.step(5)
+    module.check(world)
+    assert world.stats()["nan_count"] == 0
+
+
+def test_granular_demo_has_about_twenty_thousand_particles():
+    scene = demos.find("granular").build()
+    assert 18000 <= scene.count <= 22000
+
+
+def test_chain_demo_swings_and_keeps_its_links():
+    module = demos.find("chain")
+    world = module.build().build()
+    start = world.positions("chain")
+    world.step(40)
+    module.check(world)
+    assert abs(world.positions("chain")[-1, 1] - start[-1, 1]) > 0.3   # the free end fell
