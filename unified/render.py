@@ -119,6 +119,7 @@ class Renderer:
                         j = i | (1 << k)
                         if j != i:
                             lines += [corners[i], corners[j]]
+                quads += [corners[i] for i in (0, 1, 5, 0, 5, 4)]      # its floor
             elif c["kind"] == SPHERE:
                 self.spheres.append((c["a"], c["s"]))
         self.quads = self._vectors(quads)

@@ -1,0 +1,102 @@
+"""Granular benchmark: ms per substep split into grid build, contact iterations and the rest.
+
+    python benchmarks/bench_granular.py [--sizes 10000,50000,200000] [--frames 10] [--write]
+
+Runs the `granular` demo scene at 2 substeps x 2 iterations (rendering excluded), after a
+warm-up that compiles every kernel, and prints a table; --write also records it in
+docs/PERFORMANCE.md between the BENCH markers. A tiny scene measures the fixed Python and
+launch overhead per substep, which must not grow with the particle count.
+"""
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import taichi as ti  # noqa: E402
+
+import unified as u  # noqa: E402
+from unified import demos  # noqa: E402
+
+
+def measure(particles, frames, substeps=2, iterations=2, warmup=5):
+    scene = demos.find("granular").build(particles=particles, substeps=substeps,
+                                         iterations=iterations)
+    world = scene.build()
+    world.step(warmup)
+    world.solver_impl.timers = {}
+    t0 = time.perf_counter()
+    world.step(frames)
+    profiled = time.perf_counter() - t0
+    timers, world.solver_impl.timers = world.solver_impl.timers, None
+    world.reset()                   # the same frames again, unprofiled (no sync per phase)
+    world.step(warmup)
+    t0 = time.perf_counter()
+    world.step(frames)
+    wall = time.perf_counter() - t0
+    n_sub = frames * substeps
+    ms = {k: 1000 * v / n_sub for k, v in timers.items()}
+    grid = ms.pop("grid", 0.0)
+    contacts = ms.pop("contacts", 0.0)
+    stabilization = ms.pop("begin", 0.0)
+    rest = sum(ms.values())
+    return dict(n=world.particles.count, substep_ms=1000 * wall / n_sub, grid=grid,
+                contacts=contacts, stabilization=stabilization, rest=rest,
+                fps=frames / wall, rate=world.particles.count * n_sub / wall,
+                profiled_ms=1000 * profiled / n_sub)
+
+
+def overhead(frames=30):
+    scene = u.Scene(substeps=2, iterations=2)
+    scene.add_particle_block((0, 0.02, 0), (0.1, 0.1, 0.1))
+    scene.add_box_container((-0.2, 0, -0.2), (0.3, 1, 0.3))
+    world = scene.build()
+    world.step(3)
+    t0 = time.perf_counter()
+    world.step(frames)
+    return world.particles.count, 1000 * (time.perf_counter() - t0) / (2 * frames)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="10000,50000,200000")
+    ap.add_argument("--frames", type=int, default=10)
+    ap.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
+    args = ap.parse_args()
+    u.init(arch="cpu")
+    rows = [measure(int(n), args.frames) for n in args.sizes.split(",")]
+    n_small, small_ms = overhead()
+    lines = [
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Taichi {'.'.join(map(str, ti.__version__))}, arch cpu, f32; granular demo, 2 substeps x 2 iterations, "
+        f"frames {5}-{5 + args.frames} of the collapse",
+        "",
+        "| particles | ms/substep | grid ms | contacts ms (2 it.) | stabilization ms | rest ms "
+        "| grid ms per 10k | contacts ms per 10k | particle-substeps/s | frames/s |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['n']} | {r['substep_ms']:.1f} | {r['grid']:.1f} | {r['contacts']:.1f} | "
+            f"{r['stabilization']:.1f} | {r['rest']:.1f} | {1e4 * r['grid'] / r['n']:.2f} | "
+            f"{1e4 * r['contacts'] / r['n']:.2f} | {r['rate'] / 1e6:.2f} M | {r['fps']:.1f} |")
+    lines += ["", f"fixed overhead: {small_ms:.2f} ms per substep for a {n_small}-particle scene "
+              f"(Python and kernel launches, the same at every size)"]
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        doc = ROOT / "docs" / "PERFORMANCE.md"
+        text = doc.read_text()
+        start, end = "<!-- BENCH:START -->", "<!-- BENCH:END -->"
+        head, rest = text.split(start)
+        _, tail = rest.split(end)
+        doc.write_text(f"{head}{start}\n{table}\n{end}{tail}")
+        print(f"updated {doc}")
+
+
+if __name__ == "__main__":
+    main()
