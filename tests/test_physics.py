@@ -156,3 +156,14 @@ def test_chain_stretch_falls_as_iterations_grow(solver):
     stretch = [hanging_chain_stretch(solver, k) for k in (1, 4, 16, 64)]
     assert all(b < a for a, b in zip(stretch, stretch[1:])), stretch
     assert stretch[-1] < 0.5 * stretch[0], stretch
+
+
+def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():
+    scene = u.Scene(dt=1 / 60, substeps=4, gravity=(0, 0, 0), radius=0.02)
+    ghost = scene.add_particles([[0, 0, 0], [0.01, 0, 0]], self_collide=False, name="ghost")
+    solid = scene.add_particles([[0.5, 0, 0], [0.51, 0, 0]], name="solid")
+    world = scene.build()
+    world.step(30)
+    x = world.positions()
+    assert np.linalg.norm(x[ghost.start] - x[ghost.start + 1]) == pytest.approx(0.01, abs=1e-6)
+    assert np.linalg.norm(x[solid.start] - x[solid.start + 1]) > 0.04 - 1e-4

@@ -128,7 +128,8 @@ def cmd_run(args):
             _capture(world, module, frames, args, writer)
         else:
             render.interactive(world, args.res, getattr(module, "camera", None),
-                               title=f"unified: {module.name}", stats_writer=writer)
+                               title=f"unified: {module.name}", max_frames=args.frames,
+                               stats_writer=writer)
     finally:
         if writer:
             writer.close()
