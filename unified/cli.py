@@ -102,7 +102,6 @@ def cmd_run(args):
     try:
         check_output(args.out, args.video)
         if args.stats:
-            check_output(None, None)
             Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
             open(args.stats, "a").close()
     except (ValueError, OSError) as e:

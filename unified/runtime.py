@@ -30,14 +30,14 @@ def init(arch="cpu", precision="f32", seed=None, debug=False):
         raise ValueError(f"precision={precision!r}: expected one of {', '.join(PRECISIONS)}")
     if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
         raise ValueError(f"seed={seed!r}: expected a non-negative integer")
-    wanted = (arch, precision, seed)
     if _state["arch"] is not None:
-        if wanted == (_state["arch"], _state["precision"], _state["seed"]) or seed is None and (
-            arch, precision) == (_state["arch"], _state["precision"]):
+        same = (arch, precision) == (_state["arch"], _state["precision"])
+        if same and seed in (None, _state["seed"]):
             return
         raise RuntimeError(
             f"unified.init was already called with arch={_state['arch']!r}, "
-            f"precision={_state['precision']!r}; a process has one runtime")
+            f"precision={_state['precision']!r}, seed={_state['seed']!r}; a process has one "
+            f"runtime")
     ti_arch = getattr(ti, ARCHS[arch])
     ti.init(arch=ti_arch, default_fp=PRECISIONS[precision][0], random_seed=seed or 0,
             debug=debug, log_level=os.environ.get("UNIFIED_TI_LOG", "warn"),

@@ -53,10 +53,6 @@ class Constraint:
         return {}
 
 
-def _gather(arr, idx, arity):
-    return ti.Matrix.rows([arr[idx[k]] for k in ti.static(range(arity))])
-
-
 def _build_kernels(cls):
     """Compile-once kernels for one ScalarConstraint subclass (closed over its evaluate)."""
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
