@@ -63,6 +63,13 @@ def test_bad_arguments_exit_2_with_a_message(args, needle, tmp_path):
     assert "Traceback" not in out.stderr
 
 
+def test_missing_gpu_arch_is_a_clear_error():
+    out = run_cli("run", "chain", "--arch", "cuda", "--no-render", "--frames", 1)
+    if out.returncode != 0:          # no CUDA here: a one-line error, not a traceback
+        assert out.returncode == 2 and "cuda" in out.stderr
+        assert "Traceback" not in out.stderr
+
+
 USER_SCENE = '''
 """A user's scene: two particles falling on a floor."""
 import unified as u

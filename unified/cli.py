@@ -179,6 +179,7 @@ def _terminate(signum, frame):
 
 def main(argv=None):
     from .demos import SceneFileError
+    from .runtime import ArchUnavailable
     from .stats import SimulationError
     parser = _parser()
     args = parser.parse_args(argv)
@@ -188,7 +189,7 @@ def main(argv=None):
     signal.signal(signal.SIGTERM, _terminate)
     try:
         return cmd_list(args) if args.command == "list" else cmd_run(args)
-    except (UsageError, SceneFileError, ValueError) as e:
+    except (UsageError, SceneFileError, ValueError, ArchUnavailable) as e:
         print(f"unified: error: {e}", file=sys.stderr)
         return 2
     except SimulationError as e:

@@ -14,6 +14,10 @@ PRECISIONS = {"f32": (ti.f32, np.float32), "f64": (ti.f64, np.float64)}
 _state = {"arch": None, "precision": None, "seed": None}
 
 
+class ArchUnavailable(RuntimeError):
+    """The arch asked for is not on this machine."""
+
+
 def init(arch="cpu", precision="f32", seed=None, debug=False):
     """Start Taichi for this process.
 
@@ -44,7 +48,7 @@ def init(arch="cpu", precision="f32", seed=None, debug=False):
             offline_cache=True)
     got = ti.lang.impl.current_cfg().arch
     if arch in ("cuda", "vulkan") and got != ti_arch:
-        raise RuntimeError(f"arch={arch!r} is not available on this machine (Taichi fell back "
+        raise ArchUnavailable(f"arch={arch!r} is not available on this machine (Taichi fell back "
                            f"to {got}); use arch='cpu' or 'gpu'")
     _state.update(arch=arch, precision=precision, seed=seed)
 
