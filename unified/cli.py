@@ -4,6 +4,7 @@ Bad input exits with status 2 and one line naming the bad value; a simulation th
 (NaN, a failed check) exits 1; an interrupted capture still closes its video.
 """
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -13,6 +14,10 @@ from . import __version__
 
 class UsageError(Exception):
     """Bad input from the command line: exit status 2."""
+
+
+def has_display():
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def _nonneg_int(text):
@@ -87,11 +92,11 @@ def cmd_list(args):
 
 
 def cmd_run(args):
-    from . import demos, render
+    from . import demos
     from .capture import check_output
     import unified as u
 
-    headless = args.headless or bool(args.out or args.video) or not render.has_display()
+    headless = args.headless or bool(args.out or args.video) or not has_display()
     if args.no_render and (args.out or args.video):
         raise UsageError("--no-render cannot be combined with --out or --video")
     module = demos.find(args.scene, args.path)
@@ -126,9 +131,10 @@ def cmd_run(args):
         elif headless:
             _capture(world, module, frames, args, writer)
         else:
-            render.interactive(world, args.res, getattr(module, "camera", None),
-                               title=f"unified: {module.name}", max_frames=args.frames,
-                               stats_writer=writer)
+            from .render import interactive
+            interactive(world, args.res, getattr(module, "camera", None),
+                        title=f"unified: {module.name}", max_frames=args.frames,
+                        stats_writer=writer)
     finally:
         if writer:
             writer.close()

@@ -5,7 +5,7 @@ GGUI or Vulkan. Particles are coloured by group; static colliders are drawn too 
 large quad, a box container as its edges, a sphere as one big sphere).
 """
 import math
-import os
+import time
 
 import numpy as np
 import taichi as ti
@@ -19,10 +19,6 @@ VULKAN_HINT = ("GGUI needs Vulkan. On a machine without a GPU install Mesa's sof
 
 class RenderError(RuntimeError):
     pass
-
-
-def has_display():
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class OrbitCamera:
@@ -181,7 +177,6 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
     r = Renderer(world, res, camera, show_window=True, title=title)
     win = r.window
     last, paused, shots, fps = None, False, 0, 0.0
-    import time
     t_last = time.perf_counter()
     while win.running and (max_frames is None or world.frame < max_frames):
         for e in win.get_events(ti.ui.PRESS):

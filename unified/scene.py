@@ -9,6 +9,7 @@ from . import runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
+from .particles import SELF_COLLIDE
 
 SOLVERS = ("jacobi", "gauss-seidel", "cg")
 
@@ -166,7 +167,7 @@ class Scene:
             inv_mass[fixed.astype(int)] = 0.0
         name = self._unique(name or kind)
         gid = len(self.handles)
-        flags = (1 << 24) if self_collide else 0
+        flags = SELF_COLLIDE if self_collide else 0
         handle = Handle(name, self.count, n, kind, tuple(color or PALETTE[gid % len(PALETTE)]))
         self._x.append(x)
         self._v.append(v)

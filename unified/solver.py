@@ -7,6 +7,8 @@ One frame = `substeps` substeps of h = dt / substeps; each substep:
   5. `iterations` x every group's project, in order
   6. v = (x - x_prev) / h                  7. every group's end_substep
 """
+import time
+
 import taichi as ti
 
 
@@ -83,14 +85,12 @@ class Solver:
     def _timer(self):
         if self.timers is None:
             return None
-        import time
         ti.sync()
         return time.perf_counter()
 
     def _mark(self, phase, t0):
         if t0 is None:
             return None
-        import time
         ti.sync()
         now = time.perf_counter()
         self.timers[phase] = self.timers.get(phase, 0.0) + now - t0

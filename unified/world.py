@@ -8,7 +8,7 @@ from . import runtime
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
-from .particles import GROUP_MASK, ParticleSet, vector_arg
+from .particles import GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
 from .solver import Solver
 from .stats import SimulationError, frame_stats, residuals
 
@@ -28,7 +28,6 @@ class World:
         x, v, inv_mass, phase = scene.arrays()
         self.particles = ParticleSet(x, v, inv_mass, phase)
         self.bodies = dict(scene.handles)
-        self._group_of = np.array([h.name for h in scene.handles.values()])
         self.bounds = scene.bounds()
         self.colliders = list(scene.colliders)
 
@@ -63,7 +62,7 @@ class World:
         if len(phase) < 2:
             return False
         groups = np.unique(phase & GROUP_MASK)
-        return len(groups) > 1 or bool(np.any(phase & (1 << 24)))
+        return len(groups) > 1 or bool(np.any(phase & SELF_COLLIDE))
 
     def active_groups(self):
         return [g for g in self.groups if g.enabled]

@@ -167,12 +167,6 @@ def _dot(x: ti.types.ndarray(), y: ti.types.ndarray()) -> float:
     return s
 
 
-@ti.kernel
-def _copy(src: ti.types.ndarray(), dst: ti.types.ndarray()):
-    for j in range(src.shape[0]):
-        dst[j] = src[j]
-
-
 def greedy_colors(indices, inv_mass):
     """Colour constraints so that no two of one colour share a movable particle.
 
@@ -314,8 +308,8 @@ class ScalarConstraint(Constraint):
                        self.jac, self.rhs, self.diag, inv_h2)
         dlam, r, p, ap, u = self.dlam, self.cg_r, self.cg_p, self.cg_ap, self.u
         dlam.fill(0)
-        _copy(self.rhs, r)
-        _copy(self.rhs, p)
+        r.copy_from(self.rhs)
+        p.copy_from(self.rhs)
         rr = _dot(r, r)
         tol = 1e-20 + 1e-12 * rr
         for _ in range(self.cg_iterations):

@@ -108,12 +108,6 @@ def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
     return worst
 
 
-@ti.kernel
-def _copy_vectors(src: ti.types.ndarray(), dst: ti.types.ndarray()):
-    for i in range(src.shape[0]):
-        dst[i] = src[i]
-
-
 class Colliders(Constraint):
     """All static colliders of a scene. `shapes` is a list of dicts made by the Scene."""
 
@@ -146,7 +140,7 @@ class Colliders(Constraint):
 
     def begin_substep(self, world, h):
         if self.bouncy:
-            _copy_vectors(world.particles.v, self.v_pre)
+            self.v_pre.copy_from(world.particles.v)
 
     def stabilize(self, world, h):
         # Push start positions out of the colliders, moving x with them, so a particle
