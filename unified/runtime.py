@@ -77,3 +77,16 @@ def seed():
 
 def settings():
     return dict(_state)
+
+
+# On a many-core-less CPU a parallel loop costs a few hundred microseconds just to wake the
+# thread pool (measured 0.3 ms on the 2-core CI machine, against 0.03 ms for a serial launch),
+# so loops over fewer items than this run serially; GPUs always run in parallel.
+PARALLEL_MIN = 50_000
+
+
+def serial(n, limit=PARALLEL_MIN):
+    """Whether a loop over n items should run serially on this runtime (a kernel template
+    flag, so each kernel compiles at most twice)."""
+    ensure_init()
+    return _state["arch"] == "cpu" and n < limit

@@ -11,12 +11,16 @@ import time
 
 import taichi as ti
 
+from . import runtime
+
 
 @ti.kernel
 def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
              inv_mass: ti.types.ndarray(), gravity: ti.types.ndarray(), h: float,
-             damping: float):
+             damping: float, serial: ti.template()):
     g = gravity[0]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         x_prev[i] = x[i]
         if inv_mass[i] > 0:
@@ -28,15 +32,20 @@ def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndar
 
 @ti.kernel
 def _update_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-                     inv_h: float):
+                     inv_h: float, serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         v[i] = (x[i] - x_prev[i]) * inv_h
 
 
 @ti.kernel
 def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template()):
+                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template(),
+                  serial: ti.template()):
     # Averaged Jacobi (Macklin et al. 2014, sec. 4.2): x += omega * sum(dx) / n, then clear.
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if dn[i] > 0:
             d = omega * dx[i] / dn[i]
@@ -51,16 +60,17 @@ class Solver:
     def __init__(self, world):
         self.world = world
         self.timers = None      # dict of phase -> seconds when profiling
+        self.serial = runtime.serial(world.particles.count)
 
     def apply_jacobi(self, also_prev=False):
         ps = self.world.particles
-        _apply_jacobi(ps.x, ps.x_prev, ps.dx, ps.dn, self.world.sor, also_prev)
+        _apply_jacobi(ps.x, ps.x_prev, ps.dx, ps.dn, self.world.sor, also_prev, self.serial)
 
     def substep(self, h):
         w = self.world
         ps, groups = w.particles, w.active_groups()
         t = self._timer()
-        _predict(ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping)
+        _predict(ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping, self.serial)
         t = self._mark("integrate", t)
         if w.grid is not None:
             w.grid.build(ps.x)
@@ -75,7 +85,7 @@ class Solver:
             for g in groups:
                 g.project(w, h)
                 t = self._mark(g.name, t)
-        _update_velocity(ps.x, ps.x_prev, ps.v, 1.0 / h)
+        _update_velocity(ps.x, ps.x_prev, ps.v, 1.0 / h, self.serial)
         t = self._mark("integrate", t)
         for g in groups:
             g.end_substep(w, h)

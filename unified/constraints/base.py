@@ -54,73 +54,115 @@ class Constraint:
 
 
 def _build_kernels(cls):
-    """Compile-once kernels for one ScalarConstraint subclass (closed over its evaluate)."""
+    """Compile-once kernels for one ScalarConstraint subclass (closed over its evaluate).
+
+    Per constraint j: idx[j] = (particle ids..., active flag); data[j] = (params..., alpha,
+    lambda). Packing keeps the arguments per launch few (each ndarray argument costs Python
+    time on every launch). `serial` (a template flag) runs the loop on one thread: on a CPU that
+    is a true Gauss-Seidel sweep in stored order, and cheaper than waking the thread pool for
+    small groups.
+    """
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
+    A, L = n_par, n_par + 1     # columns of alpha and lambda in data
 
     @ti.func
-    def params(q: ti.template(), j):
-        return ti.Vector([q[j, k] for k in ti.static(range(n_par))])
+    def params(data: ti.template(), j):
+        return ti.Vector([data[j, k] for k in ti.static(range(n_par))])
 
     @ti.func
-    def constraint(x: ti.template(), idx: ti.template(), q: ti.template(), j):
+    def constraint(x: ti.template(), idx: ti.template(), data: ti.template(), j):
         ids = idx[j]
         p = ti.Matrix.rows([x[ids[k]] for k in ti.static(range(arity))])
-        return evaluate(p, params(q, j))
+        return evaluate(p, params(data, j))
+
+    @ti.func
+    def solve_one(x: ti.template(), inv_mass: ti.template(), idx: ti.template(),
+                  data: ti.template(), j, inv_h2, reset):
+        """XPBD update of constraint j: returns (ids, dlambda, grad); dlambda 0 if inactive."""
+        ids = idx[j]
+        dl = 0.0
+        C, grad = constraint(x, idx, data, j)
+        if ids[arity] != 0:
+            if reset != 0:
+                data[j, L] = 0.0
+            a = data[j, A] * inv_h2
+            denom = a
+            for k in ti.static(range(arity)):
+                denom += inv_mass[ids[k]] * grad[k, :].norm_sqr()
+            if denom > EPS:
+                dl = (-C - a * data[j, L]) / denom
+                data[j, L] += dl
+        return ids, dl, grad
 
     @ti.kernel
-    def project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
-                q: ti.types.ndarray(), alpha: ti.types.ndarray(), lam: ti.types.ndarray(),
-                active: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
-                start: ti.i32, end: ti.i32, inv_h2: float, direct: ti.template()):
+    def project_direct(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                       idx: ti.types.ndarray(), data: ti.types.ndarray(), start: ti.i32,
+                       end: ti.i32, inv_h2: float, reset: ti.i32, serial: ti.template()):
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
         for j in range(start, end):
-            if active[j] != 0:
-                ids = idx[j]
-                C, grad = constraint(x, idx, q, j)
-                a = alpha[j] * inv_h2
-                denom = a
+            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
+            if dl != 0:
                 for k in ti.static(range(arity)):
-                    denom += inv_mass[ids[k]] * grad[k, :].norm_sqr()
-                if denom > EPS:
-                    dl = (-C - a * lam[j]) / denom
-                    lam[j] += dl
-                    for k in ti.static(range(arity)):
-                        w = inv_mass[ids[k]]
-                        if w > 0:
-                            corr = w * dl * grad[k, :]
-                            if ti.static(direct):
-                                x[ids[k]] += corr
-                            else:
-                                dx[ids[k]] += corr
-                                dn[ids[k]] += 1.0
+                    x[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
 
     @ti.kernel
-    def max_error(x: ti.types.ndarray(), idx: ti.types.ndarray(), q: ti.types.ndarray(),
-                  active: ti.types.ndarray()) -> float:
-        m = 0.0
+    def project_jacobi(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                       idx: ti.types.ndarray(), data: ti.types.ndarray(),
+                       dx: ti.types.ndarray(), dn: ti.types.ndarray(), inv_h2: float,
+                       reset: ti.i32, serial: ti.template()):
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
-            if active[j] != 0:
-                C, _ = constraint(x, idx, q, j)
-                ti.atomic_max(m, error(C, params(q, j)))
-        return m
+            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
+            if dl != 0:
+                for k in ti.static(range(arity)):
+                    if inv_mass[ids[k]] > 0:
+                        dx[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
+                        dn[ids[k]] += 1.0
+
+    @ti.kernel
+    def errors(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
+               out: ti.types.ndarray()):
+        m, total, count = 0.0, 0.0, 0
+        for j in range(idx.shape[0]):
+            if idx[j][arity] != 0:
+                C, _ = constraint(x, idx, data, j)
+                e = error(C, params(data, j))
+                ti.atomic_max(m, e)
+                total += e
+                count += 1
+        out[0], out[1] = m, total / ti.max(count, 1)
+
+    @ti.kernel
+    def set_active(idx: ti.types.ndarray(), flags: ti.types.ndarray()):
+        for j in range(idx.shape[0]):
+            idx[j][arity] = flags[j]
 
     # Global mode: linearise all constraints at x, then solve
     # (J W J^T + alpha~) dlambda = -C - alpha~ lambda by conjugate gradients (matrix-free).
     @ti.kernel
-    def linearise(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
-                  q: ti.types.ndarray(), alpha: ti.types.ndarray(), lam: ti.types.ndarray(),
-                  active: ti.types.ndarray(), jac: ti.types.ndarray(), rhs: ti.types.ndarray(),
-                  diag: ti.types.ndarray(), inv_h2: float):
+    def linearise(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
+                  jac: ti.types.ndarray(), rhs: ti.types.ndarray(), diag: ti.types.ndarray(),
+                  inv_h2: float, reset: ti.i32):
         for j in range(idx.shape[0]):
-            C, grad = constraint(x, idx, q, j)
-            a = alpha[j] * inv_h2
-            if active[j] == 0:          # a removed constraint: identity row, no coupling
+            if reset != 0:
+                data[j, L] = 0.0
+            C, grad = constraint(x, idx, data, j)
+            a = data[j, A] * inv_h2
+            if idx[j][arity] == 0:      # a removed constraint: identity row, no coupling
                 grad *= 0.0
                 C = 0.0
                 a = 1.0
             for k in ti.static(range(arity)):
                 jac[j, k] = grad[k, :]
-            rhs[j] = -C - a * lam[j]
+            rhs[j] = -C - a * data[j, L]
             diag[j] = a
+
+    @ti.kernel
+    def add_lambda(data: ti.types.ndarray(), dlam: ti.types.ndarray()):
+        for j in range(dlam.shape[0]):
+            data[j, L] += dlam[j]
 
     @ti.kernel
     def scatter(inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(), jac: ti.types.ndarray(),
@@ -143,7 +185,8 @@ def _build_kernels(cls):
             s += p[j] * v
         return s
 
-    return dict(project=project, max_error=max_error, linearise=linearise,
+    return dict(project_direct=project_direct, project_jacobi=project_jacobi, errors=errors,
+                set_active=set_active, linearise=linearise, add_lambda=add_lambda,
                 scatter=scatter, gather_dot=gather_dot)
 
 
@@ -198,15 +241,22 @@ class ScalarConstraint(Constraint):
     """A group of scalar constraints C(p) = 0 over `arity` particles each, solved by XPBD.
 
     Subclasses set `arity`, `param_count` and a static ti.func `evaluate(p, q)` returning
-    (C, grad); optionally `error(C, q)` (the stats' error of one constraint, default |C|) and
-    `residual_key`. indices: (m, arity) particle ids; params: (m, param_count);
+    (C, grad); optionally `error(C, q)` (the stats' error of one constraint, default |C|),
+    `residual_key` (the name of its maximum in the stats) and `mean_key` (of its mean).
+    indices: (m, arity) particle ids; params: (m, param_count);
     compliance: scalar or (m,) [units of C per newton, m/N for lengths], 0 = rigid.
+
+    Gauss-Seidel mode: on the CPU a group of up to `serial_limit` constraints is swept serially
+    in the order given (a true Gauss-Seidel sweep, one launch); larger groups, and GPUs, solve
+    colour batches (greedy colouring at attach) in parallel.
     """
 
     arity = None
     param_count = 0
     residual_key = "max_error"
+    mean_key = "mean_error"
     cg_iterations = 20          # conjugate-gradient steps per projection in the global mode
+    serial_limit = 500_000
 
     @staticmethod
     @ti.func
@@ -255,25 +305,27 @@ class ScalarConstraint(Constraint):
             bad = self.indices[(self.indices < 0) | (self.indices >= n)][0]
             raise ValueError(f"{self.name}: particle index {bad} out of range [0, {n})")
         self.mode = world.solver
-        inv_mass = ps.inv_mass.to_numpy()
-        if self.mode == "gauss-seidel":
-            order, self.color_offsets = greedy_colors(self.indices, inv_mass)
+        self.serial = runtime.serial(self.count)
+        self.serial_sweep = runtime.serial(self.count, self.serial_limit)
+        if self.mode == "gauss-seidel" and not self.serial_sweep:
+            order, self.color_offsets = greedy_colors(self.indices, ps.inv_mass.to_numpy())
         else:
             order, self.color_offsets = np.arange(self.count), [0, self.count]
         self.order = order      # stored constraint j is the user's constraint order[j]
         real, npr = runtime.real(), runtime.np_real()
         m = max(self.count, 1)
-        self.idx = ti.Vector.ndarray(self.arity, ti.i32, m)
-        self.q = ti.ndarray(real, (m, self.params.shape[1]))
-        self.alpha = ti.ndarray(real, m)
-        self.lam = ti.ndarray(real, m)
-        self.active = ti.ndarray(ti.i32, m)
+        self.idx = ti.Vector.ndarray(self.arity + 1, ti.i32, m)
+        self.data = ti.ndarray(real, (m, self.params.shape[1] + 2))
+        idx = np.zeros((m, self.arity + 1), dtype=np.int32)
+        data = np.zeros((m, self.params.shape[1] + 2), dtype=npr)
         if self.count:
-            self.idx.from_numpy(self.indices[order].astype(np.int32))
-            self.q.from_numpy(self.params[order].astype(npr))
-            self.alpha.from_numpy(self.compliance[order].astype(npr))
-        self.active.fill(1 if self.count else 0)
-        self.lam.fill(0)
+            idx[:, :-1] = self.indices[order]
+            idx[:, -1] = 1
+            data[:, :-2] = self.params[order]
+            data[:, -2] = self.compliance[order]
+        self.idx.from_numpy(idx)
+        self.data.from_numpy(data)
+        self._out = ti.ndarray(real, 2)
         if self.mode == "cg":
             self.jac = ti.Vector.ndarray(3, real, (m, self.arity))
             self.rhs, self.diag = ti.ndarray(real, m), ti.ndarray(real, m)
@@ -283,29 +335,29 @@ class ScalarConstraint(Constraint):
         self.kernels()
 
     def begin_substep(self, world, h):
-        self.lam.fill(0)        # XPBD: multipliers restart each substep, never per iteration
+        self._reset = 1         # XPBD: multipliers restart each substep (at the first pass)
 
     def project(self, world, h):
         if not self.count:
             return
         ps, k = world.particles, self.kernels()
-        inv_h2 = 1.0 / (h * h)
-        args = (ps.x, ps.inv_mass, self.idx, self.q, self.alpha, self.lam, self.active,
-                ps.dx, ps.dn)
+        inv_h2, reset = 1.0 / (h * h), self._reset
+        self._reset = 0
         if self.mode == "gauss-seidel":
             offs = self.color_offsets
             for c in range(len(offs) - 1):
-                k["project"](*args, offs[c], offs[c + 1], inv_h2, True)
+                k["project_direct"](ps.x, ps.inv_mass, self.idx, self.data, offs[c],
+                                    offs[c + 1], inv_h2, reset, self.serial_sweep)
         elif self.mode == "jacobi":
-            k["project"](*args, 0, self.count, inv_h2, False)
+            k["project_jacobi"](ps.x, ps.inv_mass, self.idx, self.data, ps.dx, ps.dn, inv_h2,
+                                reset, self.serial)
             world.solver_impl.apply_jacobi()
         else:
-            self._project_cg(ps, k, inv_h2)
+            self._project_cg(ps, k, inv_h2, reset)
 
-    def _project_cg(self, ps, k, inv_h2):
+    def _project_cg(self, ps, k, inv_h2, reset):
         """One Newton step of the global Lagrange-multiplier system, solved by CG."""
-        k["linearise"](ps.x, ps.inv_mass, self.idx, self.q, self.alpha, self.lam, self.active,
-                       self.jac, self.rhs, self.diag, inv_h2)
+        k["linearise"](ps.x, self.idx, self.data, self.jac, self.rhs, self.diag, inv_h2, reset)
         dlam, r, p, ap, u = self.dlam, self.cg_r, self.cg_p, self.cg_ap, self.u
         dlam.fill(0)
         r.copy_from(self.rhs)
@@ -326,16 +378,34 @@ class ScalarConstraint(Constraint):
             rr_new = _dot(r, r)
             _xpay(r, rr_new / rr, p)
             rr = rr_new
-        _axpy(1.0, dlam, self.lam)
+        k["add_lambda"](self.data, dlam)
         u.fill(0)
         k["scatter"](ps.inv_mass, self.idx, self.jac, dlam, u)     # dx = W J^T dlambda
         _add_vectors(u, ps.x)
 
+    # ------------------------------------------------------------------ removal (tearing)
+    def active_mask(self):
+        """(m,) bool in the order the constraints were given: False where removed."""
+        flags = self.idx.to_numpy()[:self.count, -1] != 0
+        mask = np.empty(self.count, dtype=bool)
+        mask[self.order] = flags
+        return mask
+
+    def set_active_mask(self, mask):
+        """Turn constraints on or off (bool (m,), in the order they were given)."""
+        mask = np.asarray(mask, dtype=bool).reshape(self.count)
+        flags = np.zeros(max(self.count, 1), dtype=np.int32)
+        flags[:self.count] = mask[self.order]
+        arr = ti.ndarray(ti.i32, len(flags))
+        arr.from_numpy(flags)
+        self.kernels()["set_active"](self.idx, arr)
+
     def residual(self, world):
         if not self.count:
-            return {self.residual_key: 0.0}
-        err = self.kernels()["max_error"](world.particles.x, self.idx, self.q, self.active)
-        return {self.residual_key: float(err)}
+            return {self.residual_key: 0.0, self.mean_key: 0.0}
+        self.kernels()["errors"](world.particles.x, self.idx, self.data, self._out)
+        worst, mean = self._out.to_numpy().tolist()
+        return {self.residual_key: float(worst), self.mean_key: float(mean)}
 
 
 @ti.kernel

@@ -16,11 +16,12 @@ def distance_constraint(p, q):
 
 
 class DistanceConstraints(ScalarConstraint):
-    """Pairs (i, j) kept at rest length [m]; the stats report max |C| / rest."""
+    """Pairs (i, j) kept at rest length [m]; the stats report max and mean |C| / rest."""
 
     arity = 2
     param_count = 1
     residual_key = "max_stretch"
+    mean_key = "mean_stretch"
     evaluate = staticmethod(distance_constraint)
 
     @staticmethod
