@@ -15,11 +15,14 @@ import os as _os
 _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")   # keep stdout for our own output
 
 from .constraints.base import Constraint, ScalarConstraint
+from .constraints.cloth import ramp
 from .constraints.distance import DistanceConstraints
+from .geometry import TriangleMesh, icosphere, load_obj
 from .runtime import init
 from .scene import Handle, Scene
 from .stats import SimulationError
 from .world import World
 
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
-           "DistanceConstraints", "SimulationError", "__version__"]
+           "DistanceConstraints", "SimulationError", "TriangleMesh", "icosphere", "load_obj",
+           "ramp", "__version__"]

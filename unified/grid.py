@@ -16,6 +16,7 @@ import math
 import numpy as np
 import taichi as ti
 
+from . import runtime
 from .particles import vector_arg
 
 SCAN_BLOCK = 1024          # cells per block of the two-level parallel prefix sum
@@ -35,10 +36,15 @@ def cell_id(c, dims):
 
 @ti.kernel
 def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell: ti.types.ndarray(),
-           box: ti.types.ndarray(), inv_cell: float, dims_arg: ti.types.ndarray()):
+           box: ti.types.ndarray(), inv_cell: float, dims_arg: ti.types.ndarray(),
+           serial: ti.template()):
     origin, dims = box[0], dims_arg[0]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for c in range(cell_count.shape[0]):
         cell_count[c] = 0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         cid = cell_id(cell_of(x[i], origin, inv_cell, dims), dims)
         particle_cell[i] = cid
@@ -46,7 +52,10 @@ def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell:
 
 
 @ti.kernel
-def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n: ti.i32):
+def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n: ti.i32,
+                serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for b in range(block_sum.shape[0]):
         s = 0
         for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, n)):
@@ -67,7 +76,10 @@ def _scan_blocks(block_sum: ti.types.ndarray()):
 
 @ti.kernel
 def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
-                cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(), n: ti.i32):
+                cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(), n: ti.i32,
+                serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for b in range(block_sum.shape[0]):
         run = block_sum[b]
         for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, n)):
@@ -80,7 +92,9 @@ def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
 
 @ti.kernel
 def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
-             sorted_ids: ti.types.ndarray()):
+             sorted_ids: ti.types.ndarray(), serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(particle_cell.shape[0]):
         slot = ti.atomic_add(cursor[particle_cell[i]], 1)
         sorted_ids[slot] = i
@@ -90,11 +104,14 @@ def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
 def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                     sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
                     nbr_count: ti.types.ndarray(), box: ti.types.ndarray(),
-                    inv_cell: float, dims_arg: ti.types.ndarray(), radius: float) -> ti.i32:
+                    inv_cell: float, dims_arg: ti.types.ndarray(), radius: float,
+                    serial: ti.template()) -> ti.i32:
     origin, dims = box[0], dims_arg[0]
     overflow = 0
     max_k = nbr.shape[1]
     r2 = radius * radius
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for s in range(x.shape[0]):
         i = sorted_ids[s]          # cell order: neighbouring threads read neighbouring memory
         p = x[i]
@@ -152,17 +169,20 @@ class NeighborGrid:
         self.nbr_count = ti.ndarray(ti.i32, count)
         self.overflow = 0
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
+        self.serial = runtime.serial(count)
+        self.serial_cells = runtime.serial(n_cells, 4 * runtime.PARALLEL_MIN)
 
     def build(self, x):
         origin, inv_cell, dims = self._args
         n = self.cell_count_total
-        _count(x, self.cell_count, self.particle_cell, origin, inv_cell, dims)
-        _block_sums(self.cell_count, self.block_sum, n)
+        ser, cells = self.serial, self.serial_cells
+        _count(x, self.cell_count, self.particle_cell, origin, inv_cell, dims, ser and cells)
+        _block_sums(self.cell_count, self.block_sum, n, cells)
         _scan_blocks(self.block_sum)
-        _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n)
-        _scatter(self.particle_cell, self.cursor, self.sorted_ids)
+        _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n, cells)
+        _scatter(self.particle_cell, self.cursor, self.sorted_ids, ser)
         self.overflow = _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr,
-                                        self.nbr_count, origin, inv_cell, dims, self.radius)
+                                        self.nbr_count, origin, inv_cell, dims, self.radius, ser)
 
     def neighbor_sets(self):
         """The neighbour lists as Python sets (for tests and debugging)."""

@@ -1,8 +1,9 @@
 """GGUI drawing of a World: a window when there is a display, an offscreen one otherwise.
 
 Imported only when a window or a capture is asked for, so a plain simulation never touches
-GGUI or Vulkan. Particles are coloured by group; static colliders are drawn too (a plane as a
-large quad, a box container as its edges, a sphere as one big sphere).
+GGUI or Vulkan. Particles are coloured by group; cloth and balloons are drawn as shaded
+two-sided surfaces (their particles only if asked for); static colliders are drawn too (a
+plane as a large quad, a box container as its edges, a sphere as one big sphere).
 """
 import math
 import time
@@ -80,6 +81,7 @@ class Renderer:
             OrbitCamera.framing(*world.bounds)
         self._colors()
         self._colliders()
+        self._meshes()
 
     def _colors(self):
         n = self.world.particles.count
@@ -92,6 +94,56 @@ class Renderer:
             self.centers = None     # draw the particle positions directly
         else:
             self.centers = ti.Vector.ndarray(3, ti.f32, n)
+
+    def _meshes(self):
+        """Cloth and balloon surfaces: one GGUI mesh over all particles, shaded with per-vertex
+        normals recomputed each frame; torn triangles are dropped."""
+        handles = list(self.world.bodies.values())
+        self.mesh_handles = [h for h in handles if getattr(h, "triangles", None) is not None]
+        self.particle_ranges = [(h.start, h.count) for h in handles
+                                if getattr(h, "triangles", None) is None or h.show_particles]
+        self.triangles = None
+        if not self.mesh_handles:
+            return
+        n = self.world.particles.count
+        self.triangles = np.concatenate([h.triangles for h in self.mesh_handles]).astype(np.int32)
+        self.mesh_vertices = ti.Vector.field(3, ti.f32, n)
+        self.mesh_normals = ti.Vector.field(3, ti.f32, n)
+        self.mesh_colors = ti.Vector.field(3, ti.f32, n)
+        self.mesh_colors.from_numpy(self.color.to_numpy())
+        self.mesh_indices = ti.field(ti.i32, 3 * len(self.triangles))
+        self._torn_seen = None
+        self._update_indices()
+
+    def _update_indices(self):
+        torn = tuple(h.tearing.torn if getattr(h, "tearing", None) else 0
+                     for h in self.mesh_handles)
+        if torn == self._torn_seen:
+            return
+        self._torn_seen = torn
+        tris = []
+        for h in self.mesh_handles:
+            t = h.triangles.astype(np.int32)
+            if getattr(h, "tearing", None) and h.tearing.torn:
+                ok = np.append(h.stretch.active_mask(), True)      # index -1: not a stretch edge
+                keep = ok[h.triangle_edges].all(axis=1)
+                t = np.where(keep[:, None], t, t[:, :1])     # a torn triangle: zero area
+            tris.append(t)
+        self.visible_triangles = np.concatenate(tris)
+        self.mesh_indices.from_numpy(self.visible_triangles.reshape(-1))
+
+    def _update_meshes(self, x):
+        self._update_indices()
+        t = self.visible_triangles
+        a, b, c = x[t[:, 0]], x[t[:, 1]], x[t[:, 2]]
+        face = np.cross(b - a, c - a)
+        normals = np.zeros_like(x)
+        for k in range(3):
+            np.add.at(normals, t[:, k], face)
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals /= np.where(length > 0, length, 1.0)
+        self.mesh_vertices.from_numpy(x)
+        self.mesh_normals.from_numpy(normals.astype(np.float32))
 
     def _colliders(self):
         lo, hi = self.world.bounds
@@ -147,10 +199,19 @@ class Renderer:
             self.scene.particles(self.sphere_centers, radius=float(radius),
                                  color=(0.6, 0.62, 0.66), index_offset=k, index_count=1)
         x = self.world.particles.x
-        if self.centers is not None:
-            self.centers.from_numpy(x.to_numpy().astype(np.float32))
-            x = self.centers
-        self.scene.particles(x, radius=self.world.radius, per_vertex_color=self.color)
+        if self.centers is not None or self.triangles is not None:
+            host = x.to_numpy().astype(np.float32)
+            if self.centers is not None:
+                self.centers.from_numpy(host)
+                x = self.centers
+            if self.triangles is not None:
+                self._update_meshes(host)
+                self.scene.mesh(self.mesh_vertices, indices=self.mesh_indices,
+                                normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
+                                two_sided=True)
+        for start, count in self.particle_ranges:
+            self.scene.particles(x, radius=self.world.radius, per_vertex_color=self.color,
+                                 index_offset=start, index_count=count)
         self.canvas.scene(self.scene)
 
     def image(self):

@@ -5,10 +5,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import runtime
+from . import cloth, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
+from .forces import Aerodynamics
 from .particles import SELF_COLLIDE
 
 SOLVERS = ("jacobi", "gauss-seidel", "cg")
@@ -27,6 +28,8 @@ class Handle:
     kind: str = "particles"
     color: tuple = (0.5, 0.5, 0.5)
     constraints: list = field(default_factory=list)
+    triangles: np.ndarray = None        # (m, 3) particle ids of a cloth or balloon surface
+    show_particles: bool = True         # meshes draw as surfaces unless this is True
 
     @property
     def indices(self):
@@ -259,6 +262,47 @@ class Scene:
         handle.constraints.append(self.add_distance_constraints(
             pairs, compliance=compliance, name=f"{handle.name}.links"))
         return handle
+
+    # ---------------------------------------------------------------- cloth and balloons
+    def add_cloth(self, size=(1.0, 1.0), resolution=None, origin=(0.0, 0.0, 0.0), plane="xz",
+                  **kw):
+        """A rectangular cloth of `size` [m] spanning `plane` ("xz" lies flat, "xy" hangs like
+        a flag, or two axis vectors) from its corner `origin`; `resolution` vertices per side
+        (default: 2r apart). shear: "diagonal" (default) or "triangle". Other keywords as for
+        add_cloth_mesh. Returns a Handle with .triangles and its constraint groups."""
+        return cloth.add_cloth(self, size, resolution, origin, plane, **kw)
+
+    def add_cloth_mesh(self, mesh, **kw):
+        """Cloth on any triangle mesh (unified.geometry.TriangleMesh, e.g. load_obj(path)).
+
+        density [kg/m^2] or mass [kg] (spread by vertex area); stretch_compliance [m/N];
+        shear: "triangle" (strain-based) or None, shear_compliance [1/N]; bending:
+        "dihedral" (Mueller et al. 2007), "isometric" (Bender et al. 2014) or None,
+        bend_compliance; pinned: vertex ids or a function of the rest positions returning a
+        bool per vertex; self_collide; tear_strain: edges stretched beyond this strain are
+        removed during the run; velocity; name; color; show_particles.
+        """
+        return cloth.add_cloth_mesh(self, mesh, **kw)
+
+    def add_balloon(self, mesh=None, center=(0.0, 1.0, 0.0), radius=0.25, subdivisions=3,
+                    pressure=1.0, **kw):
+        """A closed membrane (an icosphere of `radius` [m], or a closed `mesh`) holding
+        pressure x its rest volume (Macklin et al. 2014, sec. 8.1). pressure: a ratio, or a
+        function of time [s] such as unified.ramp(1.0, 1.5, 2.0). volume_compliance
+        [m^3/N]; tear_strain makes it burst. Other keywords as for add_cloth_mesh."""
+        return cloth.add_balloon(self, mesh, center, radius, subdivisions, pressure, **kw)
+
+    def add_aerodynamics(self, handle, wind=(0.0, 0.0, 0.0), drag=1.0, lift=0.5,
+                         air_density=1.2):
+        """Wind, drag and lift on the triangles of a cloth or balloon `handle` (forces.py):
+        wind [m/s] a 3-vector or a function of time; drag, lift: coefficients."""
+        if getattr(handle, "triangles", None) is None:
+            raise ValueError(f"add_aerodynamics: {getattr(handle, 'name', handle)!r} has no "
+                             f"triangles (use a cloth or balloon handle)")
+        group = self.add_constraint(Aerodynamics(handle.triangles, wind, drag, lift,
+                                                 air_density, f"{handle.name}.air"))
+        handle.constraints.append(group)
+        return group
 
     # ---------------------------------------------------------------- colliders
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,

@@ -47,6 +47,7 @@ class World:
             pad = 0.05 * (hi - lo).max() + 2 * radius
             self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius)
         self.solver_impl = Solver(self)
+        self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
         self._stats_buffer = ti.ndarray(runtime.real(), 4)
@@ -134,4 +135,6 @@ class World:
     def reset(self):
         """Back to the initial state (frame 0)."""
         self.particles.reset()
+        for g in self.groups:
+            g.reset(self)
         self.frame, self.time, self._last_stats = 0, 0.0, None

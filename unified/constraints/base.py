@@ -48,6 +48,9 @@ class Constraint:
     def end_substep(self, world, h):
         """Once per substep, after velocities are updated: velocity-level work."""
 
+    def reset(self, world):
+        """Back to the state at build (World.reset): e.g. restore removed constraints."""
+
     def residual(self, world):
         """A dict of error measures (floats) for the stats, e.g. {"max_stretch": 0.004}."""
         return {}
@@ -135,6 +138,15 @@ def _build_kernels(cls):
         out[0], out[1] = m, total / ti.max(count, 1)
 
     @ti.kernel
+    def evaluate_all(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
+                     c_out: ti.types.ndarray(), grad_out: ti.types.ndarray()):
+        for j in range(idx.shape[0]):
+            C, grad = constraint(x, idx, data, j)
+            c_out[j] = C
+            for k in ti.static(range(arity)):
+                grad_out[j, k] = grad[k, :]
+
+    @ti.kernel
     def set_active(idx: ti.types.ndarray(), flags: ti.types.ndarray()):
         for j in range(idx.shape[0]):
             idx[j][arity] = flags[j]
@@ -186,7 +198,7 @@ def _build_kernels(cls):
         return s
 
     return dict(project_direct=project_direct, project_jacobi=project_jacobi, errors=errors,
-                set_active=set_active, linearise=linearise, add_lambda=add_lambda,
+                evaluate_all=evaluate_all, set_active=set_active, linearise=linearise, add_lambda=add_lambda,
                 scatter=scatter, gather_dot=gather_dot)
 
 
@@ -382,6 +394,22 @@ class ScalarConstraint(Constraint):
         u.fill(0)
         k["scatter"](ps.inv_mass, self.idx, self.jac, dlam, u)     # dx = W J^T dlambda
         _add_vectors(u, ps.x)
+
+    def values(self, world):
+        """C (m,) and dC/dx (m, arity, 3) of every constraint at the current positions, in the
+        order given (for checks such as finite differences)."""
+        real = runtime.real()
+        m = max(self.count, 1)
+        c, grad = ti.ndarray(real, m), ti.Vector.ndarray(3, real, (m, self.arity))
+        self.kernels()["evaluate_all"](world.particles.x, self.idx, self.data, c, grad)
+        out_c, out_g = np.empty(self.count), np.empty((self.count, self.arity, 3))
+        out_c[self.order] = c.to_numpy()[:self.count]
+        out_g[self.order] = grad.to_numpy()[:self.count]
+        return out_c, out_g
+
+    def reset(self, world):
+        if self.count:
+            self.set_active_mask(np.ones(self.count, dtype=bool))
 
     # ------------------------------------------------------------------ removal (tearing)
     def active_mask(self):

@@ -49,15 +49,26 @@ def _contacts_of(kind, a, b, s, xi, x0, r):
     return normals, pens
 
 
+@ti.func
+def _shape(sh: ti.template(), c):
+    """Row c of the packed shapes: kind, a (3), b (3), s, static and dynamic friction,
+    restitution (one array keeps the launch arguments few)."""
+    return (ti.cast(sh[c, 0], ti.i32), ti.Vector([sh[c, 1], sh[c, 2], sh[c, 3]]),
+            ti.Vector([sh[c, 4], sh[c, 5], sh[c, 6]]), sh[c, 7],
+            ti.Vector([sh[c, 8], sh[c, 9], sh[c, 10]]))
+
+
 @ti.kernel
 def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-             kind: ti.types.ndarray(), a: ti.types.ndarray(), b: ti.types.ndarray(),
-             s: ti.types.ndarray(), mat: ti.types.ndarray(), r: float, friction: ti.template(),
-             move_ref: ti.template()):
+             sh: ti.types.ndarray(), r: float, friction: ti.template(),
+             move_ref: ti.template(), serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
-            for c in range(kind.shape[0]):
-                normals, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x_ref[i], r)
+            for c in range(sh.shape[0]):
+                kind, a, b, s, mat = _shape(sh, c)
+                normals, pens = _contacts_of(kind, a, b, s, x[i], x_ref[i], r)
                 for m in ti.static(range(3)):
                     pen = pens[m]
                     if pen > 0:
@@ -67,10 +78,10 @@ def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.type
                             rel = x[i] + corr - x_ref[i]
                             t = rel - rel.dot(n) * n
                             lt = t.norm()
-                            if lt < mat[c][0] * pen:
+                            if lt < mat[0] * pen:
                                 corr -= t
                             elif lt > 0:
-                                corr -= t * ti.min(mat[c][1] * pen / lt, 1.0)
+                                corr -= t * ti.min(mat[1] * pen / lt, 1.0)
                         x[i] += corr
                         if ti.static(move_ref):
                             x_ref[i] += corr
@@ -78,15 +89,17 @@ def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.type
 
 @ti.kernel
 def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.ndarray(),
-               inv_mass: ti.types.ndarray(), kind: ti.types.ndarray(), a: ti.types.ndarray(),
-               b: ti.types.ndarray(), s: ti.types.ndarray(), mat: ti.types.ndarray(), r: float,
-               threshold: float):
+               inv_mass: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
+               threshold: float, serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
-            for c in range(kind.shape[0]):
-                e = mat[c][2]
+            for c in range(sh.shape[0]):
+                kind, a, b, s, mat = _shape(sh, c)
+                e = mat[2]
                 if e > 0:
-                    normals, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x[i], r)
+                    normals, pens = _contacts_of(kind, a, b, s, x[i], x[i], r)
                     for m in ti.static(range(3)):
                         if pens[m] > -1e-3 * r:
                             n = normals[m, :]
@@ -97,13 +110,15 @@ def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.nda
 
 @ti.kernel
 def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                     kind: ti.types.ndarray(), a: ti.types.ndarray(), b: ti.types.ndarray(),
-                     s: ti.types.ndarray(), r: float) -> float:
+                     sh: ti.types.ndarray(), r: float, serial: ti.template()) -> float:
     worst = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
-            for c in range(kind.shape[0]):
-                _, pens = _contacts_of(kind[c], a[c], b[c], s[c], x[i], x[i], r)
+            for c in range(sh.shape[0]):
+                kind, a, b, s, mat = _shape(sh, c)
+                _, pens = _contacts_of(kind, a, b, s, x[i], x[i], r)
                 ti.atomic_max(worst, pens.max())
     return worst
 
@@ -121,22 +136,13 @@ class Colliders(Constraint):
 
     def attach(self, world):
         real, npr = runtime.real(), runtime.np_real()
-        k = len(self.shapes)
-        self.kind = ti.ndarray(ti.i32, k)
-        self.a, self.b = ti.Vector.ndarray(3, real, k), ti.Vector.ndarray(3, real, k)
-        self.s = ti.ndarray(real, k)
-        self.mat = ti.Vector.ndarray(3, real, k)
-        self.kind.from_numpy(np.array([sh["kind"] for sh in self.shapes], dtype=np.int32))
-        self.a.from_numpy(np.array([sh["a"] for sh in self.shapes], dtype=npr))
-        self.b.from_numpy(np.array([sh["b"] for sh in self.shapes], dtype=npr))
-        self.s.from_numpy(np.array([sh["s"] for sh in self.shapes], dtype=npr))
-        self.mat.from_numpy(np.array([[sh["static_friction"], sh["friction"], sh["restitution"]]
-                                      for sh in self.shapes], dtype=npr))
+        rows = [[sh["kind"], *sh["a"], *sh["b"], sh["s"], sh["static_friction"], sh["friction"],
+                 sh["restitution"]] for sh in self.shapes]
+        self.sh = ti.ndarray(real, (len(rows), 11))
+        self.sh.from_numpy(np.array(rows, dtype=npr))
+        self.serial = runtime.serial(world.particles.count)
         # Pre-solve velocities are kept only when something can bounce.
         self.v_pre = ti.Vector.ndarray(3, real, world.particles.count) if self.bouncy else None
-
-    def _shape_args(self):
-        return self.kind, self.a, self.b, self.s
 
     def begin_substep(self, world, h):
         if self.bouncy:
@@ -146,21 +152,19 @@ class Colliders(Constraint):
         # Push start positions out of the colliders, moving x with them, so a particle
         # spawned inside (or pushed in by the contacts' stabilization) gains no velocity.
         ps = world.particles
-        _collide(ps.x_prev, ps.x, ps.inv_mass, *self._shape_args(), self.mat, self.radius,
-                 False, True)
+        _collide(ps.x_prev, ps.x, ps.inv_mass, self.sh, self.radius, False, True, self.serial)
 
     def project(self, world, h):
         ps = world.particles
-        _collide(ps.x, ps.x_prev, ps.inv_mass, *self._shape_args(), self.mat, self.radius,
-                 True, False)
+        _collide(ps.x, ps.x_prev, ps.inv_mass, self.sh, self.radius, True, False, self.serial)
 
     def end_substep(self, world, h):
         if self.bouncy:
             ps = world.particles
-            _restitute(ps.x, ps.v, self.v_pre, ps.inv_mass, *self._shape_args(), self.mat,
-                       self.radius, 2.0 * self.gravity * h)
+            _restitute(ps.x, ps.v, self.v_pre, ps.inv_mass, self.sh, self.radius,
+                       2.0 * self.gravity * h, self.serial)
 
     def residual(self, world):
         ps = world.particles
-        pen = _max_penetration(ps.x, ps.inv_mass, *self._shape_args(), self.radius)
+        pen = _max_penetration(ps.x, ps.inv_mass, self.sh, self.radius, self.serial)
         return {"max_penetration": max(float(pen), 0.0)}

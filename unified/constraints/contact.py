@@ -15,6 +15,7 @@ particles spawned inside each other drift apart instead of exploding.
 """
 import taichi as ti
 
+from .. import runtime
 from ..particles import collides, vector_arg
 from .base import Constraint
 
@@ -32,8 +33,10 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
                   phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
                   mu_k: float, up_arg: ti.types.ndarray(), k_scale: float, dep_step: float,
-                  friction: ti.template()):
+                  friction: ti.template(), serial: ti.template()):
     up = up_arg[0]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for s in range(x.shape[0]):
         i = order[s]            # the grid's cell order keeps neighbours close in memory
         wi = inv_mass[i]
@@ -79,8 +82,10 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
 
 @ti.kernel
 def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                 nbr_count: ti.types.ndarray(), rest: float) -> float:
+                 nbr_count: ti.types.ndarray(), rest: float, serial: ti.template()) -> float:
     m = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         for k in range(nbr_count[i]):
             j = nbr[i, k]
@@ -114,12 +119,13 @@ class ParticleContacts(Constraint):
 
     def attach(self, world):
         self._up = vector_arg(self.up)
+        self.serial = runtime.serial(world.particles.count)
 
     def stabilize(self, world, h):
         ps, g = world.particles, world.grid
         _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
                       g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale,
-                      0.0, False)
+                      0.0, False, self.serial)
         world.solver_impl.apply_jacobi(also_prev=True)
 
     def project(self, world, h):
@@ -127,10 +133,10 @@ class ParticleContacts(Constraint):
         _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
                       ps.dx, ps.dn,
                       self.rest, self.mu_s, self.mu_k, self._up, self.k_scale,
-                      self.max_depenetration_speed * h, True)
+                      self.max_depenetration_speed * h, True, self.serial)
         world.solver_impl.apply_jacobi()
 
     def residual(self, world):
         ps, g = world.particles, world.grid
-        over = _max_overlap(ps.x, ps.phase, g.nbr, g.nbr_count, self.rest)
+        over = _max_overlap(ps.x, ps.phase, g.nbr, g.nbr_count, self.rest, self.serial)
         return {"max_overlap": max(float(over), 0.0)}

@@ -1,0 +1,43 @@
+"""A flag on a pole flapping in gusty wind (drag and lift on every triangle)."""
+import math
+
+import numpy as np
+
+import unified as u
+
+name = "flag"
+description = "a flag pinned to a pole, flapping in gusty wind (aerodynamic drag and lift)"
+frames = 300
+camera = dict(position=(0.7, 1.5, 2.6), lookat=(0.6, 1.4, 0.0))
+
+
+def gusts(speed):
+    """Wind along +x [m/s] that swells and veers a little, a smooth function of time."""
+    def wind(t):
+        s = speed * (1.0 + 0.35 * math.sin(1.3 * t) + 0.15 * math.sin(3.7 * t + 1.0))
+        return (s, 0.0, 0.12 * s * math.sin(0.9 * t))
+    return wind
+
+
+def build(width=1.0, height=0.6, radius=0.01, wind_speed=6.0, substeps=10, iterations=3,
+          **settings):
+    """A width x height m flag (vertices 2r apart) hanging from its pole at x = 0."""
+    scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
+                    particle_collisions=False, **settings)
+    flag = scene.add_cloth((width, height), origin=(0.0, 1.8 - height, 0.0), plane="xy",
+                           density=0.15, bending="isometric", bend_compliance=50.0,
+                           self_collide=False,
+                           pinned=lambda p: p[:, 0] < 1e-6, name="flag",
+                           color=(0.20, 0.40, 0.80))
+    scene.add_aerodynamics(flag, wind=gusts(wind_speed), drag=1.2, lift=0.4)
+    scene.add_plane((0, 0, 0), (0, 1, 0))
+    return scene
+
+
+def check(world):
+    x = world.positions("flag")
+    assert np.all(np.isfinite(x)), "NaN in the flag"
+    strain = world.stats()["residuals"]["flag.stretch"]["max_strain"]
+    assert strain < 0.05, f"flag stretched by {strain:.1%} (more than 5%)"
+    if world.time > 1.0:
+        assert x[:, 0].mean() > 0.3, "the wind does not hold the flag out"

@@ -1,0 +1,351 @@
+"""Cloth and balloon constraints: shear, bending, enclosed volume and tearing.
+
+Stretch is the plain distance constraint (distance.py) over the mesh edges. Everything here
+is a ScalarConstraint (XPBD in every solver mode) except the volume, which is one constraint
+over a whole closed surface and is solved directly (one constraint: Jacobi, Gauss-Seidel and
+the global solve are the same update).
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from .base import Constraint, ScalarConstraint
+
+EPS = 1e-12
+
+
+# ---------------------------------------------------------------------- shear
+@ti.func
+def triangle_shear(p, q):
+    # Strain-based shear (Mueller et al. 2014, "Strain Based Dynamics"): F = [p1-p0, p2-p0] Dm^-1
+    # maps the triangle's rest material axes u, v to f_u, f_v; shear strain is f_u . f_v
+    # (0 while the axes stay perpendicular). q = Dm^-1 by columns (a0, a1, b0, b1).
+    d1, d2 = p[1, :] - p[0, :], p[2, :] - p[0, :]
+    fu = q[0] * d1 + q[1] * d2
+    fv = q[2] * d1 + q[3] * d2
+    g1 = q[0] * fv + q[2] * fu
+    g2 = q[1] * fv + q[3] * fu
+    return fu.dot(fv), ti.Matrix.rows([-g1 - g2, g1, g2])
+
+
+class TriangleShear(ScalarConstraint):
+    """Per triangle (i, j, k): the in-plane shear strain stays 0 (right angle between the rest
+    material axes). Compliance [1/N]; the stats report max |f_u . f_v|."""
+
+    arity = 3
+    param_count = 4
+    residual_key = "max_shear"
+    mean_key = "mean_shear"
+    evaluate = staticmethod(triangle_shear)
+
+    @staticmethod
+    def rest_params(x, triangles):
+        """Dm^-1 of each triangle, with u along its first edge, v perpendicular in its plane."""
+        e1 = x[triangles[:, 1]] - x[triangles[:, 0]]
+        e2 = x[triangles[:, 2]] - x[triangles[:, 0]]
+        u = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
+        n = np.cross(e1, e2)
+        v = np.cross(n / np.linalg.norm(n, axis=1, keepdims=True), u)
+        dm = np.stack([np.stack([np.einsum("ij,ij->i", u, e1), np.einsum("ij,ij->i", u, e2)], 1),
+                       np.stack([np.einsum("ij,ij->i", v, e1), np.einsum("ij,ij->i", v, e2)], 1)],
+                      axis=1)                      # (m, 2, 2): rows u, v; columns e1, e2
+        inv = np.linalg.inv(dm)
+        return np.stack([inv[:, 0, 0], inv[:, 1, 0], inv[:, 0, 1], inv[:, 1, 1]], axis=1)
+
+
+# ---------------------------------------------------------------------- tethers
+@ti.func
+def tether(p, q):
+    # Unilateral: |x - anchor| <= rest (long-range attachment, Kim et al. 2012). Slack when
+    # shorter, so it only stops over-stretch away from the pins.
+    d = p[0, :] - p[1, :]
+    length = d.norm()
+    C = 0.0
+    grad = ti.Matrix.zero(float, 2, 3)
+    if length > q[0] and length > 1e-12:
+        n = d / length
+        C = length - q[0]
+        grad = ti.Matrix.rows([n, -n])
+    return C, grad
+
+
+class Tethers(ScalarConstraint):
+    """Long-range attachments: particle i stays within the rest distance of its pin (Kim,
+    Chentanez & Mueller 2012). They let a pinned cloth hang without the over-stretch that few
+    iterations leave in long constraint chains. The stats report max excess / rest."""
+
+    arity = 2
+    param_count = 1
+    residual_key = "max_tether_excess"
+    mean_key = "mean_tether_excess"
+    evaluate = staticmethod(tether)
+
+    @staticmethod
+    @ti.func
+    def error(C, q):
+        return C / q[0] if q[0] > 0 else C
+
+
+# ---------------------------------------------------------------------- bending
+@ti.func
+def dihedral_angle(p):
+    """Signed bend angle of the hinge (x0, x1 | x2, x3) and its gradient (4 x 3): 0 when the
+    triangles (x0, x1, x2) and (x1, x0, x3) are coplanar, positive folding x2 and x3 along
+    their normals (gradient as in Bridson et al. 2003)."""
+    e = p[1, :] - p[0, :]
+    le = e.norm()
+    na = e.cross(p[2, :] - p[0, :])
+    nb = (p[3, :] - p[0, :]).cross(e)
+    la2, lb2 = na.norm_sqr(), nb.norm_sqr()
+    theta = 0.0
+    grad = ti.Matrix.zero(float, 4, 3)
+    if le > EPS and la2 > EPS * EPS and lb2 > EPS * EPS:
+        eh = e / le
+        theta = ti.atan2(na.cross(nb).dot(eh), na.dot(nb))
+        ga, gb = na / la2, nb / lb2
+        g2, g3 = -le * ga, -le * gb
+        g0 = (p[2, :] - p[1, :]).dot(eh) * ga + (p[3, :] - p[1, :]).dot(eh) * gb
+        g1 = -(p[2, :] - p[0, :]).dot(eh) * ga - (p[3, :] - p[0, :]).dot(eh) * gb
+        grad = ti.Matrix.rows([-g0, -g1, g2, g3])
+    return theta, grad
+
+
+@ti.func
+def dihedral_bending(p, q):
+    theta, grad = dihedral_angle(p)
+    return theta - q[0], grad
+
+
+class DihedralBending(ScalarConstraint):
+    """Per hinge (i, j, k, l): the angle between triangles (i, j, k) and (j, i, l) keeps its
+    rest value q0 [rad] (Mueller et al. 2007, sec. 4.2, with a signed atan2 angle so the fold
+    direction is kept and the flat rest state has a smooth gradient). Compliance [rad/(N m)]."""
+
+    arity = 4
+    param_count = 1
+    residual_key = "max_bend"
+    mean_key = "mean_bend"
+    evaluate = staticmethod(dihedral_bending)
+
+    @staticmethod
+    def rest_params(x, hinges):
+        return np.array([_dihedral_np(x[h]) for h in hinges]).reshape(-1, 1)
+
+
+def _dihedral_np(p):
+    e = p[1] - p[0]
+    na, nb = np.cross(e, p[2] - p[0]), np.cross(p[3] - p[0], e)
+    return float(np.arctan2(np.dot(np.cross(na, nb), e / np.linalg.norm(e)), np.dot(na, nb)))
+
+
+@ti.func
+def isometric_bending(p, q):
+    # Isometric bending (Bergou et al. 2006; as a PBD constraint, Bender et al. 2014): with
+    # cotangent weights K from the rest state, m = sqrt(3 / (A0 + A1)) sum_k K_k x_k is the
+    # hinge's mean-curvature vector (0 when flat); C = |m| - |m_rest|, so the XPBD energy
+    # C^2 / (2 alpha) is the quadratic bending energy of the paper for a flat rest state.
+    m = ti.Vector([0.0, 0.0, 0.0])
+    for k in ti.static(range(4)):
+        m += q[k] * p[k, :]
+    lm = m.norm()
+    n = m / lm if lm > EPS else ti.Vector([0.0, 0.0, 0.0])
+    return lm - q[4], ti.Matrix.rows([q[k] * n for k in ti.static(range(4))])
+
+
+class IsometricBending(ScalarConstraint):
+    """Per hinge: the isometric quadratic bending model (Bender et al. 2014). params: the four
+    scaled cotangent weights and |m| at rest. Compliance [m/N]: 1 / bending stiffness."""
+
+    arity = 4
+    param_count = 5
+    residual_key = "max_bend"
+    mean_key = "mean_bend"
+    evaluate = staticmethod(isometric_bending)
+
+    @staticmethod
+    def rest_params(x, hinges):
+        def cot(a, b):
+            return np.dot(a, b) / max(np.linalg.norm(np.cross(a, b)), EPS)
+        out = []
+        for h in hinges:
+            x0, x1, x2, x3 = x[h]
+            e0, e1, e2, e3, e4 = x1 - x0, x2 - x0, x3 - x0, x2 - x1, x3 - x1
+            c01, c02, c03, c04 = cot(e0, e1), cot(e0, e2), cot(-e0, e3), cot(-e0, e4)
+            area = 0.5 * (np.linalg.norm(np.cross(e0, e1)) + np.linalg.norm(np.cross(e0, e2)))
+            k = np.sqrt(3.0 / area) * np.array([c03 + c04, c01 + c02, -c01 - c03, -c02 - c04])
+            out.append([*k, np.linalg.norm(k @ x[h])])
+        return np.array(out, dtype=float).reshape(-1, 5)
+
+
+BENDING_MODELS = {"dihedral": DihedralBending, "isometric": IsometricBending}
+
+
+# ---------------------------------------------------------------------- volume
+@ti.kernel
+def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.types.ndarray(),
+                 grad: ti.types.ndarray(), state: ti.types.ndarray(), start: ti.i32,
+                 target: float, alpha_h: float, reset: ti.i32, apply: ti.i32,
+                 serial: ti.template()):
+    # V = sum over triangles (a, b, c) of a . (b x c) / 6 about a reference point (exact for a
+    # closed surface, and keeps f32 round-off small); dV/dx_a = (b x c) / 6 summed over the
+    # triangles at a. One XPBD update: dl = (-(V - target) - alpha~ lambda) / (sum w |dV|^2 +
+    # alpha~). state = (lambda, V, sum w |grad|^2).
+    ref = x[start]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(grad.shape[0]):
+        grad[i] = ti.Vector([0.0, 0.0, 0.0])
+    vol = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for t in range(tri.shape[0]):
+        ids = tri[t]
+        a, b, c = x[ids[0]] - ref, x[ids[1]] - ref, x[ids[2]] - ref
+        vol += a.dot(b.cross(c)) / 6.0
+        grad[ids[0] - start] += b.cross(c) / 6.0
+        grad[ids[1] - start] += c.cross(a) / 6.0
+        grad[ids[2] - start] += a.cross(b) / 6.0
+    denom = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(grad.shape[0]):
+        denom += inv_mass[i + start] * grad[i].norm_sqr()
+    if reset != 0:
+        state[0] = 0.0
+    state[1], state[2] = vol, denom
+    dl = 0.0
+    if apply != 0 and denom + alpha_h > 1e-30:
+        dl = (-(vol - target) - alpha_h * state[0]) / (denom + alpha_h)
+        state[0] += dl
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(grad.shape[0]):
+        x[i + start] += inv_mass[i + start] * dl * grad[i]
+
+
+class VolumeConstraint(Constraint):
+    """Keeps the volume inside a closed surface at pressure(t) x its rest volume (Macklin et
+    al. 2014, sec. 8.1: C = V(x) - k V_rest). pressure: a number or a function of the time
+    [s] (see `ramp`); compliance [m^3/N]. The surface's particles are start..start+n."""
+
+    def __init__(self, triangles, start, count, rest_volume, pressure=1.0, compliance=0.0,
+                 name="volume"):
+        self.triangles = np.asarray(triangles, dtype=np.int64)
+        self.start, self.n, self.rest_volume = int(start), int(count), float(rest_volume)
+        self.pressure = pressure
+        self.compliance = float(compliance)
+        self.name = name
+        self.time = 0.0
+        self.burst_time = None
+
+    def target_pressure(self, t):
+        return float(self.pressure(t)) if callable(self.pressure) else float(self.pressure)
+
+    def attach(self, world):
+        real = runtime.real()
+        self.tri = ti.Vector.ndarray(3, ti.i32, len(self.triangles))
+        self.tri.from_numpy(self.triangles.astype(np.int32))
+        self.grad = ti.Vector.ndarray(3, real, self.n)
+        self.state = ti.ndarray(real, 3)
+        self.state.fill(0)
+        self.serial = runtime.serial(len(self.triangles))
+        self.time = world.time
+
+    def reset(self, world):
+        self.time, self.enabled = 0.0, True
+        self.state.fill(0)
+
+    def begin_substep(self, world, h):
+        self.time += h
+        self._reset = 1
+        self._target = self.target_pressure(self.time) * self.rest_volume
+
+    def project(self, world, h):
+        ps = world.particles
+        _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start,
+                     self._target, self.compliance / (h * h), self._reset, 1, self.serial)
+        self._reset = 0
+
+    def volume(self, world):
+        ps = world.particles
+        _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start, 0.0, 0.0,
+                     0, 0, self.serial)
+        return float(self.state.to_numpy()[1])
+
+    def residual(self, world):
+        p = self.target_pressure(world.time)
+        return {"volume_ratio": self.volume(world) / self.rest_volume, "target_ratio": p}
+
+
+def ramp(start, end, duration, delay=0.0):
+    """A pressure schedule: `start` until `delay` [s], then linearly to `end` over
+    `duration` [s], then `end`."""
+    start, end, duration, delay = float(start), float(end), float(duration), float(delay)
+
+    def pressure(t):
+        s = min(max((t - delay) / duration, 0.0), 1.0) if duration > 0 else float(t >= delay)
+        return start + s * (end - start)
+    return pressure
+
+
+# ---------------------------------------------------------------------- tearing
+@ti.kernel
+def _tear(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
+          threshold: float) -> ti.i32:
+    torn = 0
+    for j in range(idx.shape[0]):
+        ids = idx[j]
+        if ids[2] != 0:
+            rest = data[j, 0]
+            if (x[ids[0]] - x[ids[1]]).norm() > (1.0 + threshold) * rest:
+                idx[j][2] = 0
+                torn += 1
+    return torn
+
+
+class Tearing(Constraint):
+    """Removes the distance constraints of `groups` whose strain exceeds `threshold` (checked
+    once per substep), then the bending hinges across torn edges (hinge_edges maps each
+    hinge of `bending` to its edge in groups[0], -1 for none); `on_tear(world)` runs at the first tear
+    (a balloon bursts). After the first tear the threshold becomes `spread` x threshold:
+    a torn membrane rips on at lower strain (the stress concentrates at the crack tips,
+    which a coarse mesh cannot resolve). The stats report how many edges are torn."""
+
+    def __init__(self, groups, threshold, bending=None, hinge_edges=None, on_tear=None,
+                 spread=1.0, name="tearing"):
+        self.groups, self.initial_threshold = list(groups), float(threshold)
+        self.threshold, self.spread = float(threshold), float(spread)
+        self.bending, self.hinge_edges = bending, hinge_edges
+        self.on_tear, self.name = on_tear, name
+        self.torn = 0
+        self.first_tear_time = None
+
+    def attach(self, world):
+        self.reset(world)
+
+    def reset(self, world):
+        self.torn = 0
+        self.first_tear_time = None
+        self.threshold = self.initial_threshold
+
+    def _tear(self, world):
+        x = world.particles.x
+        return sum(int(_tear(x, g.idx, g.data, self.threshold)) for g in self.groups if g.count)
+
+    def end_substep(self, world, h):
+        new = self._tear(world)
+        if not new:
+            return
+        if self.first_tear_time is None:
+            self.first_tear_time = world.time + h
+            self.threshold *= self.spread
+            new += self._tear(world)
+            if self.on_tear is not None:
+                self.on_tear(world)
+        self.torn += new
+        if self.bending is not None and self.bending.count:
+            edge_ok = np.append(self.groups[0].active_mask(), True)    # -1: not a stretch edge
+            self.bending.set_active_mask(self.bending.active_mask() & edge_ok[self.hinge_edges])
+
+    def residual(self, world):
+        return {"torn_edges": float(self.torn)}
