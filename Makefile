@@ -34,7 +34,8 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 bench: setup
-	$(BIN)/python benchmarks/bench_granular.py
+	$(BIN)/python benchmarks/bench_granular.py --write
+	$(BIN)/python benchmarks/bench_cloth.py --write
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -8,8 +8,6 @@ docs/PERFORMANCE.md between the BENCH markers. A tiny scene measures the fixed P
 launch overhead per substep, which must not grow with the particle count.
 """
 import argparse
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -17,9 +15,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import taichi as ti  # noqa: E402
-
 import unified as u  # noqa: E402
+from docs_table import machine, write_table  # noqa: E402
 from unified import demos  # noqa: E402
 
 
@@ -71,8 +68,7 @@ def main():
     rows = [measure(int(n), args.frames) for n in args.sizes.split(",")]
     n_small, small_ms = overhead()
     lines = [
-        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"Taichi {'.'.join(map(str, ti.__version__))}, arch cpu, f32; granular demo, 2 substeps x 2 iterations, "
+        f"{machine()}; granular demo, 2 substeps x 2 iterations, "
         f"frames {5}-{5 + args.frames} of the collapse",
         "",
         "| particles | ms/substep | grid ms | contacts ms (2 it.) | stabilization ms | rest ms "
@@ -89,13 +85,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        doc = ROOT / "docs" / "PERFORMANCE.md"
-        text = doc.read_text()
-        start, end = "<!-- BENCH:START -->", "<!-- BENCH:END -->"
-        head, rest = text.split(start)
-        _, tail = rest.split(end)
-        doc.write_text(f"{head}{start}\n{table}\n{end}{tail}")
-        print(f"updated {doc}")
+        write_table("BENCH", table)
 
 
 if __name__ == "__main__":

@@ -12,14 +12,16 @@ camera = dict(position=(0.7, 1.5, 2.6), lookat=(0.6, 1.4, 0.0))
 
 
 def gusts(speed):
-    """Wind along +x [m/s] that swells and veers a little, a smooth function of time."""
+    """Wind along +x [m/s] that rises over the first second, then swells and veers a little:
+    a smooth function of time."""
     def wind(t):
-        s = speed * (1.0 + 0.35 * math.sin(1.3 * t) + 0.15 * math.sin(3.7 * t + 1.0))
+        rise = min(t, 1.0)
+        s = rise * speed * (1.0 + 0.35 * math.sin(1.3 * t) + 0.15 * math.sin(3.7 * t + 1.0))
         return (s, 0.0, 0.12 * s * math.sin(0.9 * t))
     return wind
 
 
-def build(width=1.0, height=0.6, radius=0.01, wind_speed=6.0, substeps=10, iterations=3,
+def build(width=1.0, height=0.6, radius=0.01, wind_speed=5.0, substeps=12, iterations=3,
           **settings):
     """A width x height m flag (vertices 2r apart) hanging from its pole at x = 0."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,

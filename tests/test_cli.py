@@ -121,3 +121,19 @@ def test_interrupted_capture_leaves_a_playable_video(tmp_path):
     assert written >= 4
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
     assert frames >= written - 1          # at most the frame in flight is missing
+
+
+@pytest.mark.parametrize("name", ["cloth_drape", "flag", "balloon", "balloon_burst"])
+def test_cloth_demos_capture_headless_frames(tmp_path, name):
+    """Five headless frames of each cloth and balloon demo, drawn as shaded meshes."""
+    import imageio.v3 as iio
+    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
+                  "--res", "320x240")
+    assert out.returncode == 0, out.stderr
+    pngs = sorted(tmp_path.glob("frame_*.png"))
+    assert len(pngs) == 5
+    img = iio.imread(pngs[-1]).astype(float)
+    assert img.std() > 5
+    # The surface colour of the demo's cloth or balloon covers a visible part of the frame.
+    saturated = (img.max(axis=2) - img.min(axis=2)) > 60
+    assert saturated.mean() > 0.01, saturated.mean()

@@ -170,8 +170,7 @@ def _capture(world, module, frames, args, writer):
                 world.step()
                 if writer:
                     writer.write(world.stats())
-                r.draw()
-                sink.write(r.image())
+                sink.write(r.frame())
                 bar.update(f + 1)
         finally:
             bar.close()

@@ -90,7 +90,7 @@ def _distance_group(pairs, x, compliance, name, prefix):
 
 def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                    shear="triangle", shear_compliance=None, bending="dihedral",
-                   bend_compliance=1.0, pinned=None, tethers=True, self_collide=True,
+                   bend_compliance=1000.0, pinned=None, tethers=True, self_collide=True,
                    tear_strain=None,
                    velocity=(0.0, 0.0, 0.0), name="cloth", color=None, closed=False,
                    show_particles=False, kind="cloth"):

@@ -27,16 +27,16 @@ def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.typ
         ids = tri[t]
         a, b, c = x[ids[0]], x[ids[1]], x[ids[2]]
         cross = (b - a).cross(c - a)
-        area2 = cross.norm()
-        if area2 > 1e-12:
-            n = cross / area2
+        twice_area = cross.norm()
+        if twice_area > 1e-12:
+            n = cross / twice_area
             u = (v[ids[0]] + v[ids[1]] + v[ids[2]]) / 3.0 - wind
             speed = u.norm()
-            un = u.dot(n)
-            f = -0.5 * area2 * speed * un * cd * n
+            q = -0.25 * twice_area * speed * u.dot(n)      # -0.5 A |u| (u.n)
+            f = q * cd * n
             if speed > 1e-9:
                 uh = u / speed
-                f += -0.5 * area2 * speed * un * cl * (n - n.dot(uh) * uh)
+                f += q * cl * (n - n.dot(uh) * uh)
             for k in ti.static(range(3)):
                 dv = h * inv_mass[ids[k]] * f / 3.0
                 v[ids[k]] += dv

@@ -214,6 +214,14 @@ class Renderer:
                                  index_offset=start, index_count=count)
         self.canvas.scene(self.scene)
 
+    def frame(self):
+        """Draw the current state and return it as an image (for captures). It is drawn
+        twice: with Mesa's software Vulkan a single draw now and then reads back without
+        its mesh draws (cloth, floor), measured at about 1 frame in 8; twice, never in 30."""
+        self.draw()
+        self.draw()
+        return self.image()
+
     def image(self):
         """The current frame as uint8 (height, width, 3). Call draw() first."""
         buf = self.window.get_image_buffer_as_numpy()         # (width, height, 4) in [0, 1]

@@ -1,0 +1,351 @@
+"""Cloth and balloons: strain convergence, bending, gradients, volume, bursting, self-collision,
+mesh checks, tearing and aerodynamics."""
+import numpy as np
+import pytest
+
+import unified as u
+from unified import geometry
+from unified.constraints.cloth import DihedralBending, IsometricBending
+
+ZERO_G = (0.0, 0.0, 0.0)
+
+
+def corner_pins(p):
+    top = p[:, 1] > p[:, 1].max() - 1e-6
+    return top & ((p[:, 0] < p[:, 0].min() + 1e-6) | (p[:, 0] > p[:, 0].max() - 1e-6))
+
+
+def hanging_strain(substeps, iterations):
+    scene = u.Scene(radius=0.02, substeps=substeps, iterations=iterations,
+                    particle_collisions=False)
+    scene.add_cloth((0.48, 0.48), origin=(0, 1, 0), plane="xy", pinned=corner_pins,
+                    tethers=False, self_collide=False)
+    world = scene.build()
+    world.step(180)                 # 3 s: swinging has died down to a slow sway
+    res = world.stats()["residuals"]["cloth.stretch"]
+    return res["max_strain"], res["mean_strain"]
+
+
+def test_hanging_cloth_strain_is_bounded_and_shrinks_with_more_work():
+    """A 25 x 25 cloth hanging from two corners, stretch compliance 0, no tethers: the max
+    edge strain is under 10% at 10 substeps x 1 iteration and under 2% at 20 x 4, and the
+    second is at least 3 times smaller."""
+    coarse, _ = hanging_strain(10, 1)
+    fine, fine_mean = hanging_strain(20, 4)
+    assert coarse < 0.10, coarse
+    assert fine < 0.02, fine
+    assert fine < coarse / 3, (coarse, fine)
+    assert fine_mean < 0.002
+
+
+def test_tethers_stop_overstretch_of_a_pinned_cloth():
+    scene = u.Scene(radius=0.02, substeps=10, iterations=1, particle_collisions=False)
+    scene.add_cloth((0.48, 0.48), origin=(0, 1, 0), plane="xy", pinned=corner_pins,
+                    self_collide=False)
+    world = scene.build()
+    world.step(180)
+    with_tethers = world.stats()["residuals"]["cloth.stretch"]["max_strain"]
+    assert with_tethers < 0.03
+    assert with_tethers < hanging_strain(10, 1)[0]
+
+
+def strip_droop(bend_compliance, bending):
+    scene = u.Scene(radius=0.01, substeps=20, iterations=4, particle_collisions=False,
+                    damping=2.0)
+    strip = scene.add_cloth((0.16, 0.06), origin=(0, 1, 0), plane="xz", bending=bending,
+                            bend_compliance=bend_compliance, self_collide=False,
+                            pinned=lambda p: p[:, 0] < 0.021)   # clamp the first two columns
+    world = scene.build()
+    world.step(120)
+    x = world.positions(strip.name)
+    return 1.0 - x[:, 1].min()
+
+
+@pytest.mark.parametrize("bending", ["dihedral", "isometric"])
+def test_stiffer_bending_droops_less(bending):
+    stiff, soft = strip_droop(1e-4, bending), strip_droop(1e4, bending)
+    assert soft > 0.08                  # a floppy strip hangs well down (free length 0.14)
+    assert stiff < 0.5 * soft, (stiff, soft)
+
+
+@pytest.mark.parametrize("bending", ["dihedral", "isometric"])
+def test_flat_cloth_at_rest_stays_flat(bending):
+    scene = u.Scene(radius=0.02, gravity=ZERO_G, particle_collisions=False)
+    scene.add_cloth((0.4, 0.4), origin=(0, 1, 0), bending=bending, bend_compliance=1e-3)
+    world = scene.build()
+    world.step(60)
+    x = world.positions()
+    assert np.abs(x[:, 1] - 1.0).max() < 1e-6
+    assert world.stats()["max_speed"] < 1e-4          # f32 round-off only
+
+
+def folded_sheet():
+    """A 0.4 x 0.2 m sheet folded 90 degrees along its middle line x = 0.2."""
+    mesh = geometry.grid((0.4, 0.2), (21, 11), plane="xz")
+    v = mesh.vertices
+    far = v[:, 0] > 0.2
+    v[far, 1] = v[far, 0] - 0.2         # the far half rises vertically
+    v[far, 0] = 0.2
+    return mesh
+
+
+@pytest.mark.parametrize("model", [DihedralBending, IsometricBending])
+def test_folded_rest_state_is_kept(model):
+    """The folded sheet, free in zero gravity, shaken by random velocities, comes back to
+    its fold: every hinge's bending error under 0.02 and the fold angle within 3 degrees."""
+    mesh = folded_sheet()
+    scene = u.Scene(radius=0.01, gravity=ZERO_G, particle_collisions=False, damping=3.0,
+                    substeps=10, iterations=2)
+    rng = np.random.default_rng(3)
+    sheet = scene.add_cloth_mesh(mesh, bending="dihedral" if model is DihedralBending
+                                 else "isometric", bend_compliance=1e-4, self_collide=False,
+                                 velocity=rng.normal(0, 0.05, mesh.vertices.shape))
+    world = scene.build()
+    world.step(240)
+    x = world.positions(sheet.name)
+    hinges, _ = mesh.hinges()
+    rest = DihedralBending.rest_params(mesh.vertices, hinges)[:, 0]
+    now = DihedralBending.rest_params(x, hinges)[:, 0]
+    fold = np.argmax(np.abs(rest))
+    assert abs(abs(rest[fold]) - np.pi / 2) < 1e-6     # the mesh really is folded 90 degrees
+    assert abs(now[fold] - rest[fold]) < np.radians(3)
+    assert world.stats()["residuals"][f"{sheet.name}.bend"]["max_bend"] < 0.02
+
+
+def fd_check(world, group, eps=1e-3):
+    """Central differences of each constraint value against its analytic gradient."""
+    x0 = world.positions()
+    C0, grad = group.values(world)
+    worst = 0.0
+    for j in range(0, group.count, max(1, group.count // 12)):
+        for a, i in enumerate(group.indices[j]):
+            for d in range(3):
+                vals = []
+                for sign in (1, -1):
+                    x = x0.copy()
+                    x[i, d] += sign * eps
+                    world.particles.x.from_numpy(x.astype(np.float32))
+                    vals.append(group.values(world)[0][j])
+                fd = (vals[0] - vals[1]) / (2 * eps)
+                worst = max(worst, abs(fd - grad[j, a, d]) / (np.abs(grad[j]).max() + 1e-9))
+    world.particles.x.from_numpy(x0.astype(np.float32))
+    return worst
+
+
+@pytest.mark.parametrize("kw", [dict(shear="diagonal", bending="dihedral"),
+                                dict(shear="triangle", bending="isometric")])
+def test_cloth_constraint_gradients_match_finite_differences(kw):
+    scene = u.Scene(radius=0.05, gravity=ZERO_G, particle_collisions=False)
+    cloth = scene.add_cloth((0.4, 0.4), origin=(0, 1, 0), self_collide=False,
+                            pinned=[0], **kw)
+    world = scene.build()
+    rng = np.random.default_rng(0)
+    world.particles.x.from_numpy((world.positions() + rng.normal(0, 0.03, (cloth.count, 3)))
+                                 .astype(np.float32))
+    for group in cloth.constraints:
+        if isinstance(group, u.ScalarConstraint):
+            assert fd_check(world, group) < 0.02, group.name
+
+
+def balloon_world(pressure, stretch_compliance=0.0, frames=180, **kw):
+    scene = u.Scene(radius=0.02, gravity=ZERO_G, substeps=10, iterations=2, damping=2.0)
+    b = scene.add_balloon(center=(0, 1, 0), radius=0.25, subdivisions=3, pressure=pressure,
+                          stretch_compliance=stretch_compliance, **kw)
+    world = scene.build()
+    world.step(frames)
+    return world, b
+
+
+def volume_ratio(world, name="balloon"):
+    return world.stats()["residuals"][f"{name}.volume"]["volume_ratio"]
+
+
+def test_balloon_reaches_its_pressure_ratio():
+    """An elastic membrane (compliance 1e-4 m/N) and a stiff volume constraint: V / V_rest
+    settles within 2% of the target 1.3."""
+    world, _ = balloon_world(1.3, stretch_compliance=1e-4, frames=120)
+    first = volume_ratio(world)
+    world.step(60)
+    assert abs(first / 1.3 - 1) < 0.02 and abs(volume_ratio(world) / 1.3 - 1) < 0.02
+    x = world.positions()
+    radii = np.linalg.norm(x - x.mean(axis=0), axis=1)
+    assert radii.std() < 0.05 * radii.mean()          # inflated evenly, still round
+
+
+def test_balloon_at_pressure_one_keeps_its_rest_volume():
+    world, _ = balloon_world(1.0)
+    assert abs(volume_ratio(world) - 1) < 0.01
+    assert world.stats()["residuals"]["balloon.stretch"]["max_strain"] < 0.01
+
+
+def test_balloon_at_pressure_zero_collapses():
+    world, _ = balloon_world(0.0, frames=60)
+    assert abs(volume_ratio(world)) < 0.05
+
+
+def test_volume_gradient_matches_finite_differences():
+    scene = u.Scene(radius=0.02, gravity=ZERO_G)
+    b = scene.add_balloon(center=(0.1, 1, 0), radius=0.3, subdivisions=1)
+    world = scene.build()
+    rng = np.random.default_rng(1)
+    x0 = world.positions() + rng.normal(0, 0.02, (b.count, 3))
+    world.particles.x.from_numpy(x0.astype(np.float32))
+    vol = world.group("balloon.volume")
+    v0 = vol.volume(world)
+    grad = vol.grad.to_numpy()
+    assert abs(v0 - b.mesh.volume(x0)) < 1e-4 * abs(v0)
+    eps = 1e-3
+    for i in range(0, b.count, 5):
+        for d in range(3):
+            vals = []
+            for sign in (1, -1):
+                x = x0.copy()
+                x[i, d] += sign * eps
+                vals.append(b.mesh.volume(x))
+            fd = (vals[0] - vals[1]) / (2 * eps)
+            assert abs(fd - grad[i, d]) < 1e-3 * np.abs(grad).max()
+
+
+def test_balloon_bursts_when_the_membrane_tears():
+    scene = u.Scene(radius=0.015, substeps=10, iterations=2)
+    b = scene.add_balloon(center=(0, 0.3, 0), radius=0.25, subdivisions=3,
+                          pressure=u.ramp(1.0, 3.0, 2.0), stretch_compliance=2e-4,
+                          tear_strain=0.2)
+    scene.add_plane()
+    world = scene.build()
+    volume = world.group("balloon.volume")
+    ratios = []
+    for _ in range(150):
+        world.step()
+        if volume.enabled:
+            ratios.append(volume_ratio(world))
+    assert not volume.enabled and volume.burst_time is not None
+    assert "balloon.volume" not in world.stats()["residuals"]
+    assert b.tearing.torn > 10                       # the rip spread past the first edge
+    after = b.mesh.volume(world.positions("balloon")) / volume.rest_volume
+    assert max(ratios) > 1.2 and after < 0.8 * max(ratios)
+    assert world.stats()["nan_count"] == 0
+    assert not b.stretch.active_mask().all()
+    bend = world.group("balloon.bend")
+    assert not bend.active_mask().all()            # hinges across torn edges are gone
+
+
+def test_tearing_removes_overstretched_edges_and_reset_restores_them():
+    """Pull the pinned right edge of a cloth away from its pinned left edge: once the strain
+    passes 20% the cloth rips along a seam and its halves come apart."""
+    scene = u.Scene(radius=0.02, gravity=ZERO_G, particle_collisions=False)
+    cloth = scene.add_cloth((0.48, 0.48), origin=(0, 1, 0), plane="xy", tear_strain=0.2,
+                            self_collide=False, pinned=lambda p: (p[:, 0] < 1e-6) |
+                            (p[:, 0] > 0.48 - 1e-6))
+    world = scene.build()
+    x0 = world.positions()
+    right = x0[:, 0] > 0.48 - 1e-6
+    for frame in range(1, 31):          # the right edge moves out at 0.6 m/s
+        x = world.positions()
+        x[right, 0] = x0[right, 0] + 0.01 * frame
+        world.particles.x.from_numpy(x.astype(np.float32))
+        world.particles.x_prev.from_numpy(x.astype(np.float32))
+        world.step()
+    mask = cloth.stretch.active_mask()
+    torn_shear = (~world.group("cloth.shear").active_mask()).sum()
+    assert cloth.tearing.torn == (~mask).sum() + torn_shear
+    assert (~mask).sum() >= 13                               # at least one full seam of 13
+    hidden_hinges = ~world.group("cloth.bend").active_mask()
+    assert hidden_hinges.any()
+    assert world.stats()["residuals"]["cloth.stretch"]["max_strain"] < 0.2   # released
+    world.reset()
+    assert cloth.stretch.active_mask().all() and cloth.tearing.torn == 0
+    assert world.group("cloth.bend").active_mask().all()
+
+
+def test_self_collision_keeps_folds_apart():
+    """A hanging cloth dropped edge-first onto the floor piles up in folds: no two cloth
+    particles that do not share an edge end closer than 2r by more than 1% of r
+    (at 10 substeps x 4 iterations; at 2 iterations about 5% of r remains)."""
+    r = 0.02
+    scene = u.Scene(radius=r, substeps=10, iterations=4, friction=0.3)
+    rng = np.random.default_rng(2)
+    cloth = scene.add_cloth((0.6, 0.6), origin=(0, 0.3, 0), plane="xy", name="cloth",
+                            velocity=rng.normal(0, 0.1, (16 * 16, 3)), bend_compliance=1e4)
+    scene.add_aerodynamics(cloth)
+    scene.add_plane(friction=0.5)
+    world = scene.build()
+    world.step(150)
+    x = world.positions("cloth")
+    assert x[:, 1].max() < 0.4                        # it has collapsed into folds
+    nu, nv = cloth.mesh.grid_shape
+    ij = np.stack(np.divmod(np.arange(cloth.count), nv), axis=1)
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    grid_step = np.abs(ij[:, None] - ij[None]).sum(axis=2)
+    far = grid_step >= 2                                # not joined by a warp or weft edge
+    far &= ~((np.abs(ij[:, None] - ij[None]) == 1).all(axis=2))   # nor by a diagonal
+    assert d[far].min() > 2 * r - 0.01 * r, d[far].min()
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: geometry.grid((1, 1), (3, 3)), "not closed"),
+    (lambda: geometry.TriangleMesh(geometry.icosphere(0).vertices,
+                                   geometry.icosphere(0).triangles[:, ::-1]), "inside out"),
+    (lambda: _flip_one(geometry.icosphere(1)), "inconsistent winding"),
+    (lambda: geometry.TriangleMesh([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0]],
+                                   [[0, 1, 2], [0, 1, 3]]), "degenerate"),
+    (lambda: geometry.TriangleMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0]],
+                                   [[0, 1, 2], [3, 2, 1]]), "duplicates"),
+    (lambda: geometry.TriangleMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 5]]),
+     "out of range"),
+])
+def test_bad_balloon_meshes_are_rejected(make, message):
+    scene = u.Scene(radius=0.02)
+    with pytest.raises(ValueError, match=message):
+        scene.add_balloon(make())
+
+
+def _flip_one(mesh):
+    t = mesh.triangles.copy()
+    t[0] = t[0, ::-1]
+    return geometry.TriangleMesh(mesh.vertices, t)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s: s.add_cloth((0, 1)), "size"),
+    (lambda s: s.add_cloth((1, 1), resolution=(1, 5)), "resolution"),
+    (lambda s: s.add_cloth((1, 1), resolution=(100, 100)), "shorter than the particle"),
+    (lambda s: s.add_cloth((1, 1), resolution=(5, 5)), "slip through"),
+    (lambda s: s.add_cloth((1, 1), bending="spline"), "bending"),
+    (lambda s: s.add_cloth((1, 1), density=-1), "density"),
+    (lambda s: s.add_cloth((1, 1), tear_strain=0), "tear_strain"),
+    (lambda s: s.add_cloth((1, 1), pinned=[10 ** 6]), "pinned"),
+    (lambda s: s.add_balloon(pressure=-1), "pressure"),
+    (lambda s: s.add_balloon(radius=0), "radius"),
+    (lambda s: s.add_aerodynamics(s.add_particles([[0, 0, 0]])), "no triangles"),
+])
+def test_bad_cloth_input_is_a_clear_error(call, message):
+    with pytest.raises(ValueError, match=message):
+        call(u.Scene(radius=0.02))
+
+
+def test_obj_round_trip_and_cloth_from_a_mesh_file(tmp_path):
+    mesh = geometry.icosphere(2, 0.3)
+    path = tmp_path / "ball.obj"
+    geometry.save_obj(path, mesh)
+    back = u.load_obj(path)
+    assert np.allclose(back.vertices, mesh.vertices, atol=1e-6)
+    assert (back.triangles == mesh.triangles).all()
+    assert abs(back.volume() - 4 / 3 * np.pi * 0.3 ** 3) < 0.05 * back.volume()
+
+
+def test_drag_on_a_plate_matches_the_formula():
+    """One triangle broadside to a 5 m/s wind: after 1 ms its velocity is
+    0.5 rho C_d A U^2 / M x t along the wind (within 2%)."""
+    scene = u.Scene(radius=0.02, gravity=ZERO_G, particle_collisions=False, dt=1e-3,
+                    substeps=1, iterations=1)
+    mesh = geometry.TriangleMesh([[0, 0, 0], [0, 0, 1], [1, 0, 0]], [[0, 1, 2]])
+    plate = scene.add_cloth_mesh(mesh, density=0.5, self_collide=False, bending=None)
+    scene.add_aerodynamics(plate, wind=(0, -5.0, 0), drag=1.2, lift=0.5, air_density=1.2)
+    world = scene.build()
+    world.step(1)
+    area, mass = 0.5, 0.25
+    expected = 0.5 * 1.2 * 1.2 * area * 25.0 / mass * 1e-3
+    v = world.velocities()
+    assert np.allclose(v[:, [0, 2]], 0, atol=1e-6)           # no lift broadside to the flow
+    assert abs(-v[:, 1].mean() / expected - 1) < 0.02
