@@ -349,3 +349,15 @@ def test_drag_on_a_plate_matches_the_formula():
     v = world.velocities()
     assert np.allclose(v[:, [0, 2]], 0, atol=1e-6)           # no lift broadside to the flow
     assert abs(-v[:, 1].mean() / expected - 1) < 0.02
+
+
+def test_meshes_in_assets_make_a_balloon_and_a_cloth():
+    from conftest import ROOT
+    scene = u.Scene(radius=0.01)
+    ball = scene.add_balloon(u.load_obj(ROOT / "assets" / "icosphere2.obj"), name="ball")
+    sheet = scene.add_cloth_mesh(u.load_obj(ROOT / "assets" / "sheet_16x11.obj"),
+                                 self_collide=False, name="sheet")
+    world = scene.build()
+    world.step(2)
+    assert ball.count == 162 and sheet.count == 176
+    assert abs(world.stats()["residuals"]["ball.volume"]["volume_ratio"] - 1) < 0.01
