@@ -5,7 +5,9 @@
 A 1 m square cloth of n x n particles hangs from two corners (tethers on, the default) with
 stretch, shear (diagonal springs) and dihedral bending, no self-collision, at 1/60 s frames,
 10 substeps x 1 iteration; rendering excluded. Frames 30 to 30 + N are timed (profiled per
-phase in a second pass); the strain columns are the max and mean over those frames.
+phase in a second pass); the strain columns are the max and mean over the profiled frames.
+A second table runs the cloth demos at their defaults (stats every frame, so the ms/frame
+there includes the residuals) and reports the strain they keep.
 """
 import argparse
 import sys
@@ -15,8 +17,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
 import unified as u  # noqa: E402
-from docs_table import machine, write_table  # noqa: E402
+from unified import demos  # noqa: E402
+from bench_common import machine, timed_runs, write_table  # noqa: E402
 
 
 def corners(p):
@@ -30,27 +35,20 @@ def measure(n, frames, substeps=10, iterations=1, warmup=30):
     scene.add_cloth((1.0, 1.0), resolution=(n, n), origin=(0, 1, 0), plane="xy",
                     pinned=corners, self_collide=False, name="cloth")
     world = scene.build()
-    world.step(warmup)
-    t0 = time.perf_counter()
-    worst, mean = 0.0, 0.0
-    for _ in range(frames):
-        world.step()
-    wall = time.perf_counter() - t0
-    world.reset()
-    world.step(warmup)
-    world.solver_impl.timers = {}
-    for _ in range(frames):
-        world.step()
-        res = world.stats()["residuals"]["cloth.stretch"]
-        worst, mean = max(worst, res["max_strain"]), mean + res["mean_strain"] / frames
-    timers = world.solver_impl.timers
+    strain = dict(max=0.0, mean=0.0)
+
+    def record(w):
+        res = w.stats()["residuals"]["cloth.stretch"]
+        strain["max"] = max(strain["max"], res["max_strain"])
+        strain["mean"] += res["mean_strain"] / frames
+    wall, timers = timed_runs(world, frames, warmup, record)
     per_frame = {k: 1000 * v / frames for k, v in timers.items()}
     return dict(n=n, particles=world.particles.count, ms=1000 * wall / frames,
                 fps=frames / wall, rate=world.particles.count * substeps * frames / wall,
                 stretch=per_frame.get("cloth.stretch", 0) + per_frame.get("cloth.tethers", 0),
                 shear=per_frame.get("cloth.shear", 0), bend=per_frame.get("cloth.bend", 0),
                 other=per_frame.get("integrate", 0) + per_frame.get("begin", 0)
-                + per_frame.get("end", 0), max_strain=worst, mean_strain=mean)
+                + per_frame.get("end", 0), max_strain=strain["max"], mean_strain=strain["mean"])
 
 
 def main():
@@ -73,8 +71,31 @@ def main():
                      f"{r['mean_strain']:.2%} |")
     table = "\n".join(lines)
     print(table)
+    demo_table = demo_strain()
+    print(demo_table)
     if args.write:
         write_table("CLOTH", table)
+        write_table("CLOTH_DEMOS", demo_table)
+
+
+def demo_strain():
+    """Each cloth demo at its default settings for its default frames: its stretch residual
+    after the first second (max over frames, median) and at the end."""
+    lines = ["| demo | particles | substeps x iterations | ms/frame | max strain after 1 s "
+             "| median | at the end |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for name, group in (("cloth_drape", "cloth.stretch"), ("flag", "flag.stretch")):
+        module = demos.find(name)
+        world = module.build().build()
+        strains, t0 = [], time.perf_counter()
+        for frame in range(module.frames):
+            world.step()
+            if frame >= 60:
+                strains.append(world.stats()["residuals"][group]["max_strain"])
+        ms = 1000 * (time.perf_counter() - t0) / module.frames
+        lines.append(f"| {name} | {world.particles.count} | {world.substeps} x "
+                     f"{world.iterations} | {ms:.0f} | {max(strains):.1%} | "
+                     f"{np.median(strains):.1%} | {strains[-1]:.1%} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

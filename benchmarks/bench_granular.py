@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
-from docs_table import machine, write_table  # noqa: E402
+from bench_common import machine, timed_runs, write_table  # noqa: E402
 from unified import demos  # noqa: E402
 
 
@@ -24,17 +24,7 @@ def measure(particles, frames, substeps=2, iterations=2, warmup=5):
     scene = demos.find("granular").build(particles=particles, substeps=substeps,
                                          iterations=iterations)
     world = scene.build()
-    world.step(warmup)
-    world.solver_impl.timers = {}
-    t0 = time.perf_counter()
-    world.step(frames)
-    profiled = time.perf_counter() - t0
-    timers, world.solver_impl.timers = world.solver_impl.timers, None
-    world.reset()                   # the same frames again, unprofiled (no sync per phase)
-    world.step(warmup)
-    t0 = time.perf_counter()
-    world.step(frames)
-    wall = time.perf_counter() - t0
+    wall, timers = timed_runs(world, frames, warmup)
     n_sub = frames * substeps
     ms = {k: 1000 * v / n_sub for k, v in timers.items()}
     grid = ms.pop("grid", 0.0)
@@ -43,8 +33,7 @@ def measure(particles, frames, substeps=2, iterations=2, warmup=5):
     rest = sum(ms.values())
     return dict(n=world.particles.count, substep_ms=1000 * wall / n_sub, grid=grid,
                 contacts=contacts, stabilization=stabilization, rest=rest,
-                fps=frames / wall, rate=world.particles.count * n_sub / wall,
-                profiled_ms=1000 * profiled / n_sub)
+                fps=frames / wall, rate=world.particles.count * n_sub / wall)
 
 
 def overhead(frames=30):

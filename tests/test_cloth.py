@@ -103,7 +103,7 @@ def test_folded_rest_state_is_kept(model):
     world = scene.build()
     world.step(240)
     x = world.positions(sheet.name)
-    hinges, _ = mesh.hinges()
+    hinges = mesh.hinges()
     rest = DihedralBending.rest_params(mesh.vertices, hinges)[:, 0]
     now = DihedralBending.rest_params(x, hinges)[:, 0]
     fold = np.argmax(np.abs(rest))

@@ -44,13 +44,6 @@ def _pins(pinned, rest, what):
     return ids.astype(int)
 
 
-def _shifted(x, start):
-    """Rows of x addressable by global particle id (id - start is the vertex)."""
-    out = np.empty((start + len(x), 3))
-    out[start:] = x
-    return out
-
-
 def _edge_ids(pairs, edges):
     """Index into `edges` of each vertex pair, -1 where the pair is not a stretch edge (a
     grid's diagonals): how tears reach triangles (rendering) and hinges (bending)."""
@@ -81,9 +74,10 @@ def _hops_from(pins, edges, n):
     return hops
 
 
-def _distance_group(pairs, x, compliance, name, prefix):
+def _distance_group(pairs, x, start, compliance, name, prefix):
+    """Distance constraints over vertex pairs of x, as particle ids start + vertex."""
     rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
-    group = DistanceConstraints(pairs, rest[:, None], compliance, name)
+    group = DistanceConstraints(pairs + start, rest[:, None], compliance, name)
     group.residual_key, group.mean_key = f"max_{prefix}", f"mean_{prefix}"
     return group
 
@@ -93,7 +87,11 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                    bend_compliance=1000.0, pinned=None, tethers=True, self_collide=True,
                    tear_strain=None,
                    velocity=(0.0, 0.0, 0.0), name="cloth", color=None, closed=False,
-                   show_particles=False, kind="cloth"):
+                   show_particles=False, kind="cloth", extra_groups=None, on_tear=None,
+                   tear_spread=1.0):
+    """See Scene.add_cloth_mesh. extra_groups(handle) -> groups solved after the cloth's own
+    and before its tearing check (a balloon's volume); on_tear(world) runs at the first tear,
+    after which edges tear at tear_spread x tear_strain."""
     what = f"cloth {name!r}"
     mesh = _check_mesh(mesh, closed, what)
     x = mesh.vertices
@@ -108,10 +106,10 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                          f"particle diameter 2r = {2 * r:.4g} m, so neighbours would overlap; "
                          f"use a coarser mesh, a smaller scene radius, or self_collide=False")
     if mass is not None:
-        weights = mesh.vertex_areas()
-        masses = float(mass) * weights / weights.sum()
         if not np.isfinite(mass) or mass <= 0:
             raise ValueError(f"{what}: mass={mass!r} must be > 0")
+        weights = mesh.vertex_areas()
+        masses = float(mass) * weights / weights.sum()
     else:
         if not np.isfinite(density) or density <= 0:
             raise ValueError(f"{what}: density={density!r} [kg/m^2] must be > 0")
@@ -138,14 +136,12 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                                  self_collide=self_collide, color=color, kind=kind)
     s = handle.start
     name = handle.name
-    # Pairs are global particle ids; rest lengths come from the mesh's own vertices.
-    stretch = _distance_group(edges + s, _shifted(x, s), stretch_compliance,
-                              f"{name}.stretch", "strain")
+    stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain")
     groups = [stretch]
     shear_group = None
     if shear == "diagonal":
-        shear_group = _distance_group(geometry.grid_diagonals(mesh) + s, _shifted(x, s),
-                                      shear_compliance, f"{name}.shear", "shear_strain")
+        shear_group = _distance_group(geometry.grid_diagonals(mesh), x, s, shear_compliance,
+                                      f"{name}.shear", "shear_strain")
     elif shear == "triangle":
         shear_group = TriangleShear(mesh.triangles + s, TriangleShear.rest_params(
             x, mesh.triangles), shear_compliance, f"{name}.shear")
@@ -153,7 +149,7 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
         groups.append(shear_group)
     bend_group, hinge_edges = None, None
     if bending is not None:
-        hinges, _ = mesh.hinges()
+        hinges = mesh.hinges()
         hinge_edges = _edge_ids(hinges[:, :2], edges)
         if len(hinges):
             model = BENDING_MODELS[bending]
@@ -166,22 +162,21 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
         anchor = pins[np.argmin(d, axis=1)]
         groups.insert(0, Tethers(np.stack([free, anchor], 1) + s, d.min(axis=1)[:, None],
                                  0.0, f"{name}.tethers"))
-    for g in groups:
-        scene.add_constraint(g)
-    handle.constraints += groups
-    handle.triangles = mesh.triangles + s
     t = mesh.triangles
+    handle.triangles, handle.mesh, handle.stretch = t + s, mesh, stretch
     handle.triangle_edges = _edge_ids(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]),
                                       edges).reshape(3, -1).T
     handle.show_particles = show_particles
-    handle.stretch = stretch
-    handle.mesh = mesh
-    handle.tearing = None
-    if tear_strain is not None:
+    if extra_groups is not None:
+        groups += list(extra_groups(handle))
+    if tear_strain is not None:         # last: it checks the strain everything else leaves
         torn_by = [stretch] + ([shear_group] if shear == "diagonal" else [])
-        handle.tearing = scene.add_constraint(Tearing(torn_by, tear_strain, bend_group,
-                                                      hinge_edges, name=f"{name}.tearing"))
-        handle.constraints.append(handle.tearing)
+        handle.tearing = Tearing(torn_by, tear_strain, bend_group, hinge_edges, on_tear,
+                                 tear_spread, name=f"{name}.tearing")
+        groups.append(handle.tearing)
+    for g in groups:
+        scene.add_constraint(g)
+    handle.constraints += groups
     return handle
 
 
@@ -223,24 +218,20 @@ def add_balloon(scene, mesh=None, center=(0.0, 1.0, 0.0), radius=0.25, subdivisi
         raise ValueError(f"pressure={pressure!r}: must be >= 0 (a ratio to the rest volume) "
                          f"or a function of time")
     kw.setdefault("bend_compliance", 10.0)
-    handle = add_cloth_mesh(scene, mesh, closed=True, self_collide=self_collide, name=name,
-                            kind=kind, **kw)
-    tri = handle.triangles
-    volume = VolumeConstraint(tri, handle.start, handle.count, mesh.volume(), pressure,
-                              volume_compliance, f"{handle.name}.volume")
-    scene.add_constraint(volume)
-    # The volume acts before tearing checks the strain it causes; move tearing last.
-    if handle.tearing is not None:
-        scene.groups.remove(handle.tearing)
-        scene.groups.append(handle.tearing)
 
-        def burst(world):
-            volume.enabled = False
-            volume.burst_time = world.time
-        handle.tearing.on_tear = burst
-        handle.tearing.spread = float(burst_spread)
-    handle.volume = volume
-    handle.constraints.insert(-1 if handle.tearing else len(handle.constraints), volume)
+    def volume_group(handle):
+        handle.volume = VolumeConstraint(handle.triangles, handle.start, handle.count,
+                                         mesh.volume(), pressure, volume_compliance,
+                                         f"{handle.name}.volume")
+        return [handle.volume]
+
+    def burst(world):
+        handle.volume.enabled = False
+        handle.volume.burst_time = world.time
+
+    handle = add_cloth_mesh(scene, mesh, closed=True, self_collide=self_collide, name=name,
+                            kind=kind, extra_groups=volume_group, on_tear=burst,
+                            tear_spread=burst_spread, **kw)
     return handle
 
 

@@ -46,31 +46,18 @@ class TriangleMesh:
         e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
         return np.unique(np.sort(e, axis=1), axis=0)
 
-    def triangle_edges(self):
-        """(m, 3) index into edges() of each triangle's edges (v0v1, v1v2, v2v0)."""
-        edges = self.edges()
-        key = {tuple(e): k for k, e in enumerate(edges.tolist())}
-        t = self.triangles.tolist()
-        return np.array([[key[tuple(sorted((a, b)))] for a, b in ((t0, t1), (t1, t2), (t2, t0))]
-                         for t0, t1, t2 in t], dtype=np.int64).reshape(-1, 3)
-
     def hinges(self):
         """Pairs of triangles sharing an edge: (h, 4) ids (i, j, k, l) where (i, j) is the
-        shared edge, triangle (i, j, k) is wound that way and (j, i, l) is the other; and (h,)
-        the edge's index into edges()."""
-        owner = {}
-        hinges, edge_ids = [], []
-        key = {tuple(e): k for k, e in enumerate(self.edges().tolist())}
+        shared edge, triangle (i, j, k) is wound that way and (j, i, l) is the other."""
+        owner, hinges = {}, []
         for tri in self.triangles.tolist():
             for s in range(3):
                 i, j, k = tri[s], tri[(s + 1) % 3], tri[(s + 2) % 3]
                 if (j, i) in owner:
                     hinges.append((j, i, owner[(j, i)], k))
-                    edge_ids.append(key[tuple(sorted((i, j)))])
                 else:
                     owner[(i, j)] = k
-        return (np.array(hinges, dtype=np.int64).reshape(-1, 4),
-                np.array(edge_ids, dtype=np.int64))
+        return np.array(hinges, dtype=np.int64).reshape(-1, 4)
 
     # ------------------------------------------------------------------ checks
     def validate(self, closed=False, what="mesh"):

@@ -99,9 +99,9 @@ class Renderer:
         """Cloth and balloon surfaces: one GGUI mesh over all particles, shaded with per-vertex
         normals recomputed each frame; torn triangles are dropped."""
         handles = list(self.world.bodies.values())
-        self.mesh_handles = [h for h in handles if getattr(h, "triangles", None) is not None]
+        self.mesh_handles = [h for h in handles if h.triangles is not None]
         self.particle_ranges = [(h.start, h.count) for h in handles
-                                if getattr(h, "triangles", None) is None or h.show_particles]
+                                if h.triangles is None or h.show_particles]
         self.triangles = None
         if not self.mesh_handles:
             return
@@ -116,15 +116,14 @@ class Renderer:
         self._update_indices()
 
     def _update_indices(self):
-        torn = tuple(h.tearing.torn if getattr(h, "tearing", None) else 0
-                     for h in self.mesh_handles)
+        torn = tuple(h.tearing.torn if h.tearing else 0 for h in self.mesh_handles)
         if torn == self._torn_seen:
             return
         self._torn_seen = torn
         tris = []
         for h in self.mesh_handles:
             t = h.triangles.astype(np.int32)
-            if getattr(h, "tearing", None) and h.tearing.torn:
+            if h.tearing and h.tearing.torn:
                 ok = np.append(h.stretch.active_mask(), True)      # index -1: not a stretch edge
                 keep = ok[h.triangle_edges].all(axis=1)
                 t = np.where(keep[:, None], t, t[:, :1])     # a torn triangle: zero area

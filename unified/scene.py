@@ -28,8 +28,14 @@ class Handle:
     kind: str = "particles"
     color: tuple = (0.5, 0.5, 0.5)
     constraints: list = field(default_factory=list)
-    triangles: np.ndarray = None        # (m, 3) particle ids of a cloth or balloon surface
+    # Cloth and balloons (unified/cloth.py) fill these in:
+    triangles: np.ndarray = None        # (m, 3) particle ids of the surface
     show_particles: bool = True         # meshes draw as surfaces unless this is True
+    mesh: object = None                 # the TriangleMesh it was made from (rest shape)
+    stretch: object = None              # its stretch group
+    triangle_edges: np.ndarray = None   # (m, 3) each triangle's stretch edges (-1: none)
+    tearing: object = None              # its Tearing group, if it can tear
+    volume: object = None               # a balloon's VolumeConstraint
 
     @property
     def indices(self):
@@ -296,7 +302,7 @@ class Scene:
                          air_density=1.2):
         """Wind, drag and lift on the triangles of a cloth or balloon `handle` (forces.py):
         wind [m/s] a 3-vector or a function of time; drag, lift: coefficients."""
-        if getattr(handle, "triangles", None) is None:
+        if not isinstance(handle, Handle) or handle.triangles is None:
             raise ValueError(f"add_aerodynamics: {getattr(handle, 'name', handle)!r} has no "
                              f"triangles (use a cloth or balloon handle)")
         group = self.add_constraint(Aerodynamics(handle.triangles, wind, drag, lift,

@@ -51,7 +51,6 @@ class World:
         for g in self.groups:
             g.attach(self)
         self._stats_buffer = ti.ndarray(runtime.real(), 4)
-        self.frame, self.time = 0, 0.0
         self._last_stats = None
 
     def _up(self):

@@ -10,6 +10,7 @@ import taichi as ti
 
 from .. import runtime
 from .base import Constraint, ScalarConstraint
+from .distance import distance_constraint
 
 EPS = 1e-12
 
@@ -58,14 +59,10 @@ class TriangleShear(ScalarConstraint):
 def tether(p, q):
     # Unilateral: |x - anchor| <= rest (long-range attachment, Kim et al. 2012). Slack when
     # shorter, so it only stops over-stretch away from the pins.
-    d = p[0, :] - p[1, :]
-    length = d.norm()
-    C = 0.0
-    grad = ti.Matrix.zero(float, 2, 3)
-    if length > q[0] and length > 1e-12:
-        n = d / length
-        C = length - q[0]
-        grad = ti.Matrix.rows([n, -n])
+    C, grad = distance_constraint(p, q)
+    if C < 0:
+        C = 0.0
+        grad *= 0.0
     return C, grad
 
 
