@@ -9,7 +9,7 @@ frames = 240
 camera = dict(position=(1.5, 1.2, 1.8), lookat=(0.0, 0.3, 0.0))
 
 
-def build(size=1.2, radius=0.02, substeps=10, iterations=2, **settings):
+def build(size=1.2, radius=0.02, substeps=10, iterations=3, **settings):
     """A size x size m cloth (vertices 2r apart) dropped from 0.75 m onto a 0.3 m sphere."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.4, **settings)

@@ -21,7 +21,7 @@ def gusts(speed):
     return wind
 
 
-def build(width=1.0, height=0.6, radius=0.01, wind_speed=5.0, substeps=12, iterations=3,
+def build(width=1.0, height=0.6, radius=0.01, wind_speed=5.0, substeps=18, iterations=3,
           **settings):
     """A width x height m flag (vertices 2r apart) hanging from its pole at x = 0."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,

@@ -361,3 +361,21 @@ def test_meshes_in_assets_make_a_balloon_and_a_cloth():
     world.step(2)
     assert ball.count == 162 and sheet.count == 176
     assert abs(world.stats()["residuals"]["ball.volume"]["volume_ratio"] - 1) < 0.01
+
+
+@pytest.mark.parametrize("solver, bound", [("jacobi", 0.04), ("gauss-seidel", 0.01),
+                                           ("cg", 0.01)])
+def test_cloth_groups_converge_in_every_solver_mode(solver, bound):
+    """A 9 x 9 cloth (stretch, diagonal shear, dihedral bending, tethers) hanging from two
+    corners, 5 substeps x 2 iterations (5 CG steps per projection): max strain after 0.5 s
+    under 4% (Jacobi), 1% (Gauss-Seidel, global CG)."""
+    scene = u.Scene(radius=0.03, substeps=5, iterations=2, solver=solver,
+                    particle_collisions=False, damping=1.0)
+    scene.add_cloth((0.48, 0.48), origin=(0, 1, 0), plane="xy", pinned=corner_pins,
+                    self_collide=False)
+    world = scene.build()
+    for group in world.groups:
+        group.cg_iterations = 5
+    world.step(30)
+    assert world.stats()["residuals"]["cloth.stretch"]["max_strain"] < bound
+    assert world.stats()["nan_count"] == 0

@@ -32,3 +32,20 @@ def test_chain_demo_swings_and_keeps_its_links():
     world.step(40)
     module.check(world)
     assert abs(world.positions("chain")[-1, 1] - start[-1, 1]) > 0.3   # the free end fell
+
+
+@pytest.mark.parametrize("name, group", [("cloth_drape", "cloth.stretch"),
+                                         ("flag", "flag.stretch")])
+def test_cloth_demos_keep_strain_under_five_percent(name, group):
+    """The cloth demos at their default settings, for their default frames: after the first
+    second (the drop onto the sphere, the flag's first swing) max edge strain stays under 5%
+    in every frame, and the demo's check passes at the end."""
+    module = demos.find(name)
+    world = module.build().build()
+    worst = 0.0
+    for frame in range(module.frames):
+        world.step()
+        if frame >= 60:
+            worst = max(worst, world.stats()["residuals"][group]["max_strain"])
+    assert worst < 0.05, worst
+    module.check(world)

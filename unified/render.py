@@ -216,7 +216,7 @@ class Renderer:
     def frame(self):
         """Draw the current state and return it as an image (for captures). It is drawn
         twice: with Mesa's software Vulkan a single draw now and then reads back without
-        its mesh draws (cloth, floor), measured at about 1 frame in 8; twice, never in 30."""
+        its mesh draws (cloth, floor); benchmarks/bench_capture.py counts how often."""
         self.draw()
         self.draw()
         return self.image()

@@ -79,9 +79,9 @@ def settings():
     return dict(_state)
 
 
-# On a many-core-less CPU a parallel loop costs a few hundred microseconds just to wake the
-# thread pool (measured 0.3 ms on the 2-core CI machine, against 0.03 ms for a serial launch),
-# so loops over fewer items than this run serially; GPUs always run in parallel.
+# On a CPU with few cores a parallel loop's launch costs more than a serial one (waking the
+# thread pool; benchmarks/bench_launch.py measures both), so loops over fewer items than
+# this run serially; GPUs always run in parallel.
 PARALLEL_MIN = 50_000
 
 
