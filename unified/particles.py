@@ -12,14 +12,17 @@ from . import runtime
 
 GROUP_MASK = (1 << 24) - 1
 SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
-FLUID = 1 << 25            # reserved for the fluid group
+FLUID = 1 << 25            # fluid particles: the density constraint separates them, not contacts
 
 
 @ti.func
 def collides(phase_i, phase_j):
-    """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged."""
+    """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged;
+    two fluid particles never meet through contacts (their density constraint keeps them
+    apart)."""
     same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
-    return (not same) or (phase_i & SELF_COLLIDE) != 0
+    both_fluid = (phase_i & phase_j & FLUID) != 0
+    return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not both_fluid
 
 
 def vector_arg(values, dtype=None):
@@ -55,6 +58,11 @@ class ParticleSet:
         self.v.from_numpy(v)
         self.dx.fill(0)
         self.dn.fill(0)
+
+    def set_initial(self, start, x):
+        """Replace the initial positions of particles start.. (emitters park theirs at build)."""
+        self._initial[0][start:start + len(x)] = x
+        self.reset()
 
     def positions(self):
         return self.x.to_numpy()

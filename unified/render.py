@@ -22,6 +22,18 @@ class RenderError(RuntimeError):
     pass
 
 
+FLUID_RAMP = np.array([(0.05, 0.20, 0.60), (0.15, 0.50, 0.90), (0.55, 0.85, 1.00),
+                       (0.97, 0.98, 1.00)], dtype=np.float32)
+
+
+def fluid_colormap(t):
+    """Colours (n, 3) for values t (clipped to [0, 1]) along a deep-blue-to-white ramp."""
+    t = np.clip(np.asarray(t, dtype=np.float32), 0.0, 1.0) * (len(FLUID_RAMP) - 1)
+    k = np.minimum(t.astype(int), len(FLUID_RAMP) - 2)
+    f = (t - k)[:, None]
+    return (1 - f) * FLUID_RAMP[k] + f * FLUID_RAMP[k + 1]
+
+
 class OrbitCamera:
     """A camera orbiting `lookat` at `distance`, from yaw/pitch angles [rad]."""
 
@@ -90,6 +102,13 @@ class Renderer:
             colors[h.slice] = h.color
         self.color = ti.Vector.ndarray(3, ti.f32, n)
         self.color.from_numpy(colors)
+        self._color_host = colors
+        self.fluid_handles = [h for h in self.world.bodies.values()
+                              if h.kind == "fluid" and h.color_by]
+        lo, hi = self.world.bounds
+        # Speeds are coloured against the free-fall speed over the scene's height.
+        self.speed_scale = max(float(np.sqrt(2 * np.linalg.norm(self.world.gravity) *
+                                             (hi[1] - lo[1]))), 0.1)
         if runtime.real() == ti.f32:
             self.centers = None     # draw the particle positions directly
         else:
@@ -100,8 +119,7 @@ class Renderer:
         normals recomputed each frame; torn triangles are dropped."""
         handles = list(self.world.bodies.values())
         self.mesh_handles = [h for h in handles if h.triangles is not None]
-        self.particle_ranges = [(h.start, h.count) for h in handles
-                                if h.triangles is None or h.show_particles]
+        self.particle_handles = [h for h in handles if h.triangles is None or h.show_particles]
         self.triangles = None
         if not self.mesh_handles:
             return
@@ -143,6 +161,18 @@ class Renderer:
         normals /= np.where(length > 0, length, 1.0)
         self.mesh_vertices.from_numpy(x)
         self.mesh_normals.from_numpy(normals.astype(np.float32))
+
+    def _update_fluid_colors(self):
+        """Fluid coloured by speed (deep blue at rest to white at the free-fall speed of the
+        scene's height) or by density (white where sparse, at the surface, to deep blue)."""
+        v = self.world.particles.velocities()
+        for h in self.fluid_handles:
+            if h.color_by == "speed":
+                t = np.linalg.norm(v[h.slice], axis=1) / self.speed_scale
+            else:
+                t = (1.05 - h.fluid.rho.to_numpy()[h.slice]) / 0.45
+            self._color_host[h.slice] = fluid_colormap(t)
+        self.color.from_numpy(self._color_host)
 
     def _colliders(self):
         lo, hi = self.world.bounds
@@ -208,9 +238,14 @@ class Renderer:
                 self.scene.mesh(self.mesh_vertices, indices=self.mesh_indices,
                                 normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
                                 two_sided=True)
-        for start, count in self.particle_ranges:
-            self.scene.particles(x, radius=self.world.radius, per_vertex_color=self.color,
-                                 index_offset=start, index_count=count)
+        if self.fluid_handles:
+            self._update_fluid_colors()
+        for h in self.particle_handles:
+            count = h.emitter.emitted if h.emitter else h.count
+            if count:
+                self.scene.particles(x, radius=h.draw_radius or self.world.radius,
+                                     per_vertex_color=self.color, index_offset=h.start,
+                                     index_count=count)
         self.canvas.scene(self.scene)
 
     def frame(self):

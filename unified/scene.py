@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, runtime
+from . import cloth, fluid, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
@@ -36,6 +36,11 @@ class Handle:
     triangle_edges: np.ndarray = None   # (m, 3) each triangle's stretch edges (-1: none)
     tearing: object = None              # its Tearing group, if it can tear
     volume: object = None               # a balloon's VolumeConstraint
+    # Fluids (unified/fluid.py) fill these in:
+    fluid: object = None                # the scene's FluidDensity group
+    color_by: str = None                # "speed", "density" or None: how the renderer colours it
+    emitter: object = None              # its FluidEmitter; only emitter.emitted particles are out
+    draw_radius: float = None           # [m] drawn particle radius (default the scene's r)
 
     @property
     def indices(self):
@@ -85,7 +90,9 @@ def _material(friction, static_friction, restitution):
 class Scene:
     """A simulation description. Units: SI (m, kg, s), y up.
 
-    dt: frame time [s]; substeps: substeps per frame; iterations: solver passes per substep;
+    dt: frame time [s]; substeps: substeps per frame; iterations: solver passes per substep
+    (default 2, or 4 in a scene with fluid: Jacobi density needs them to keep the compression
+    of a still tank under 1 %);
     radius: particle radius r [m] (rest spacing 2r); gravity [m/s^2]; solver: "jacobi",
     "gauss-seidel" or "cg" (how scalar constraint groups are solved; contacts are always
     Jacobi); sor: over-relaxation factor omega of the Jacobi averaging, in (0, 2);
@@ -98,12 +105,15 @@ class Scene:
     check_nan: a frame that produces NaN or Inf raises SimulationError.
     """
 
-    def __init__(self, dt=1 / 60, substeps=4, iterations=2, radius=0.02,
+    def __init__(self, dt=1 / 60, substeps=4, iterations=None, radius=0.02,
                  gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.0, damping=0.0,
                  friction=0.3, static_friction=None, particle_collisions=True,
                  stabilization_iterations=2, mass_scaling=1.0, max_depenetration_speed=0.1,
                  check_nan=True, seed=None,
                  name="scene"):
+        # iterations: 2 by default, 4 once the scene has fluid (fluid.py, FLUID_ITERATIONS)
+        self.iterations_given = iterations is not None
+        iterations = 2 if iterations is None else iterations
         self.dt, self.substeps, self.iterations, self.radius = dt, substeps, iterations, radius
         self.gravity, self.solver, self.sor, self.damping = gravity, solver, sor, damping
         self.friction, self.static_friction = friction, static_friction
@@ -119,6 +129,7 @@ class Scene:
         self.handles = {}
         self.colliders = []
         self.groups = []
+        self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
 
     def _validate_settings(self):
         self.dt = _positive(self.dt, "dt")
@@ -141,7 +152,8 @@ class Scene:
 
     # ---------------------------------------------------------------- particles
     def add_particles(self, positions, velocities=None, mass=None, density=1000.0, name=None,
-                      fixed=None, self_collide=True, color=None, kind="particles"):
+                      fixed=None, self_collide=True, color=None, kind="particles",
+                      phase_flags=0):
         """Add particles at `positions` (n, 3) [m] with `velocities` (n, 3) [m/s].
 
         mass [kg]: scalar or (n,); default density [kg/m^3] times the particle's cube (2r)^3.
@@ -176,7 +188,7 @@ class Scene:
             inv_mass[fixed.astype(int)] = 0.0
         name = self._unique(name or kind)
         gid = len(self.handles)
-        flags = SELF_COLLIDE if self_collide else 0
+        flags = (SELF_COLLIDE if self_collide else 0) | phase_flags
         handle = Handle(name, self.count, n, kind, tuple(color or PALETTE[gid % len(PALETTE)]))
         self._x.append(x)
         self._v.append(v)
@@ -309,6 +321,28 @@ class Scene:
                                                  air_density, f"{handle.name}.air"))
         handle.constraints.append(group)
         return group
+
+    # ---------------------------------------------------------------- fluids
+    def add_fluid_block(self, lower, upper, spacing=None, rest_density=1000.0, **kw):
+        """Fill the box [lower, upper] [m] with fluid on a lattice of `spacing` (default 2r),
+        rest_density [kg/m^3]. Options (shared by all fluid of a scene; fluid.py has the
+        defaults): smoothing (kernel radius h in spacings), relaxation, solid_weight,
+        artificial_pressure (k, n, dq), viscosity (XSPH c), vorticity (epsilon),
+        cohesion, surface_tension; also velocity, jitter, inside (a function of the lattice
+        positions (n, 3) returning which to keep, e.g. a ball), name, color, color_by
+        ("speed", "density" or None), draw_scale (drawn radius in half spacings; about 1.5
+        gives a smoother, blobby look). Returns a Handle (kind "fluid")."""
+        return fluid.add_fluid_block(self, lower, upper, spacing, rest_density=rest_density,
+                                     **kw)
+
+    def add_fluid_emitter(self, position, direction=(0.0, -1.0, 0.0), speed=1.0, rate=None,
+                          until=1.0, **kw):
+        """A nozzle at `position` [m] releasing fluid along `direction` at `speed` [m/s]:
+        a disc of `radius` [m] (default 2 spacings) of particles, `rate` particles/s (default
+        a continuous stream), from `start` to `until` [s]. Fluid options as for
+        add_fluid_block. Its particles exist from the start, parked until released."""
+        return fluid.add_fluid_emitter(self, position, direction, speed, rate=rate,
+                                       until=until, **kw)
 
     # ---------------------------------------------------------------- colliders
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,

@@ -8,7 +8,7 @@ from . import runtime
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
-from .particles import GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
+from .particles import FLUID, GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
 from .solver import Solver
 from .stats import SimulationError, frame_stats, residuals
 
@@ -31,21 +31,22 @@ class World:
         self.bounds = scene.bounds()
         self.colliders = list(scene.colliders)
 
-        groups = []
+        groups, last = [], []
         if scene.colliders:
-            groups.append(Colliders(scene.colliders, scene.radius, scene.gravity))
+            last.append(Colliders(scene.colliders, scene.radius, scene.gravity))
         if scene.particle_collisions and self._may_collide(phase):
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
                                            mat["static_friction"], scene.mass_scaling,
                                            scene.max_depenetration_speed, self._up()))
-        self.groups = groups + list(scene.groups)
+        self.groups = groups + list(scene.groups) + last
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
         self.grid = None
         if radius > 0:
             lo, hi = self.bounds
             pad = 0.05 * (hi - lo).max() + 2 * radius
-            self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius)
+            most = max([32] + [g.max_neighbors for g in self.groups if g.needs_neighbors])
+            self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius, most)
         self.solver_impl = Solver(self)
         self.frame, self.time = 0, 0.0
         for g in self.groups:
@@ -59,10 +60,11 @@ class World:
 
     @staticmethod
     def _may_collide(phase):
-        if len(phase) < 2:
+        solid = (phase & FLUID) == 0        # fluid never meets fluid through contacts
+        if len(phase) < 2 or not np.any(solid):
             return False
         groups = np.unique(phase & GROUP_MASK)
-        return len(groups) > 1 or bool(np.any(phase & SELF_COLLIDE))
+        return len(groups) > 1 or bool(np.any(phase[solid] & SELF_COLLIDE))
 
     def active_groups(self):
         return [g for g in self.groups if g.enabled]

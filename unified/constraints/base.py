@@ -29,6 +29,7 @@ class Constraint:
 
     needs_neighbors = False     # True: the world builds the NeighborGrid each substep
     neighbor_radius = 0.0       # [m] the interaction radius this group needs from the grid
+    max_neighbors = 0           # neighbour-list slots per particle this group needs
     name = "constraint"
     enabled = True              # a disabled group is skipped by the solver
 

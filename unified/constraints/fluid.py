@@ -1,0 +1,407 @@
+"""Position-based fluids (Macklin & Mueller 2013), with the coupling of Macklin et al. 2014.
+
+All fluid particles of a scene (phase flag FLUID, inv_mass > 0) form one group; it reads the
+shared NeighborGrid (radius = kernel radius h) and builds no grid of its own.
+
+Density constraint per fluid particle i, in normalised form (V = m / rho0 is the volume of a
+particle, chosen at build so that the rest lattice of spacing d has density exactly rho0):
+    C_i = rho_i / rho0 - 1 = V sum_j s_j W_poly6(x_i - x_j, h) - 1,
+s_j = 1 for fluid neighbours, `solid_weight` for solid ones (sec. 7.1 of the 2014 paper: solids
+count in the density, so fluid neither sticks to nor leaks through them; only the fluid moves
+by this constraint, solids are pushed by the ordinary particle contacts, which is what makes
+the coupling two-way and buoyancy follow the mass ratio). The constraint is unilateral
+(C_i = max(C_i, 0)): it only pushes particles apart, and cohesion is added explicitly, so the
+free surface does not clump. With the spiky kernel gradient grad W:
+    lambda_i = -C_i / (sum_k |grad_k C_i|^2 + eps),
+    dx_i = V sum_j (lambda_i + lambda_j + s_corr_ij) grad W_ij   (fluid j; solid j: s_j lambda_i),
+    s_corr_ij = -k (W(r_ij) / W(dq h))^n  (artificial pressure against the tensile instability).
+eps is `relaxation` times the denominator of the rest lattice, and s_corr is divided by that
+denominator (the paper's values assume h ~ 1), so both mean the same at every scale.
+
+At the velocity level (end_substep), from the velocities v = (x - x_prev) / h:
+  XSPH viscosity   v_i += c V sum_j (v_j - v_i) W_ij
+  vorticity        omega_i = V sum_j (v_i - v_j) x grad W_ij, N = grad|omega| / |grad|omega||,
+                   a_i = epsilon (N x omega_i)
+  cohesion and surface tension (Akinci, Akinci & Teschner 2013), K_ij = 2 / (rho_i + rho_j):
+                   a_i = -sum_j K_ij [cohesion rho0 V C(r_ij) r_ij/|r_ij| + tension (n_i - n_j)],
+                   n_i = -h V sum_j grad W_ij / rho_j (outward surface normal), C the Akinci
+                   spline (attracts for r > h/2, repels closer).
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from ..particles import FLUID
+from .base import Constraint
+
+# Layout of the packed parameter array (one launch argument instead of a dozen).
+(P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
+ P_COHESION, P_TENSION, P_AKINCI, P_COUNT) = range(14)
+
+
+def poly6_np(r, h):
+    r = np.asarray(r, dtype=float)
+    return np.where(r < h, 315.0 / (64.0 * math.pi * h ** 9) * (h * h - r * r) ** 3, 0.0)
+
+
+def spiky_grad_np(d, h):
+    r = np.linalg.norm(d, axis=-1, keepdims=True)
+    coef = np.where((r > 0) & (r < h), -45.0 / (math.pi * h ** 6) * (h - r) ** 2
+                    / np.maximum(r, 1e-300), 0.0)
+    return coef * d
+
+
+def rest_lattice(spacing, h):
+    """Offsets of a cubic lattice of `spacing` within h of a particle (itself included)."""
+    k = int(math.ceil(h / spacing))
+    ax = np.arange(-k, k + 1) * spacing
+    pts = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
+    return pts[np.linalg.norm(pts, axis=1) < h]
+
+
+@ti.func
+def _active_fluid(phase, w):
+    return (phase & FLUID) != 0 and w > 0
+
+
+@ti.func
+def _poly6(r2, prm: ti.template()):
+    """V W_poly6 (V folded in at build)."""
+    h = prm[P_H]
+    w = 0.0
+    if r2 < h * h:
+        q = h * h - r2
+        w = prm[P_POLY] * q * q * q
+    return w
+
+
+@ti.func
+def _spiky(d, r, prm: ti.template()):
+    """V grad_i W_spiky(x_i - x_j); it points from i towards j."""
+    h = prm[P_H]
+    g = ti.Vector([0.0, 0.0, 0.0])
+    if r > 0 and r < h:
+        g = prm[P_SPIKY] * (h - r) * (h - r) / r * d
+    return g
+
+
+@ti.func
+def _neighbor_kind(phase_j, w_j):
+    """1 = active fluid, 2 = solid, 0 = ignore (a parked emitter particle)."""
+    kind = 0
+    if (phase_j & FLUID) == 0:
+        kind = 2
+    elif w_j > 0:
+        kind = 1
+    return kind
+
+
+@ti.func
+def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
+                  nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(), i):
+    """rho_i / rho0, grad_i C_i, sum_j |grad_j C_i|^2 and the neighbour count within h."""
+    p = x[i]
+    rho = _poly6(0.0, prm)
+    grad_i = ti.Vector([0.0, 0.0, 0.0])
+    sum2 = 0.0
+    count = 0
+    h2 = prm[P_H] * prm[P_H]
+    for k in range(nbr_count[i]):
+        j = nbr[i, k]
+        kind = _neighbor_kind(phase[j], inv_mass[j])
+        if kind != 0:
+            d = p - x[j]
+            r2 = d.norm_sqr()
+            if r2 < h2:
+                r = ti.sqrt(r2)
+                s = 1.0 if kind == 1 else prm[P_SOLID]
+                rho += s * _poly6(r2, prm)
+                g = _spiky(d, r, prm)
+                grad_i += s * g
+                if kind == 1:
+                    sum2 += g.norm_sqr()
+                count += 1
+    return rho, grad_i, sum2, count
+
+
+@ti.kernel
+def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+             rho: ti.types.ndarray(), lam: ti.types.ndarray(), serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if _active_fluid(phase[i], inv_mass[i]):
+            r, grad_i, sum2, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+            C = ti.max(r - 1.0, 0.0)
+            rho[i] = r
+            lam[i] = -C / (sum2 + grad_i.norm_sqr() + prm[P_EPS])
+
+
+@ti.kernel
+def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                 nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                 lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
+                 serial: ti.template()):
+    h2 = prm[P_H] * prm[P_H]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if _active_fluid(phase[i], inv_mass[i]):
+            p = x[i]
+            li = lam[i]
+            acc = ti.Vector([0.0, 0.0, 0.0])
+            for k in range(nbr_count[i]):
+                j = nbr[i, k]
+                kind = _neighbor_kind(phase[j], inv_mass[j])
+                if kind != 0:
+                    d = p - x[j]
+                    r2 = d.norm_sqr()
+                    if r2 < h2:
+                        g = _spiky(d, ti.sqrt(r2), prm)
+                        if kind == 1:
+                            scorr = 0.0
+                            if prm[P_SCORR_K] > 0:
+                                q = _poly6(r2, prm) * prm[P_SCORR_W]
+                                if prm[P_SCORR_N] == 4:     # the default: pow is slow
+                                    q *= q
+                                    q *= q
+                                else:
+                                    q = ti.pow(q, prm[P_SCORR_N])
+                                scorr = -prm[P_SCORR_K] * q
+                            acc += (li + lam[j] + scorr) * g
+                        else:
+                            acc += prm[P_SOLID] * li * g
+            dx[i] += acc
+            dn[i] += 1.0
+
+
+@ti.kernel
+def _velocity_fields(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.types.ndarray(),
+                     inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                     nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                     rho: ti.types.ndarray(), omega: ti.types.ndarray(),
+                     normal: ti.types.ndarray(), v_new: ti.types.ndarray(),
+                     serial: ti.template()):
+    h2 = prm[P_H] * prm[P_H]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if _active_fluid(phase[i], inv_mass[i]):
+            p, vi = x[i], v[i]
+            om = ti.Vector([0.0, 0.0, 0.0])
+            nrm = ti.Vector([0.0, 0.0, 0.0])
+            visc = ti.Vector([0.0, 0.0, 0.0])
+            for k in range(nbr_count[i]):
+                j = nbr[i, k]
+                if _neighbor_kind(phase[j], inv_mass[j]) == 1:
+                    d = p - x[j]
+                    r2 = d.norm_sqr()
+                    if r2 < h2:
+                        g = _spiky(d, ti.sqrt(r2), prm)
+                        om += (vi - v[j]).cross(g)
+                        nrm -= g / ti.max(rho[j], 0.1)
+                        visc += (v[j] - vi) * _poly6(r2, prm)
+            omega[i] = om
+            normal[i] = prm[P_H] * nrm
+            v_new[i] = vi + prm[P_XSPH] * visc
+
+
+@ti.func
+def _akinci_spline(r, h):
+    """Akinci et al. 2013, eq. 2, without its 32 / (pi h^9) factor (folded into P_AKINCI)."""
+    c = 0.0
+    if r < h:
+        q = (h - r) * (h - r) * (h - r) * r * r * r
+        if 2.0 * r > h:
+            c = q
+        elif r > 0:
+            c = 2.0 * q - h ** 6 / 64.0
+    return c
+
+
+@ti.kernel
+def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.types.ndarray(),
+                     inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                     nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                     rho: ti.types.ndarray(), omega: ti.types.ndarray(),
+                     normal: ti.types.ndarray(), v_new: ti.types.ndarray(), dt: float,
+                     serial: ti.template()):
+    h = prm[P_H]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if _active_fluid(phase[i], inv_mass[i]):
+            p, om_i = x[i], omega[i]
+            grad_om = ti.Vector([0.0, 0.0, 0.0])
+            a = ti.Vector([0.0, 0.0, 0.0])
+            for k in range(nbr_count[i]):
+                j = nbr[i, k]
+                if _neighbor_kind(phase[j], inv_mass[j]) == 1:
+                    d = p - x[j]
+                    r = d.norm()
+                    if r < h:
+                        g = _spiky(d, r, prm)
+                        grad_om += (omega[j].norm() - om_i.norm()) * g / ti.max(rho[j], 0.1)
+                        if r > 0:
+                            K = 2.0 / ti.max(rho[i] + rho[j], 0.2)
+                            a -= K * (prm[P_COHESION] * prm[P_AKINCI] * _akinci_spline(r, h)
+                                      * d / r + prm[P_TENSION] * (normal[i] - normal[j]))
+            gl = grad_om.norm()
+            if gl > 1e-9:
+                a += prm[P_VORT] * (grad_om / gl).cross(om_i)
+            v[i] = v_new[i] + dt * a
+
+
+@ti.kernel
+def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+            nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+            out: ti.types.ndarray()):
+    e_max, e_sum, n, nb_sum, nb_max = 0.0, 0.0, 0, 0, 0
+    for i in range(x.shape[0]):
+        if _active_fluid(phase[i], inv_mass[i]):
+            r, _g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+            e = ti.max(r - 1.0, 0.0)
+            ti.atomic_max(e_max, e)
+            e_sum += e
+            n += 1
+            nb_sum += count
+            ti.atomic_max(nb_max, count)
+    out[0], out[1], out[2], out[3], out[4] = e_max, e_sum, n, nb_sum, nb_max
+
+
+@ti.kernel
+def _inspect(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+             lam: ti.types.ndarray(), i: ti.i32, grads: ti.types.ndarray()) -> float:
+    """grad_k C_i for k = i (row 0) and each neighbour (rows 1..); returns C_i (unclamped)."""
+    r, grad_i, _s, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+    grads[0] = grad_i
+    h2 = prm[P_H] * prm[P_H]
+    for k in range(nbr_count[i]):
+        j = nbr[i, k]
+        d = x[i] - x[j]
+        g = ti.Vector([0.0, 0.0, 0.0])
+        if _neighbor_kind(phase[j], inv_mass[j]) == 1 and d.norm_sqr() < h2:
+            g = -_spiky(d, d.norm(), prm)
+        grads[k + 1] = g
+    return r - 1.0
+
+
+class FluidDensity(Constraint):
+    """The PBF group: every fluid particle of the scene. See the module docstring.
+
+    spacing d [m]: rest spacing of the fluid particles; smoothing: kernel radius h in units of
+    d; relaxation: eps as a fraction of the rest-state denominator; solid_weight: how much a
+    solid neighbour counts in the density; artificial_pressure: (k, n, dq) of s_corr, dq in
+    units of h; viscosity: XSPH c (per substep, in [0, 1]); vorticity: confinement epsilon
+    [m/s]; cohesion, surface_tension: Akinci's gamma for the cohesion and curvature terms.
+    """
+
+    needs_neighbors = True
+    name = "fluid"
+
+    def __init__(self, spacing, rest_density=1000.0, smoothing=2.0, relaxation=0.01,
+                 solid_weight=1.0, artificial_pressure=(0.1, 4, 0.2), viscosity=0.02,
+                 vorticity=0.0, cohesion=0.0, surface_tension=0.0):
+        self.spacing = float(spacing)
+        self.rest_density = float(rest_density)
+        self.h = h = float(smoothing) * self.spacing
+        self.neighbor_radius = h
+        lattice = rest_lattice(self.spacing, h)
+        self.volume = 1.0 / float(poly6_np(np.linalg.norm(lattice, axis=1), h).sum())
+        self.rest_neighbors = len(lattice) - 1
+        self.max_neighbors = max(64, 2 * self.rest_neighbors)
+        grads = self.volume * spiky_grad_np(-lattice, h)
+        rest_denominator = float((grads ** 2).sum())    # sum_k |grad_k C|^2 at rest [1/m^2]
+        self.eps = float(relaxation) * rest_denominator
+        k, n, dq = artificial_pressure
+        self.options = dict(smoothing=smoothing, relaxation=relaxation, solid_weight=solid_weight,
+                            artificial_pressure=tuple(artificial_pressure), viscosity=viscosity,
+                            vorticity=vorticity, cohesion=cohesion,
+                            surface_tension=surface_tension, rest_density=rest_density,
+                            spacing=spacing)
+        prm = np.zeros(P_COUNT)
+        prm[P_H] = h
+        prm[P_POLY] = self.volume * 315.0 / (64.0 * math.pi * h ** 9)
+        prm[P_SPIKY] = self.volume * -45.0 / (math.pi * h ** 6)
+        prm[P_EPS] = self.eps
+        prm[P_SOLID] = solid_weight
+        # The paper's s_corr is a lambda in units where h ~ 1; dividing by the rest
+        # denominator makes k mean the same at every scale (k = 0.1: like 10 % compression).
+        prm[P_SCORR_K], prm[P_SCORR_N] = k / rest_denominator, n
+        w_dq = self.volume * float(poly6_np(dq * h, h))
+        prm[P_SCORR_W] = 1.0 / w_dq if w_dq > 0 else 0.0
+        prm[P_XSPH], prm[P_VORT] = viscosity, vorticity
+        prm[P_COHESION], prm[P_TENSION] = cohesion, surface_tension
+        prm[P_AKINCI] = self.rest_density * self.volume * 32.0 / (math.pi * h ** 9)
+        self._prm_host = prm
+        self.velocity_pass = viscosity > 0 or vorticity > 0 or cohesion > 0 or \
+            surface_tension > 0
+
+    def attach(self, world):
+        n = world.particles.count
+        real = runtime.real()
+        self.prm = ti.ndarray(real, P_COUNT)
+        self.prm.from_numpy(self._prm_host.astype(runtime.np_real()))
+        self.rho = ti.ndarray(real, n)
+        self.lam = ti.ndarray(real, n)
+        self.rho.fill(1.0)
+        self.lam.fill(0.0)
+        if self.velocity_pass:
+            self.omega = ti.Vector.ndarray(3, real, n)
+            self.normal = ti.Vector.ndarray(3, real, n)
+            self.v_new = ti.Vector.ndarray(3, real, n)
+        self._out = ti.ndarray(real, 5)
+        # A neighbour loop is heavy: two cores pay off from a few thousand particles on.
+        self.serial = runtime.serial(n, limit=4000)
+
+    def _args(self, world):
+        ps, g = world.particles, world.grid
+        return ps.x, ps.phase, ps.inv_mass, g.nbr, g.nbr_count, self.prm
+
+    def project(self, world, h):
+        ps = world.particles
+        args = self._args(world)
+        _lambdas(*args, self.rho, self.lam, self.serial)
+        _corrections(*args, self.lam, ps.dx, ps.dn, self.serial)
+        world.solver_impl.apply_jacobi()
+
+    def end_substep(self, world, h):
+        if not self.velocity_pass:
+            return
+        ps, g = world.particles, world.grid
+        fields = (ps.x, ps.v, ps.phase, ps.inv_mass, g.nbr, g.nbr_count, self.prm, self.rho,
+                  self.omega, self.normal, self.v_new)
+        _velocity_fields(*fields, self.serial)
+        _velocity_forces(*fields, h, self.serial)
+
+    def reset(self, world):
+        self.rho.fill(1.0)
+        self.lam.fill(0.0)
+
+    def density_report(self, world):
+        """Fresh from the current positions (the neighbour lists of the last grid build)."""
+        _report(*self._args(world), self._out)
+        e_max, e_sum, n, nb_sum, nb_max = self._out.to_numpy().tolist()
+        n = max(int(n), 1)
+        return dict(density_error_max=e_max, density_error_mean=e_sum / n,
+                    neighbors_mean=nb_sum / n, neighbors_max=int(nb_max))
+
+    def residual(self, world):
+        return self.density_report(world)
+
+    def inspect(self, world, i):
+        """For tests: C_i (unclamped), grad_i C_i and grad_j C_i per neighbour j, lambda_i."""
+        g = world.grid
+        grads = ti.Vector.ndarray(3, runtime.real(), g.max_neighbors + 1)
+        C = _inspect(*self._args(world), self.lam, int(i), grads)
+        count = int(g.nbr_count.to_numpy()[i])
+        return dict(C=float(C), grads=grads.to_numpy()[:count + 1],
+                    neighbors=g.nbr.to_numpy()[i, :count], lam=float(self.lam.to_numpy()[i]))
+
+    def update_lambdas(self, world):
+        """For tests: compute rho and lambda from the current positions without moving them."""
+        _lambdas(*self._args(world), self.rho, self.lam, self.serial)
