@@ -7,7 +7,7 @@ import unified as u
 name = "fluid_cloth"
 description = "water poured into a cloth hammock that sags under its weight"
 frames = 180
-camera = dict(position=(1.0, 1.1, 1.4), lookat=(0.0, 0.35, 0.0))
+camera = dict(position=(0.75, 1.0, 0.95), lookat=(0.0, 0.5, 0.0))
 
 
 def build(radius=0.01, size=0.6, pour_time=1.5, substeps=10, iterations=None, **settings):

@@ -137,3 +137,17 @@ def test_cloth_demos_capture_headless_frames(tmp_path, name):
     # The surface colour of the demo's cloth or balloon covers a visible part of the frame.
     saturated = (img.max(axis=2) - img.min(axis=2)) > 60
     assert saturated.mean() > 0.01, saturated.mean()
+
+
+@pytest.mark.parametrize("name", ["dam_break", "fluid_drop", "fluid_cloth"])
+def test_fluid_demos_capture_headless_frames(tmp_path, name):
+    """Five headless frames of each fluid demo; the water (blue, coloured by speed) shows."""
+    import imageio.v3 as iio
+    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
+                  "--res", "320x240")
+    assert out.returncode == 0, out.stderr
+    pngs = sorted(tmp_path.glob("frame_*.png"))
+    assert len(pngs) == 5
+    img = iio.imread(pngs[-1]).astype(float)
+    blue = (img[:, :, 2] - img[:, :, 0]) > 60
+    assert blue.mean() > 0.003, blue.mean()

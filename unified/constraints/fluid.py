@@ -7,12 +7,15 @@ Density constraint per fluid particle i, in normalised form (V = m / rho0 is the
 particle, chosen at build so that the rest lattice of spacing d has density exactly rho0):
     C_i = rho_i / rho0 - 1 = V sum_j s_j W_poly6(x_i - x_j, h) - 1,
 s_j = 1 for fluid neighbours, `solid_weight` for solid ones (sec. 7.1 of the 2014 paper: solids
-count in the density, so fluid neither sticks to nor leaks through them; only the fluid moves
-by this constraint, solids are pushed by the ordinary particle contacts, which is what makes
-the coupling two-way and buoyancy follow the mass ratio). The constraint is unilateral
+count in the density, so fluid neither sticks to nor leaks through them). The constraint moves
+solid neighbours too, each by its inverse mass relative to a fluid particle's (w_j / w_fluid
+in the denominator and in dx_j = (w_j / w_fluid) s_j sum_i lambda_i grad_j C_i): the fluid's
+pressure acts on solids, so the coupling is two-way and buoyancy follows the mass ratio. The constraint is unilateral
 (C_i = max(C_i, 0)): it only pushes particles apart, and cohesion is added explicitly, so the
 free surface does not clump. With the spiky kernel gradient grad W:
     lambda_i = -C_i / (sum_k |grad_k C_i|^2 + eps),
+(grad_k C_i is taken with the spiky kernel, as in the paper: it is the exact gradient of the
+same sum with the spiky kernel in place of poly6, and does not vanish as particles meet),
     dx_i = V sum_j (lambda_i + lambda_j + s_corr_ij) grad W_ij   (fluid j; solid j: s_j lambda_i),
     s_corr_ij = -k (W(r_ij) / W(dq h))^n  (artificial pressure against the tensile instability).
 eps is `relaxation` times the denominator of the rest lattice, and s_corr is divided by that
@@ -38,7 +41,7 @@ from .base import Constraint
 
 # Layout of the packed parameter array (one launch argument instead of a dozen).
 (P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
- P_COHESION, P_TENSION, P_AKINCI, P_COUNT) = range(14)
+ P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_COUNT) = range(15)
 
 
 def poly6_np(r, h):
@@ -122,6 +125,8 @@ def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(
                 grad_i += s * g
                 if kind == 1:
                     sum2 += g.norm_sqr()
+                else:   # a solid moves too, by its mass relative to a fluid particle's
+                    sum2 += inv_mass[j] * prm[P_MASS] * s * s * g.norm_sqr()
                 count += 1
     return rho, grad_i, sum2, count
 
@@ -149,10 +154,13 @@ def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
-        if _active_fluid(phase[i], inv_mass[i]):
+        w = inv_mass[i]
+        if w > 0:
+            fluid_i = (phase[i] & FLUID) != 0
             p = x[i]
             li = lam[i]
             acc = ti.Vector([0.0, 0.0, 0.0])
+            touched = False
             for k in range(nbr_count[i]):
                 j = nbr[i, k]
                 kind = _neighbor_kind(phase[j], inv_mass[j])
@@ -161,7 +169,7 @@ def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.
                     r2 = d.norm_sqr()
                     if r2 < h2:
                         g = _spiky(d, ti.sqrt(r2), prm)
-                        if kind == 1:
+                        if fluid_i and kind == 1:
                             scorr = 0.0
                             if prm[P_SCORR_K] > 0:
                                 q = _poly6(r2, prm) * prm[P_SCORR_W]
@@ -172,10 +180,16 @@ def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.
                                     q = ti.pow(q, prm[P_SCORR_N])
                                 scorr = -prm[P_SCORR_K] * q
                             acc += (li + lam[j] + scorr) * g
-                        else:
+                        elif fluid_i:
                             acc += prm[P_SOLID] * li * g
-            dx[i] += acc
-            dn[i] += 1.0
+                        elif kind == 1:
+                            # A solid particle: pushed by each fluid neighbour's pressure
+                            # (grad_j C_i), scaled by its mass relative to the fluid's.
+                            acc += w * prm[P_MASS] * prm[P_SOLID] * lam[j] * g
+                            touched = True
+            if fluid_i or touched:
+                dx[i] += acc
+                dn[i] += 1.0
 
 
 @ti.kernel
@@ -275,19 +289,26 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
 @ti.kernel
 def _inspect(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-             lam: ti.types.ndarray(), i: ti.i32, grads: ti.types.ndarray()) -> float:
-    """grad_k C_i for k = i (row 0) and each neighbour (rows 1..); returns C_i (unclamped)."""
+             i: ti.i32, grads: ti.types.ndarray(), out: ti.types.ndarray()):
+    """grad_k C_i for k = i (row 0) and each neighbour (rows 1..); out = (C_i with poly6,
+    unclamped; the same density with the spiky kernel, whose exact gradient grads is)."""
     r, grad_i, _s, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
     grads[0] = grad_i
-    h2 = prm[P_H] * prm[P_H]
+    h = prm[P_H]
+    spiky = -prm[P_SPIKY] / 3.0 * h * h * h
     for k in range(nbr_count[i]):
         j = nbr[i, k]
         d = x[i] - x[j]
         g = ti.Vector([0.0, 0.0, 0.0])
-        if _neighbor_kind(phase[j], inv_mass[j]) == 1 and d.norm_sqr() < h2:
-            g = -_spiky(d, d.norm(), prm)
+        kind = _neighbor_kind(phase[j], inv_mass[j])
+        dist = d.norm()
+        if kind != 0 and dist < h:
+            s = 1.0 if kind == 1 else prm[P_SOLID]
+            spiky += s * -prm[P_SPIKY] / 3.0 * (h - dist) ** 3
+            if kind == 1:
+                g = -_spiky(d, dist, prm)
         grads[k + 1] = g
-    return r - 1.0
+    out[0], out[1] = r - 1.0, spiky - 1.0
 
 
 class FluidDensity(Constraint):
@@ -337,6 +358,7 @@ class FluidDensity(Constraint):
         prm[P_XSPH], prm[P_VORT] = viscosity, vorticity
         prm[P_COHESION], prm[P_TENSION] = cohesion, surface_tension
         prm[P_AKINCI] = self.rest_density * self.volume * 32.0 / (math.pi * h ** 9)
+        prm[P_MASS] = self.rest_density * self.spacing ** 3     # a fluid particle [kg]
         self._prm_host = prm
         self.velocity_pass = viscosity > 0 or vorticity > 0 or cohesion > 0 or \
             surface_tension > 0
@@ -394,12 +416,17 @@ class FluidDensity(Constraint):
         return self.density_report(world)
 
     def inspect(self, world, i):
-        """For tests: C_i (unclamped), grad_i C_i and grad_j C_i per neighbour j, lambda_i."""
+        """For tests: C_i (poly6, unclamped), C_spiky_i (the same sum with the spiky kernel),
+        grad_i C_i and grad_j C_i per neighbour j, and lambda_i. As in Macklin & Mueller
+        2013 the density is poly6 but the gradient is the spiky kernel's (poly6's gradient
+        vanishes as particles meet), so `grads` is the exact gradient of C_spiky."""
         g = world.grid
         grads = ti.Vector.ndarray(3, runtime.real(), g.max_neighbors + 1)
-        C = _inspect(*self._args(world), self.lam, int(i), grads)
+        out = ti.ndarray(runtime.real(), 2)
+        _inspect(*self._args(world), int(i), grads, out)
+        C, C_spiky = out.to_numpy().tolist()
         count = int(g.nbr_count.to_numpy()[i])
-        return dict(C=float(C), grads=grads.to_numpy()[:count + 1],
+        return dict(C=C, C_spiky=C_spiky, grads=grads.to_numpy()[:count + 1],
                     neighbors=g.nbr.to_numpy()[i, :count], lam=float(self.lam.to_numpy()[i]))
 
     def update_lambdas(self, world):

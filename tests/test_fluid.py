@@ -1,0 +1,262 @@
+"""Position-based fluids: incompressibility, the constraint's derivatives, dam-break speed,
+vorticity and viscosity, surface tension, buoyancy, emitters and bad input."""
+import math
+
+import numpy as np
+import pytest
+
+import unified as u
+
+G = 9.81
+
+
+def tank(lower=(0, 0, 0), upper=(0.2, 0.2, 0.1), box=(0.2, 0.5, 0.1), radius=0.01, **kw):
+    scene = u.Scene(radius=radius, **kw)
+    scene.add_fluid_block(lower, upper, name="water")
+    scene.add_box_container((0, 0, 0), box, friction=0.0)
+    return scene
+
+
+def neighbour_pairs(x, h):
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    return (d < h) & (d > 0)
+
+
+def test_still_tank_settles_incompressible_and_at_rest():
+    """A 0.2 m deep tank (10 layers) at the defaults (4 substeps x 4 iterations once a scene
+    has fluid) after 2 s: compression well under 1 % on average and 5 % at worst; still."""
+    scene = tank()
+    assert scene.iterations == 4
+    world = scene.build()
+    world.step(120)
+    res = world.stats()["residuals"]["fluid"]
+    assert res["density_error_mean"] < 0.01
+    assert res["density_error_max"] < 0.05
+    assert world.stats()["max_speed"] < 0.1            # m/s; free fall over one spacing: 0.63
+    assert 15 < res["neighbors_mean"] < 40 and res["neighbors_max"] <= world.grid.max_neighbors
+    # The free surface stays where incompressible water puts it (within one spacing).
+    top = np.percentile(world.positions("water")[:, 1], 99)
+    assert abs(top - 0.19) < 0.02
+
+
+def test_density_gradient_and_lambda_match_finite_differences():
+    """The solver's gradient is the exact gradient of the spiky-kernel density (PBF uses poly6
+    for the density itself and the spiky gradient, which does not vanish as particles meet):
+    check it against central differences of that sum, lambda against its formula with the
+    finite-difference gradients, and that the poly6 density's own gradient points the same
+    way."""
+    rng = np.random.default_rng(3)
+    scene = u.Scene(radius=0.01, gravity=(0, 0, 0), particle_collisions=False)
+    pts = np.stack(np.meshgrid(*[np.arange(4) * 0.018] * 3, indexing="ij"), -1).reshape(-1, 3)
+    pts += rng.uniform(-0.003, 0.003, pts.shape)           # a compressed, irregular cluster
+    scene.add_fluid_block((0, 0, 0), (0.08, 0.08, 0.08), name="water")
+    scene._x[0] = pts[:64]
+    scene._v[0] = np.zeros((64, 3))
+    world = scene.build()
+    fluid, ps = world.group("fluid"), world.particles
+    x0 = world.positions()
+    i = 21                                                  # an interior particle
+    world.grid.build(ps.x)
+    fluid.update_lambdas(world)
+    info = fluid.inspect(world, i)
+    assert info["C"] > 0.05                                 # compressed: the constraint acts
+
+    def C_at(x, key="C_spiky"):
+        ps.x.from_numpy(x.astype(np.float32))
+        world.grid.build(ps.x)
+        return fluid.inspect(world, i)[key]
+
+    ids = np.concatenate([[i], info["neighbors"]])
+    step = 1e-4
+    fd, fd_poly6 = np.zeros((len(ids), 3)), np.zeros((len(ids), 3))
+    for row, k in enumerate(ids):
+        for a in range(3):
+            xp, xm = x0.copy(), x0.copy()
+            xp[k, a] += step
+            xm[k, a] -= step
+            fd[row, a] = (C_at(xp) - C_at(xm)) / (2 * step)
+            fd_poly6[row, a] = (C_at(xp, "C") - C_at(xm, "C")) / (2 * step)
+    scale = np.abs(fd).max()
+    assert np.abs(info["grads"] - fd).max() < 0.02 * scale
+    lam = -info["C"] / ((fd ** 2).sum() + fluid.eps)
+    assert info["lam"] == pytest.approx(lam, rel=0.02)
+    cos = (fd_poly6 * info["grads"]).sum() / np.linalg.norm(fd_poly6) / np.linalg.norm(fd)
+    assert cos > 0.8, cos                      # measured 0.87
+
+
+def test_dam_break_front_speed_mass_and_containment():
+    """Column a = 0.2 m wide, H = 0.4 m high (Martin & Moyce's n^2 = 2). Ritter's ideal
+    solution, 2 sqrt(g H) = 3.96 m/s, is the frictionless shallow-water upper bound; measured
+    fronts lag it (the collapse starts from rest and must turn from falling to running;
+    Martin & Moyce 1952 report about 0.7 of it). We require 0.5-0.9 of Ritter while the front
+    runs from 1.5 a to 4.5 a."""
+    a, H = 0.2, 0.4
+    scene = tank(upper=(a, H, 0.1), box=(1.2, 0.8, 0.1))
+    world = scene.build()
+    n0 = world.particles.count
+    times, front = [], []
+    for _ in range(40):
+        world.step()
+        x = world.positions()
+        times.append(world.time)
+        front.append(np.sort(x[:, 0])[-3])      # ignore the two farthest spray particles
+    times, front = np.array(times), np.array(front)
+    sel = (front > 1.5 * a) & (front < 4.5 * a)
+    assert sel.sum() >= 5
+    speed = np.polyfit(times[sel], front[sel], 1)[0]
+    ratio = speed / (2 * math.sqrt(G * H))
+    assert 0.5 < ratio < 0.9, ratio
+    x = world.positions()
+    assert world.particles.count == n0 and np.all(np.isfinite(x))
+    assert np.all(x > -1e-4) and np.all(x[:, [0, 2]] < np.array([1.2, 0.1]) + 1e-4)
+    mass = (1.0 / world.particles.inv_mass.to_numpy()).sum()
+    assert mass == pytest.approx(n0 * 1000.0 * 0.02 ** 3, rel=1e-5)
+
+
+def stirred_tank_energy(**fluid):
+    scene = u.Scene(radius=0.01)
+    scene.add_fluid_block((0, 0, 0), (0.24, 0.12, 0.24), name="water", **fluid)
+    scene.add_box_container((0, 0, 0), (0.24, 0.4, 0.24), friction=0.0)
+    x = np.concatenate(scene._x)
+    c = np.array([0.12, 0.0, 0.12])
+    scene._v[0] = np.cross([0.0, 3.0, 0.0], x - c)        # a whirlpool, 3 rad/s
+    world = scene.build()
+    world.step(20)                                         # the first slosh off the walls
+    energy = []
+    for _ in range(8):                                     # then the mean over 0.33-1 s
+        world.step(5)
+        energy.append(world.stats()["kinetic_energy"])
+    return float(np.mean(energy))
+
+
+def test_vorticity_confinement_keeps_more_of_a_stirred_tanks_energy():
+    off = stirred_tank_energy(vorticity=0.0)
+    on = stirred_tank_energy(vorticity=0.3)
+    assert on > 1.2 * off, (on, off)
+
+
+def test_xsph_lowers_the_velocity_variance_among_neighbours():
+    def spread(c):
+        scene = u.Scene(radius=0.01, gravity=(0, 0, 0))
+        scene.add_fluid_block((0, 0, 0), (0.12, 0.12, 0.12), name="water", viscosity=c)
+        scene._v[0] = np.random.default_rng(1).normal(0, 0.2, scene._x[0].shape)
+        world = scene.build()
+        world.step(3)
+        x, v = world.positions(), world.velocities()
+        pairs = neighbour_pairs(x, 0.04)
+        mean = (pairs @ v) / np.maximum(pairs.sum(1), 1)[:, None]
+        return float(((v - mean) ** 2).sum(1).mean())
+
+    plain, viscous = spread(0.0), spread(0.1)
+    assert viscous < 0.7 * plain, (viscous, plain)
+
+
+def sphericity(x):
+    """r_rms sqrt(5/3) / r_max: 1 for a uniform ball, 0.745 for a cube."""
+    r = np.linalg.norm(x - x.mean(0), axis=1)
+    return math.sqrt(5 / 3) * math.sqrt((r ** 2).mean()) / np.percentile(r, 99)
+
+
+def test_surface_tension_rounds_a_cube_in_zero_gravity():
+    def final(**fluid):
+        scene = u.Scene(radius=0.01, gravity=(0, 0, 0))
+        scene.add_fluid_block((0, 0, 0), (0.16, 0.16, 0.16), name="water", **fluid)
+        world = scene.build()
+        start = sphericity(world.positions())
+        world.step(60)
+        assert world.stats()["nan_count"] == 0
+        return start, sphericity(world.positions())
+
+    start, plain = final()
+    _, tense = final(cohesion=0.02, surface_tension=0.05)
+    assert start < 0.87                       # 0.845 for this 8^3 lattice cube
+    # Without tension only the corners relax a little (0.845 -> 0.886 measured); with it
+    # the cube pulls itself round.
+    assert tense > plain + 0.04 and tense > start + 0.08, (start, plain, tense)
+
+
+@pytest.mark.parametrize("density, floats", [(400.0, True), (3000.0, False)])
+def test_granular_block_floats_or_sinks_by_its_density(density, floats):
+    """A 0.08 m block of grains in 0.16 m of water: lighter than water it rises to the
+    surface, heavier it rests on the floor (buoyancy from the mass ratio)."""
+    scene = u.Scene(radius=0.01)
+    lo, hi = np.array([0.11, 0.04, 0.11]), np.array([0.19, 0.12, 0.19])
+    if not floats:
+        lo, hi = lo + [0, 0.04, 0], hi + [0, 0.04, 0]
+    scene.add_fluid_block((0, 0, 0), (0.3, 0.16, 0.3), name="water",
+                          inside=lambda p: ~np.all((p > lo - 0.01) & (p < hi + 0.01), axis=1))
+    scene.add_particle_block(lo, hi, density=density, name="block")
+    scene.add_box_container((0, 0, 0), (0.3, 0.5, 0.3), friction=0.0)
+    world = scene.build()
+    world.step(150)
+    block = world.positions("block")[:, 1].mean()
+    surface = np.percentile(world.positions("water")[:, 1], 99)
+    if floats:
+        assert block > surface - 0.06, (block, surface)
+    else:
+        assert block < 0.07, block
+
+
+def test_emitter_releases_a_stream_at_its_rate_and_keeps_the_rest_parked():
+    scene = u.Scene(radius=0.01)
+    handle = scene.add_fluid_emitter((0.2, 0.3, 0.2), direction=(0, -1, 0), speed=1.0,
+                                     until=0.5, name="jet")
+    scene.add_box_container((0, 0, 0), (0.4, 0.6, 0.4))
+    world = scene.build()
+    emitter = handle.emitter
+    disc = len(emitter.disc_host)
+    assert disc == 13 and emitter.count == disc * 26        # 0.5 s x 1 m/s / 0.02 m + 1
+    world.step(15)                                          # 0.25 s
+    assert emitter.emitted == disc * 13
+    x = world.positions("jet")
+    out, parked = x[:emitter.emitted], x[emitter.emitted:]
+    assert np.all(out[:, 1] > 0) and np.all(out[:, 1] < 0.31)
+    assert np.all(parked[:, 1] < -5)                        # far below, out of everyone's way
+    world.step(30)
+    assert emitter.emitted == emitter.count
+    assert np.all(world.positions("jet")[:, 1] > 0)
+    world.reset()
+    assert emitter.emitted == 0 and np.all(world.particles.inv_mass.to_numpy() == 0)
+
+
+def test_fluid_scene_leaves_out_contacts_and_solid_scenes_leave_out_the_fluid():
+    world = tank().build()
+    assert [g.name for g in world.groups] == ["fluid", "colliders"]
+    assert world.grid.radius == pytest.approx(0.04)
+    scene = u.Scene()
+    scene.add_particle_block((0, 0, 0), (0.2, 0.2, 0.2))
+    assert not any(g.name == "fluid" for g in scene.build().groups)
+
+
+@pytest.mark.parametrize("call, needle", [
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), rest_density=0), "rest_density"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), rest_density=-5), "rest_density"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (0.01, 1, 1)), "smaller than one particle"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), spacing=0), "spacing"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), spacing=-1), "spacing"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), viscosity=2), "viscosity"),
+    (lambda s: s.add_fluid_block((0, 0, 0), (1, 1, 1), bogus=1), "bogus"),
+    (lambda s: s.add_fluid_emitter((0, 1, 0), direction=(0, 0, 0)), "direction"),
+    (lambda s: s.add_fluid_emitter((0, 1, 0), speed=0), "speed"),
+    (lambda s: s.add_fluid_emitter((0, 1, 0), until=0), "until"),
+])
+def test_bad_fluid_input_is_a_clear_value_error(call, needle):
+    with pytest.raises(ValueError, match=needle):
+        call(u.Scene(radius=0.02))
+
+
+def test_emitter_outside_every_container_fails_at_build():
+    scene = u.Scene(radius=0.01)
+    scene.add_fluid_emitter((2.0, 0.3, 0.2), until=0.1)
+    scene.add_box_container((0, 0, 0), (0.4, 0.6, 0.4))
+    with pytest.raises(ValueError, match="outside every container"):
+        scene.build()
+
+
+def test_all_fluid_shares_one_set_of_options():
+    scene = u.Scene(radius=0.02)
+    scene.add_fluid_block((0, 0, 0), (0.2, 0.2, 0.2), viscosity=0.05)
+    scene.add_fluid_block((0.3, 0, 0), (0.5, 0.2, 0.2))         # inherits
+    with pytest.raises(ValueError, match="viscosity"):
+        scene.add_fluid_block((0.6, 0, 0), (0.8, 0.2, 0.2), viscosity=0.1)
+    assert len([g for g in scene.groups if g.name == "fluid"]) == 1
