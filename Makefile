@@ -36,6 +36,7 @@ test: setup
 bench: setup
 	$(BIN)/python benchmarks/bench_granular.py --write
 	$(BIN)/python benchmarks/bench_cloth.py --write
+	$(BIN)/python benchmarks/bench_fluid.py --write
 	$(BIN)/python benchmarks/bench_launch.py --write
 	$(BIN)/python benchmarks/bench_capture.py --write
 

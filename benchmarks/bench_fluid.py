@@ -40,6 +40,60 @@ def measure(n, frames):
                 per_particle=1e6 * wall / frames / count)
 
 
+def kernel_table(n=20000, repeats=20):
+    """Each fluid kernel alone, timed in a loop, on the dam-break column at rest."""
+    import time
+
+    import numpy as np
+    import taichi as ti
+
+    from unified import grid as G
+    from unified.constraints import fluid as F
+    world = dam_break(n)
+    world.step(1)
+    g, ps, grid = world.group("fluid"), world.particles, world.grid
+    args = g._args(world)
+    vel = (ps.x, ps.v, ps.phase, ps.inv_mass, grid.nbr, grid.nbr_count, g.prm, g.rho,
+           g.omega, g.normal, g.v_new)
+    o, ic, dm = grid._args
+
+    def timed(fn):
+        fn()
+        ti.sync()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        ti.sync()
+        return 1000 * (time.perf_counter() - t0) / repeats
+
+    grid.build(ps.x)
+    counts = grid.cell_count.to_numpy().reshape(tuple(grid.dims))
+    pad = np.pad(counts, 1)
+    around = sum(pad[a:a + counts.shape[0], b:b + counts.shape[1], c:c + counts.shape[2]]
+                 for a in range(3) for b in range(3) for c in range(3))
+    candidates = float((around * counts).sum() / counts.sum())
+    pairs = float(grid.nbr_count.to_numpy().mean())
+    rows = [("neighbour lists", timed(lambda: G._neighbor_lists(
+                ps.x, grid.cell_start, grid.sorted_ids, grid.nbr, grid.nbr_count, o, ic, dm,
+                grid.radius, grid.serial_lists)), candidates),
+            ("whole grid build", timed(lambda: grid.build(ps.x)), candidates),
+            ("lambda pass", timed(lambda: F._lambdas(*args, g.rho, g.lam, g.serial)), pairs),
+            ("correction pass", timed(lambda: F._corrections(*args, g.lam, ps.dx, ps.dn,
+                                                             g.serial)), pairs),
+            ("velocity fields", timed(lambda: F._velocity_fields(*vel, g.serial)), pairs),
+            ("velocity forces", timed(lambda: F._velocity_forces(*vel, 1 / 120, g.serial)),
+             pairs)]
+    ps.dx.fill(0)
+    ps.dn.fill(0)
+    count = ps.count
+    lines = [f"{count} particles at rest, each kernel alone, mean of {repeats} launches", "",
+             "| kernel | ms | pairs visited per particle | ns per pair |",
+             "|---|---:|---:|---:|"]
+    for name, ms, per in rows:
+        lines.append(f"| {name} | {ms:.1f} | {per:.0f} | {1e6 * ms / (count * per):.1f} |")
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="20000,100000,250000")
@@ -56,7 +110,7 @@ def main():
         lines.append(f"| {r['particles']} | {r['ms']:.0f} | {r['fps']:.1f} | {r['grid']:.0f} | "
                      f"{r['density']:.0f} | {r['velocity']:.0f} | {r['other']:.0f} | "
                      f"{r['per_particle']:.1f} |")
-    table = "\n".join(lines)
+    table = "\n".join(lines) + "\n\n" + kernel_table()
     print(table)
     if args.write:
         write_table("FLUID", table)

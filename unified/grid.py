@@ -170,6 +170,7 @@ class NeighborGrid:
         self.overflow = 0
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
         self.serial = runtime.serial(count)
+        self.serial_lists = runtime.serial(count, runtime.NEIGHBOR_PARALLEL_MIN)
         self.serial_cells = runtime.serial(n_cells, 4 * runtime.PARALLEL_MIN)
 
     def build(self, x):
@@ -182,7 +183,8 @@ class NeighborGrid:
         _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n, cells)
         _scatter(self.particle_cell, self.cursor, self.sorted_ids, ser)
         self.overflow = _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr,
-                                        self.nbr_count, origin, inv_cell, dims, self.radius, ser)
+                                        self.nbr_count, origin, inv_cell, dims, self.radius,
+                                        self.serial_lists)
 
     def neighbor_sets(self):
         """The neighbour lists as Python sets (for tests and debugging)."""

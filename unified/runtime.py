@@ -83,6 +83,9 @@ def settings():
 # thread pool; benchmarks/bench_launch.py measures both), so loops over fewer items than
 # this run serially; GPUs always run in parallel.
 PARALLEL_MIN = 50_000
+# Loops over neighbour lists do tens to hundreds of pair checks per item: two cores pay off
+# from a few thousand items (benchmarks/bench_fluid.py's kernel table).
+NEIGHBOR_PARALLEL_MIN = 4_000
 
 
 def serial(n, limit=PARALLEL_MIN):

@@ -119,7 +119,7 @@ class ParticleContacts(Constraint):
 
     def attach(self, world):
         self._up = vector_arg(self.up)
-        self.serial = runtime.serial(world.particles.count)
+        self.serial = runtime.serial(world.particles.count, runtime.NEIGHBOR_PARALLEL_MIN)
 
     def stabilize(self, world, h):
         ps, g = world.particles, world.grid

@@ -244,11 +244,14 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
                      normal: ti.types.ndarray(), v_new: ti.types.ndarray(), dt: float,
                      serial: ti.template()):
     h = prm[P_H]
+    vortex = prm[P_VORT] > 0
+    tension = prm[P_COHESION] > 0 or prm[P_TENSION] > 0
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if _active_fluid(phase[i], inv_mass[i]):
             p, om_i = x[i], omega[i]
+            om_len = om_i.norm()
             grad_om = ti.Vector([0.0, 0.0, 0.0])
             a = ti.Vector([0.0, 0.0, 0.0])
             for k in range(nbr_count[i]):
@@ -257,9 +260,10 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
                     d = p - x[j]
                     r = d.norm()
                     if r < h:
-                        g = _spiky(d, r, prm)
-                        grad_om += (omega[j].norm() - om_i.norm()) * g / ti.max(rho[j], 0.1)
-                        if r > 0:
+                        if vortex:
+                            grad_om += (omega[j].norm() - om_len) * _spiky(d, r, prm) / \
+                                ti.max(rho[j], 0.1)
+                        if tension and r > 0:
                             K = 2.0 / ti.max(rho[i] + rho[j], 0.2)
                             a -= K * (prm[P_COHESION] * prm[P_AKINCI] * _akinci_spline(r, h)
                                       * d / r + prm[P_TENSION] * (normal[i] - normal[j]))
@@ -377,8 +381,7 @@ class FluidDensity(Constraint):
             self.normal = ti.Vector.ndarray(3, real, n)
             self.v_new = ti.Vector.ndarray(3, real, n)
         self._out = ti.ndarray(real, 5)
-        # A neighbour loop is heavy: two cores pay off from a few thousand particles on.
-        self.serial = runtime.serial(n, limit=4000)
+        self.serial = runtime.serial(n, runtime.NEIGHBOR_PARALLEL_MIN)
 
     def _args(self, world):
         ps, g = world.particles, world.grid
