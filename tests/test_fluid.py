@@ -175,6 +175,37 @@ def test_surface_tension_rounds_a_cube_in_zero_gravity():
     assert tense > plain + 0.04 and tense > start + 0.08, (start, plain, tense)
 
 
+def drops(x, link):
+    """Sizes of the clusters of particles closer than `link` (connected components)."""
+    near = np.linalg.norm(x[:, None] - x[None], axis=-1) < link
+    label = np.arange(len(x))
+    while True:                             # propagate the smallest label until stable
+        new = np.where(near, label[None, :], len(x)).min(axis=1)
+        new = np.minimum(new, label)
+        if np.array_equal(new, label):
+            return np.bincount(np.unique(label, return_inverse=True)[1])
+        label = new[new]
+
+
+def test_surface_tension_breaks_a_thin_stream_into_drops():
+    """A 0.6 m thread of water 3 spacings thick in zero gravity (Plateau-Rayleigh): with
+    cohesion and surface tension it pinches into several round drops that hold nearly all
+    the water; it starts as one piece."""
+    scene = u.Scene(radius=0.005, gravity=(0, 0, 0))
+    R = 0.015
+    scene.add_fluid_block((0, -R, -R), (0.6, R, R), name="thread", cohesion=0.02,
+                          surface_tension=0.05,
+                          inside=lambda p: np.hypot(p[:, 1], p[:, 2]) < R)
+    world = scene.build()
+    link = 3 * world.radius
+    assert len(drops(world.positions(), link)) == 1
+    world.step(180)
+    sizes = drops(world.positions(), link)
+    big = sizes[sizes >= 5]
+    assert len(big) >= 3, sizes
+    assert big.sum() > 0.8 * sizes.sum(), sizes
+
+
 @pytest.mark.parametrize("density, floats", [(400.0, True), (3000.0, False)])
 def test_granular_block_floats_or_sinks_by_its_density(density, floats):
     """A 0.08 m block of grains in 0.16 m of water: lighter than water it rises to the
