@@ -216,3 +216,112 @@ def save_obj(path, mesh):
     lines = [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in mesh.vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.triangles]
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------- solids (rigid bodies)
+def box_mesh(size=(1.0, 1.0, 1.0)):
+    """A closed box of `size` [m] centred on the origin (12 triangles, wound outward)."""
+    e = 0.5 * np.asarray(size, dtype=float)
+    v = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * e
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = [t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))]
+    return TriangleMesh(v, np.array(tris))
+
+
+def capsule_mesh(radius=0.5, length=1.0, segments=16, rings=8):
+    """A closed capsule along x: a cylinder of `length` [m] between two hemispheres."""
+    verts, rows = [], []
+    for k in range(2 * rings + 2):            # latitude rows, two at the cylinder's ends
+        half = k <= rings
+        phi = np.pi * (k if half else k - 1) / (2 * rings)
+        x = -np.cos(phi) * radius + (-0.5 if half else 0.5) * length
+        ring = radius * np.sin(phi)
+        rows.append(len(verts))
+        for s in range(segments):
+            a = 2 * np.pi * s / segments
+            verts.append((x, ring * np.cos(a), ring * np.sin(a)))
+    tris = []
+    for k in range(len(rows) - 1):
+        for s in range(segments):
+            a, b = rows[k] + s, rows[k] + (s + 1) % segments
+            c, d = rows[k + 1] + s, rows[k + 1] + (s + 1) % segments
+            tris += [(a, b, c), (b, d, c)]
+    mesh = TriangleMesh(verts, np.array(tris))
+    return _weld(mesh)
+
+
+def torus(major=0.5, minor=0.2, segments=24, sides=12):
+    """A closed torus around y: tube radius `minor` [m] at distance `major` from the axis."""
+    verts = []
+    for i in range(segments):
+        u = 2 * np.pi * i / segments
+        for j in range(sides):
+            w = 2 * np.pi * j / sides
+            r = major + minor * np.cos(w)
+            verts.append((r * np.cos(u), minor * np.sin(w), r * np.sin(u)))
+    tris = []
+    for i in range(segments):
+        for j in range(sides):
+            a, b = i * sides + j, i * sides + (j + 1) % sides
+            c, d = ((i + 1) % segments) * sides + j, ((i + 1) % segments) * sides + (j + 1) % sides
+            tris += [(a, b, c), (b, d, c)]
+    return TriangleMesh(verts, np.array(tris))
+
+
+def _weld(mesh, tol=1e-9):
+    """Merge coincident vertices (the poles of a capsule) and drop collapsed triangles."""
+    key = np.round(mesh.vertices / tol).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    tris = inverse.reshape(-1)[mesh.triangles]
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 2] != tris[:, 0])
+    return TriangleMesh(mesh.vertices[first], tris[ok])
+
+
+def winding_numbers(mesh, points, chunk=2048):
+    """Generalised winding number of each point (1 inside a closed mesh, 0 outside): the sum
+    of the solid angles of its triangles seen from the point, over 4 pi."""
+    p = np.asarray(points, dtype=float)
+    tri = mesh.vertices[mesh.triangles]                       # (m, 3, 3)
+    out = np.empty(len(p))
+    for s in range(0, len(p), chunk):
+        d = tri[None] - p[s:s + chunk, None, None, :]         # (k, m, 3, 3)
+        a, b, c = d[:, :, 0], d[:, :, 1], d[:, :, 2]
+        la, lb, lc = (np.linalg.norm(v, axis=-1) for v in (a, b, c))
+        num = np.einsum("kmi,kmi->km", a, np.cross(b, c))
+        den = (la * lb * lc + np.einsum("kmi,kmi->km", a, b) * lc
+               + np.einsum("kmi,kmi->km", b, c) * la + np.einsum("kmi,kmi->km", c, a) * lb)
+        out[s:s + chunk] = 2 * np.arctan2(num, den).sum(axis=1) / (4 * np.pi)
+    return out
+
+
+def closest_points(mesh, points, chunk=1024):
+    """The closest point on the mesh surface to each point, and its distance."""
+    p = np.asarray(points, dtype=float)
+    tri = mesh.vertices[mesh.triangles]
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    best_q, best_d = np.empty_like(p), np.full(len(p), np.inf)
+    for s in range(0, len(p), chunk):
+        q = p[s:s + chunk, None, :]                           # (k, 1, 3)
+        # Projection onto each triangle's plane, kept where it falls inside the triangle.
+        proj = q - np.einsum("kmi,mi->km", q - a, n)[..., None] * n
+        inside = np.ones(proj.shape[:2], dtype=bool)
+        for u, v in ((a, b), (b, c), (c, a)):
+            inside &= np.einsum("kmi,mi->km", np.cross(v - u, proj - u), n) >= 0
+        cands = [np.where(inside[..., None], proj, np.inf)]
+        for u, v in ((a, b), (b, c), (c, a)):                 # else the nearest edge point
+            e = v - u
+            t = np.clip(np.einsum("kmi,mi->km", q - u, e) / np.maximum(
+                np.einsum("mi,mi->m", e, e), 1e-300), 0, 1)
+            cands.append(u + t[..., None] * e)
+        cands = np.stack(cands)                                # (4, k, m, 3)
+        dist = np.linalg.norm(np.nan_to_num(cands - q, posinf=1e30), axis=-1)
+        flat = dist.reshape(-1, dist.shape[1], dist.shape[2]).transpose(1, 0, 2).reshape(
+            dist.shape[1], -1)
+        k = flat.argmin(axis=1)
+        rows = np.arange(len(k))
+        cand = cands.transpose(1, 0, 2, 3).reshape(len(k), -1, 3)
+        best_q[s:s + chunk] = cand[rows, k]
+        best_d[s:s + chunk] = flat[rows, k]
+    return best_q, best_d

@@ -13,6 +13,7 @@ import taichi as ti
 
 from . import runtime
 from .constraints.colliders import BOX, PLANE, SPHERE
+from .geometry import TriangleMesh
 
 VULKAN_HINT = ("GGUI needs Vulkan. On a machine without a GPU install Mesa's software Vulkan: "
                "apt-get install -y mesa-vulkan-drivers (as root), or run `make setup`.")
@@ -94,6 +95,7 @@ class Renderer:
         self._colors()
         self._colliders()
         self._meshes()
+        self._rigid_meshes()
 
     def _colors(self):
         n = self.world.particles.count
@@ -119,7 +121,8 @@ class Renderer:
         normals recomputed each frame; torn triangles are dropped."""
         handles = list(self.world.bodies.values())
         self.mesh_handles = [h for h in handles if h.triangles is not None]
-        self.particle_handles = [h for h in handles if h.triangles is None or h.show_particles]
+        self.particle_handles = [h for h in handles if h.show_particles or
+                                 (h.triangles is None and h.rigid_mesh is None)]
         self.triangles = None
         if not self.mesh_handles:
             return
@@ -132,6 +135,54 @@ class Renderer:
         self.mesh_indices = ti.field(ti.i32, 3 * len(self.triangles))
         self._torn_seen = None
         self._update_indices()
+
+    def _rigid_meshes(self):
+        """Rigid bodies drawn as their shapes' surfaces, moved by their poses each frame."""
+        self.rigid_handles = [h for h in self.world.bodies.values() if h.rigid_mesh is not None]
+        if not self.rigid_handles:
+            return
+        verts, normals, tris, colors, owner, offset = [], [], [], [], [], 0
+        for h in self.rigid_handles:
+            m = h.rigid_mesh
+            if h.rigid_flat:    # each face its own vertices, so its normal is not averaged
+                m = TriangleMesh(m.vertices[m.triangles.reshape(-1)],
+                                 np.arange(3 * len(m.triangles)).reshape(-1, 3))
+            a, b, c = (m.vertices[m.triangles[:, k]] for k in range(3))
+            face = np.cross(b - a, c - a)
+            n = np.zeros_like(m.vertices)
+            for k in range(3):
+                np.add.at(n, m.triangles[:, k], face)
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+            verts.append(m.vertices)
+            normals.append(n)
+            tris.append(m.triangles + offset)
+            colors.append(np.tile(h.color, (len(m.vertices), 1)))
+            owner.append(np.full(len(m.vertices), h.rigid_body))
+            offset += len(m.vertices)
+        self.rigid_rest = np.concatenate(verts)
+        self.rigid_rest_normals = np.concatenate(normals)
+        self.rigid_owner = np.concatenate(owner)
+        self.rigid_vertices = ti.Vector.field(3, ti.f32, offset)
+        self.rigid_normals = ti.Vector.field(3, ti.f32, offset)
+        self.rigid_colors = ti.Vector.field(3, ti.f32, offset)
+        self.rigid_colors.from_numpy(np.concatenate(colors).astype(np.float32))
+        idx = np.concatenate(tris).reshape(-1).astype(np.int32)
+        self.rigid_indices = ti.field(ti.i32, len(idx))
+        self.rigid_indices.from_numpy(idx)
+
+    def _update_rigid_meshes(self):
+        c, q, _, _ = self.world.group("rigid").states()
+        w, x, y, z = (q[:, k] for k in range(4))
+        R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+                                2 * (x * z + w * y)], -1),
+                      np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
+                                2 * (y * z - w * x)], -1),
+                      np.stack([2 * (x * z - w * y), 2 * (y * z + w * x),
+                                1 - 2 * (x * x + y * y)], -1)], 1)[self.rigid_owner]
+        self.rigid_vertices.from_numpy((c[self.rigid_owner] + np.einsum(
+            "vij,vj->vi", R, self.rigid_rest)).astype(np.float32))
+        self.rigid_normals.from_numpy(np.einsum("vij,vj->vi", R, self.rigid_rest_normals)
+                                      .astype(np.float32))
 
     def _update_indices(self):
         torn = tuple(h.tearing.torn if h.tearing else 0 for h in self.mesh_handles)
@@ -238,6 +289,10 @@ class Renderer:
                 self.scene.mesh(self.mesh_vertices, indices=self.mesh_indices,
                                 normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
                                 two_sided=True)
+        if self.rigid_handles:
+            self._update_rigid_meshes()
+            self.scene.mesh(self.rigid_vertices, indices=self.rigid_indices,
+                            normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
         if self.fluid_handles:
             self._update_fluid_colors()
         for h in self.particle_handles:

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, fluid, runtime
+from . import cloth, fluid, rigid, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
@@ -41,6 +41,11 @@ class Handle:
     color_by: str = None                # "speed", "density" or None: how the renderer colours it
     emitter: object = None              # its FluidEmitter; only emitter.emitted particles are out
     draw_radius: float = None           # [m] drawn particle radius (default the scene's r)
+    # Rigid bodies (unified/rigid.py) fill these in:
+    rigid: object = None                # the scene's ShapeMatching group
+    rigid_body: int = None              # this body's index in it
+    rigid_mesh: object = None           # its surface in the body frame (about its centre)
+    rigid_flat: bool = False            # draw with flat faces (boxes) instead of smooth
 
     @property
     def indices(self):
@@ -130,6 +135,7 @@ class Scene:
         self.colliders = []
         self.groups = []
         self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
+        self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
 
     def _validate_settings(self):
         self.dt = _positive(self.dt, "dt")
@@ -343,6 +349,22 @@ class Scene:
         add_fluid_block. Its particles exist from the start, parked until released."""
         return fluid.add_fluid_emitter(self, position, direction, speed, rate=rate,
                                        until=until, **kw)
+
+    # ---------------------------------------------------------------- rigid bodies
+    def add_rigid(self, shape, position, rotation=None, density=None, mass=None, velocity=None,
+                  angular_velocity=None, name=None, color=None):
+        """A rigid body: `shape` (u.Box(size), u.Sphere(radius), u.Capsule(radius, length) or
+        a closed TriangleMesh) filled with particles 2r apart, its centre of mass at
+        `position` [m], turned by `rotation` (a quaternion (w, x, y, z) or a 3x3 matrix);
+        density [kg/m^3] (default 1000) or mass [kg]; velocity [m/s], angular_velocity
+        [rad/s]. Returns a Handle (kind "rigid"); World.rigid_transforms() gives its pose."""
+        return rigid.add_rigid(self, shape, position, rotation, density, mass, velocity,
+                               angular_velocity, name, color)
+
+    def set_rigid_sleeping(self, speed):
+        """Freeze rigid bodies slower than `speed` [m/s] for 30 substeps until something
+        pushes them (0, the default, turns sleeping off)."""
+        rigid.rigid_group(self).sleep_speed = _positive(speed, "speed", allow_zero=True)
 
     # ---------------------------------------------------------------- colliders
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,

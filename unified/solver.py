@@ -3,7 +3,8 @@
 One frame = `substeps` substeps of h = dt / substeps; each substep:
   1. v += h g (external forces)            2. x_prev = x; x += h v (predict)
   3. rebuild the NeighborGrid if any group needs neighbours
-  4. every group's begin_substep, then `stabilization_iterations` x every group's stabilize
+  4. every group's begin_substep, then `stabilization_iterations` x every group's stabilize,
+     then every group's after_stabilize
   5. `iterations` x every group's project, in order
   6. v = (x - x_prev) / h                  7. every group's end_substep
 """
@@ -78,8 +79,10 @@ class Solver:
         for g in groups:
             g.begin_substep(w, h)
         for _ in range(w.stabilization_iterations):
-            for g in reversed(groups):      # colliders last: nothing is left inside them
+            for g in groups:                # colliders come last: nothing is left in them
                 g.stabilize(w, h)
+        for g in groups:
+            g.after_stabilize(w, h)
         t = self._mark("begin", t)
         for _ in range(w.iterations):
             for g in groups:

@@ -14,8 +14,9 @@ from .stats import SimulationError, frame_stats, residuals
 
 
 class World:
-    """Made by Scene.build(). Order of groups in each iteration: colliders, particle contacts,
-    then the scene's groups in the order they were added."""
+    """Made by Scene.build(). Order of groups in each iteration: particle contacts, the scene's
+    groups in the order they were added, the colliders, then groups that must end each
+    iteration (solve_last: rigid shape matching)."""
 
     def __init__(self, scene):
         self.name = scene.name
@@ -39,7 +40,8 @@ class World:
             groups.append(ParticleContacts(scene.radius, mat["friction"],
                                            mat["static_friction"], scene.mass_scaling,
                                            scene.max_depenetration_speed, self._up()))
-        self.groups = groups + list(scene.groups) + last
+        self.groups = groups + [g for g in scene.groups if not g.solve_last] + last + \
+            [g for g in scene.groups if g.solve_last]
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
         self.grid = None
         if radius > 0:
@@ -132,6 +134,17 @@ class World:
     def velocities(self, name=None):
         """Velocities [m/s], shape (n, 3), a numpy copy; `name` selects one body."""
         return self._select(self.particles.velocities(), name)
+
+    def rigid_transforms(self):
+        """{body name: dict(position (3,) [m] of its centre of mass, rotation (4,) unit
+        quaternion (w, x, y, z), velocity (3,) [m/s], angular_velocity (3,) [rad/s])}."""
+        group = next((g for g in self.groups if g.name == "rigid"), None)
+        if group is None:
+            return {}
+        c, q, v, w = group.states()
+        return {h.name: dict(position=c[h.rigid_body], rotation=q[h.rigid_body],
+                             velocity=v[h.rigid_body], angular_velocity=w[h.rigid_body])
+                for h in self.bodies.values() if h.rigid_body is not None}
 
     def reset(self):
         """Back to the initial state (frame 0)."""

@@ -2,7 +2,7 @@
 
 The solver (solver.py) only ever calls, per substep of length h:
     begin_substep(world, h) once, stabilize(world, h) once per stabilization iteration,
-    project(world, h) once per iteration, end_substep(world, h) once; groups run in a fixed order inside each iteration, so they are interleaved
+    after_stabilize(world, h) once, project(world, h) once per iteration, end_substep(world, h) once; groups run in a fixed order inside each iteration, so they are interleaved
 (Gauss-Seidel across groups) and two-way coupling works. `residual(world)` feeds the stats.
 
 `ScalarConstraint` covers every constraint that is one scalar C(x) over a fixed tuple of
@@ -32,6 +32,7 @@ class Constraint:
     max_neighbors = 0           # neighbour-list slots per particle this group needs
     name = "constraint"
     enabled = True              # a disabled group is skipped by the solver
+    solve_last = False          # True: after the colliders in each iteration (rigid bodies)
 
     def attach(self, world):
         """Allocate this group's arrays, once, when the world is built."""
@@ -42,6 +43,10 @@ class Constraint:
     def stabilize(self, world, h):
         """One pass that removes overlap at the substep's start positions, moving x_prev and x
         together so no velocity is added (Macklin et al. 2014, sec. 4.4). Optional."""
+
+    def after_stabilize(self, world, h):
+        """Once per substep, after the stabilization passes, before the iterations (rigid
+        bodies fit themselves to the start positions here)."""
 
     def project(self, world, h):
         """One pass of position corrections on world.particles.x."""

@@ -16,8 +16,9 @@ particles spawned inside each other drift apart instead of exploding.
 import taichi as ti
 
 from .. import runtime
-from ..particles import collides, vector_arg
+from ..particles import FLUID, collides, vector_arg
 from .base import Constraint
+from .rigid import GRAD, PHI, Q, quat_to_matrix
 
 
 @ti.func
@@ -28,12 +29,39 @@ def _separating_normal(i, j):
     return n if i < j else -n
 
 
+@ti.func
+def _sdf_normal(i, j, d, dist, body: ti.template(), rigid: ti.template(),
+                bodies: ti.template(), rest):
+    """Between particles of two rigid bodies (Macklin et al. 2014, sec. 5.1): the surface of
+    the body whose particle lies shallower gives the direction; returns (n for i, the
+    separation along it). Deep particles push straight out along that surface normal;
+    particles near their surfaces keep the centre-to-centre direction, turned to agree."""
+    depth_i, depth_j = -rigid[i, PHI], -rigid[j, PHI]
+    k, sign = i, -1.0           # i shallower: j leaves i's body, i moves the other way
+    if depth_j < depth_i:
+        k, sign = j, 1.0        # j shallower: i leaves j's body along its normal
+    b = body[k]
+    q = ti.Vector([bodies[b, Q], bodies[b, Q + 1], bodies[b, Q + 2], bodies[b, Q + 3]])
+    g = ti.Vector([rigid[k, GRAD], rigid[k, GRAD + 1], rigid[k, GRAD + 2]])
+    n_sdf = sign * (quat_to_matrix(q) @ g)
+    n = n_sdf
+    sep = d.dot(n_sdf)
+    if ti.min(depth_i, depth_j) < rest:     # both near their surfaces: a surface contact
+        n = d / ti.max(dist, 1e-9 * rest)
+        if n.dot(n_sdf) < 0:
+            n -= 2.0 * n.dot(n_sdf) * n_sdf
+        sep = dist
+    return n, sep
+
+
 @ti.kernel
 def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                   phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
                   mu_k: float, up_arg: ti.types.ndarray(), k_scale: float, dep_step: float,
-                  friction: ti.template(), serial: ti.template()):
+                  body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+                  bodies: ti.types.ndarray(), friction: ti.template(), sdf: ti.template(),
+                  serial: ti.template()):
     up = up_arg[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -48,25 +76,35 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
                 if collides(phase[i], phase[j]):
                     d = x[i] - x[j]
                     dist = d.norm()
+                    n = ti.Vector([0.0, 0.0, 0.0])
+                    if dist > 1e-6 * rest:
+                        n = d / dist
+                    else:
+                        n = _separating_normal(i, j)
+                    sep = dist
+                    sep_ref = (x_ref[i] - x_ref[j]).norm()
+                    if ti.static(sdf):
+                        if body[i] >= 0 and body[j] >= 0:
+                            n, sep = _sdf_normal(i, j, d, dist, body, rigid, bodies, rest)
+                            sep_ref = (x_ref[i] - x_ref[j]).dot(n)
                     target = rest
                     if ti.static(friction):
                         # Overlap left at the start of the substep is pushed apart here at no
                         # more than dep_step (= max depenetration speed x h) per substep; the
                         # stabilization pass removes the rest without adding speed.
-                        target = ti.min(rest, (x_ref[i] - x_ref[j]).norm() + dep_step)
-                    pen = target - dist
+                        target = ti.min(rest, sep_ref + dep_step)
+                    pen = target - sep
                     if pen > 0:
-                        n = ti.Vector([0.0, 0.0, 0.0])
-                        if dist > 1e-6 * rest:
-                            n = d / dist
-                        else:
-                            n = _separating_normal(i, j)
                         # Mass scaling (sec. 4.3): w* = w exp(k height), so the lower particle
                         # of a pair acts heavier and support propagates up a pile quickly.
-                        ratio = inv_mass[j] / wi * ti.exp(k_scale * (x[j] - x[i]).dot(up))
+                        fluid = ((phase[i] | phase[j]) & FLUID) != 0
+                        scale = 0.0 if fluid else k_scale      # buoyancy needs true masses
+                        ratio = inv_mass[j] / wi * ti.exp(scale * (x[j] - x[i]).dot(up))
                         share = 1.0 / (1.0 + ratio)
                         corr = share * pen * n
-                        if ti.static(friction):
+                        # No Coulomb friction against fluid: its drag on solids comes from
+                        # the density constraint and XSPH, not from sticking contacts.
+                        if ti.static(friction) and not fluid:
                             rel = (x[i] + corr - x_ref[i]) - (x[j] - corr * ratio - x_ref[j])
                             t = rel - rel.dot(n) * n
                             lt = t.norm()
@@ -119,13 +157,21 @@ class ParticleContacts(Constraint):
 
     def attach(self, world):
         self._up = vector_arg(self.up)
+        rigid = next((g for g in world.groups if g.name == "rigid"), None)
+        self.sdf = rigid is not None and rigid.count > 1
+        if self.sdf:
+            self._rigid_args = lambda: (rigid.body, rigid.rigid, rigid.bodies)
+        else:
+            dummy = (ti.ndarray(ti.i32, 1), ti.ndarray(runtime.real(), (1, 1)),
+                     ti.ndarray(runtime.real(), (1, 1)))
+            self._rigid_args = lambda: dummy
         self.serial = runtime.serial(world.particles.count, runtime.NEIGHBOR_PARALLEL_MIN)
 
     def stabilize(self, world, h):
         ps, g = world.particles, world.grid
         _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
                       g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale,
-                      0.0, False, self.serial)
+                      0.0, *self._rigid_args(), False, self.sdf, self.serial)
         world.solver_impl.apply_jacobi(also_prev=True)
 
     def project(self, world, h):
@@ -133,7 +179,8 @@ class ParticleContacts(Constraint):
         _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
                       ps.dx, ps.dn,
                       self.rest, self.mu_s, self.mu_k, self._up, self.k_scale,
-                      self.max_depenetration_speed * h, True, self.serial)
+                      self.max_depenetration_speed * h, *self._rigid_args(), True, self.sdf,
+                      self.serial)
         world.solver_impl.apply_jacobi()
 
     def residual(self, world):

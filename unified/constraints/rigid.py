@@ -1,0 +1,339 @@
+"""Rigid bodies as particle clusters: shape matching (Mueller et al. 2005) in the shared loop.
+
+All rigid bodies of a scene are one group. Per body b with particles i (masses m_i, rest
+offsets r_i from the rest centre of mass, in the body frame):
+    c = sum m_i x_i / M,   A = sum m_i (x_i - c) r_i^T   (sum m_i r_i = 0)
+    R = the rotation of A (polar decomposition), goal g_i = c + R r_i, and x_i = g_i:
+stiffness 1, so bodies stay rigid. The rotation is found by the iteration of Mueller, Bender,
+Chentanez & Macklin 2016 ("A robust method to extract the rotational part of deformations"):
+starting from the body's last quaternion q, repeatedly rotate q by
+    omega = sum_k (R e_k) x a_k / (|sum_k (R e_k) . a_k| + eps)      (a_k columns of A),
+which always returns a proper rotation (a unit quaternion), also for flat, linear or
+singular clusters, where an SVD-based decomposition can flip.
+
+Each body carries its own velocity v and angular velocity omega. After the stabilization passes
+(the `after_stabilize` hook) the group fits every body to its start positions (so overlap
+pushed apart there adds no velocity), then predicts it as a rigid body: v += h g,
+omega += h I^-1 (-omega x I omega) (torque-free precession, I = R I0 R^T), c += h v,
+q += h/2 (0, omega) q; particles are set to their goals. Positions solved by the other groups
+are fitted back each iteration: the rotation from all particles, the translation from the mean
+correction of the particles another group moved since the last fit (the plain mean over all
+particles would dilute a contact by the body's particle count, so stacks would sink into each
+other and need hundreds of iterations). At the end of the substep v = (c - c0) / h and omega comes
+from q q0^-1, so a free body keeps its angular velocity exactly (no loss from the linear
+particle prediction). The group runs after the colliders, last in each iteration, so a step
+ends with every body exactly rigid.
+
+Particles of one body never collide with each other (each body is its own phase group);
+contacts between bodies use the signed distance each particle stores (contact.py).
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from .base import Constraint
+
+# Columns of the per-body array.
+C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, NCOL = (0, 3, 7, 10, 13, 14, 23, 32, 35, 39,
+                                                         40, 41)
+# Columns of the per-particle array: rest offset, signed distance, its gradient (body frame).
+R0, PHI, GRAD, PCOL = 0, 3, 4, 7
+
+
+@ti.func
+def quat_mul(a, b):
+    return ti.Vector([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                      a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                      a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                      a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
+
+
+@ti.func
+def quat_to_matrix(q):
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ti.Matrix([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@ti.func
+def rotation_quat(v):
+    """The unit quaternion turning by |v| [rad] about v."""
+    angle = v.norm()
+    q = ti.Vector([1.0, 0.0, 0.0, 0.0])
+    if angle > 1e-12:
+        s = ti.sin(0.5 * angle) / angle
+        q = ti.Vector([ti.cos(0.5 * angle), s * v[0], s * v[1], s * v[2]])
+    return q
+
+
+@ti.func
+def rotation_of(A, q, iterations: ti.template()):
+    """The rotation part of A as a unit quaternion, warm-started at q (Mueller et al. 2016)."""
+    for _ in range(iterations):
+        R = quat_to_matrix(q)
+        num = ti.Vector([0.0, 0.0, 0.0])
+        den = 0.0
+        for k in ti.static(range(3)):
+            col_r = ti.Vector([R[0, k], R[1, k], R[2, k]])
+            col_a = ti.Vector([A[0, k], A[1, k], A[2, k]])
+            num += col_r.cross(col_a)
+            den += col_r.dot(col_a)
+        omega = num / (ti.abs(den) + 1e-9)
+        angle = omega.norm()
+        if angle > 1e-9:
+            q = quat_mul(rotation_quat(omega), q)
+            q = q / q.norm()
+    return q
+
+
+@ti.func
+def _vec(a: ti.template(), b, col):
+    return ti.Vector([a[b, col], a[b, col + 1], a[b, col + 2]])
+
+
+@ti.func
+def _quat(a: ti.template(), b, col):
+    return ti.Vector([a[b, col], a[b, col + 1], a[b, col + 2], a[b, col + 3]])
+
+
+@ti.func
+def _mat(a: ti.template(), b, col):
+    return ti.Matrix([[a[b, col + 3 * r + k] for k in ti.static(range(3))]
+                      for r in ti.static(range(3))])
+
+
+@ti.func
+def _put(a: ti.template(), b, col, v: ti.template(), n: ti.template()):
+    for k in ti.static(range(n)):
+        a[b, col + k] = v[k]
+
+
+@ti.kernel
+def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
+                rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
+                serial: ti.template()):
+    """Per body, against its current pose (c, R): sum m d with d = x - (c + R r) (the
+    corrections other groups made since the last fit), sum m (x - c) r^T, and sum m d and the
+    mass over the particles actually moved. Deviations rather than absolute positions keep
+    a body at rest exactly at rest in f32 (sums of m x drift with rounding)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            m = 1.0 / inv_mass[i]
+            c = _vec(bodies, b, C)
+            r = _vec(rigid, i, R0)
+            p = x[i] - c
+            d = p - quat_to_matrix(_quat(bodies, b, Q)) @ r
+            for k in ti.static(range(3)):
+                ti.atomic_add(acc[b, k], m * d[k])
+                for l in ti.static(range(3)):
+                    ti.atomic_add(acc[b, 3 + 3 * k + l], m * p[k] * r[l])
+            if d.norm() > 1e-6 * bodies[b, SIZE]:
+                for k in ti.static(range(3)):
+                    ti.atomic_add(acc[b, 12 + k], m * d[k])
+                ti.atomic_add(acc[b, 15], m)
+
+
+@ti.kernel
+def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.ndarray(),
+         h: float, damping: float, predict: ti.template(), polar_iterations: ti.template()):
+    """Each body's centre and rotation from the accumulated sums (and clears them); with
+    `predict`, also keeps them as the substep's start and advances the body by h."""
+    for b in range(bodies.shape[0]):
+        c = _vec(bodies, b, C) + _vec(acc, b, 0) / bodies[b, MASS]
+        A = _mat(acc, b, 3)
+        q = rotation_of(A, _quat(bodies, b, Q), polar_iterations)
+        if not ti.static(predict) and acc[b, 15] > 0:
+            # The body moves by the mean correction of the particles that were corrected,
+            # not of all its particles: contact support does not dilute with body size.
+            c = _vec(bodies, b, C) + _vec(acc, b, 12) / acc[b, 15]
+        for k in ti.static(range(16)):
+            acc[b, k] = 0.0
+        if ti.static(predict):
+            _put(bodies, b, C0, c, 3)
+            _put(bodies, b, Q0, q, 4)
+            keep = 1.0 - ti.min(damping * h, 1.0)
+            v = (_vec(bodies, b, V) + h * gravity[0]) * keep
+            w = _vec(bodies, b, W) * keep
+            R = quat_to_matrix(q)
+            I = R @ _mat(bodies, b, I0) @ R.transpose()
+            I_inv = R @ _mat(bodies, b, I0INV) @ R.transpose()
+            w -= h * (I_inv @ w.cross(I @ w))          # torque-free precession
+            c += h * v
+            q = quat_mul(rotation_quat(h * w), q)          # exact: no loss of spin
+            _put(bodies, b, V, v, 3)
+            _put(bodies, b, W, w, 3)
+        _put(bodies, b, C, c, 3)
+        _put(bodies, b, Q, q, 4)
+
+
+@ti.kernel
+def _goals(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), body: ti.types.ndarray(),
+           rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), start: ti.template(),
+           serial: ti.template()):
+    """x_i = c + R r_i (with `start`: x_prev to the start fit and x to the prediction)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            r = _vec(rigid, i, R0)
+            x[i] = _vec(bodies, b, C) + quat_to_matrix(_quat(bodies, b, Q)) @ r
+            if ti.static(start):
+                x_prev[i] = _vec(bodies, b, C0) + quat_to_matrix(_quat(bodies, b, Q0)) @ r
+
+
+@ti.kernel
+def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float):
+    for b in range(bodies.shape[0]):
+        v = (_vec(bodies, b, C) - _vec(bodies, b, C0)) * inv_h
+        dq = quat_mul(_quat(bodies, b, Q), _quat(bodies, b, Q0) * ti.Vector([1, -1, -1, -1]))
+        if dq[0] < 0:
+            dq = -dq
+        axis = ti.Vector([dq[1], dq[2], dq[3]])
+        s = axis.norm()
+        w = ti.Vector([0.0, 0.0, 0.0])
+        if s > 1e-12:       # the exact angle of dq, so prediction and measure agree
+            w = 2.0 * ti.atan2(s, dq[0]) * inv_h * axis / s
+        # Sleeping (off unless sleep_speed > 0): a body slower than sleep_speed, also at its
+        # extremities, for 30 substeps in a row stops moving until something pushes it.
+        if sleep_speed > 0:
+            if v.norm() + w.norm() * bodies[b, SIZE] < sleep_speed:
+                bodies[b, STILL] += 1.0
+            else:
+                bodies[b, STILL] = 0.0
+            if bodies[b, STILL] > 30:
+                v *= 0.0
+                w *= 0.0
+        _put(bodies, b, V, v, 3)
+        _put(bodies, b, W, w, 3)
+
+
+@ti.kernel
+def _deviation(x: ti.types.ndarray(), body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+               bodies: ti.types.ndarray()) -> float:
+    worst = 0.0
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            g = _vec(bodies, b, C) + quat_to_matrix(_quat(bodies, b, Q)) @ _vec(rigid, i, R0)
+            ti.atomic_max(worst, (x[i] - g).norm() / bodies[b, SIZE])
+    return worst
+
+
+@ti.kernel
+def _polar_batch(mats: ti.types.ndarray(), out: ti.types.ndarray()):
+    for k in range(mats.shape[0]):
+        A = ti.Matrix([[mats[k, r, c] for c in ti.static(range(3))] for r in ti.static(range(3))])
+        q = rotation_of(A, ti.Vector([1.0, 0.0, 0.0, 0.0]), 50)
+        R = quat_to_matrix(q)
+        for r in ti.static(range(3)):
+            for c in ti.static(range(3)):
+                out[k, r, c] = R[r, c]
+
+
+def polar_rotations(matrices):
+    """The rotation part of each 3x3 matrix (k, 3, 3), by the engine's own iteration."""
+    m = np.asarray(matrices, dtype=float).reshape(-1, 3, 3)
+    a = ti.ndarray(runtime.real(), m.shape)
+    a.from_numpy(m.astype(runtime.np_real()))
+    out = ti.ndarray(runtime.real(), m.shape)
+    _polar_batch(a, out)
+    return out.to_numpy()
+
+
+class ShapeMatching(Constraint):
+    """Every rigid body of the scene (see the module docstring). sleep_speed [m/s]: 0 (off)
+    or the speed under which a body at rest for 30 substeps is frozen until pushed."""
+
+    name = "rigid"
+    solve_last = True           # after the colliders: each step ends exactly rigid
+
+    def __init__(self, sleep_speed=0.0, polar_iterations=4):
+        self.bodies_host = []       # per body: dict(start, count, mass, inertia, ...)
+        self.sleep_speed = float(sleep_speed)
+        self.polar_iterations = int(polar_iterations)
+
+    def add_body(self, start, rest, sdf, masses, position, quat, velocity, omega, size, cell):
+        """A body of particles start.. with rest offsets (k, 3) [m] in its frame, signed
+        distances and gradients (k, 4), masses (k,) [kg]; each particle is a cube of side
+        `cell` [m] for the inertia."""
+        m = masses.sum()
+        inertia = np.einsum("i,ij->", masses, rest ** 2) * np.eye(3) - \
+            np.einsum("i,ij,ik->jk", masses, rest, rest) + m * cell ** 2 / 6 * np.eye(3)
+        self.bodies_host.append(dict(start=start, rest=rest, sdf=sdf, mass=m,
+                                     inertia=inertia, position=position, quat=quat,
+                                     velocity=velocity, omega=omega, size=size))
+        return len(self.bodies_host) - 1
+
+    def attach(self, world):
+        n = world.particles.count
+        real, npr = runtime.real(), runtime.np_real()
+        body = -np.ones(n, dtype=np.int32)
+        rigid = np.zeros((n, PCOL))
+        self._initial = np.zeros((len(self.bodies_host), NCOL))
+        for b, d in enumerate(self.bodies_host):
+            k = len(d["rest"])
+            body[d["start"]:d["start"] + k] = b
+            rigid[d["start"]:d["start"] + k, R0:R0 + 3] = d["rest"]
+            rigid[d["start"]:d["start"] + k, PHI:PHI + 4] = d["sdf"]
+            row = self._initial[b]
+            row[C:C + 3] = row[C0:C0 + 3] = d["position"]
+            row[Q:Q + 4] = row[Q0:Q0 + 4] = d["quat"]
+            row[V:V + 3], row[W:W + 3] = d["velocity"], d["omega"]
+            row[MASS] = d["mass"]
+            inertia = d["inertia"]
+            # A particle cluster of one line or plane has a singular inertia about its axis:
+            # pseudo-inverse, so it simply does not spin about it.
+            row[I0:I0 + 9] = inertia.reshape(-1)
+            row[I0INV:I0INV + 9] = np.linalg.pinv(inertia, rcond=1e-9).reshape(-1)
+            row[SIZE] = d["size"]
+        self.body = ti.ndarray(ti.i32, n)
+        self.body.from_numpy(body)
+        self.rigid = ti.ndarray(real, (n, PCOL))
+        self.rigid.from_numpy(rigid.astype(npr))
+        self.bodies = ti.ndarray(real, (len(self.bodies_host), NCOL))
+        self.acc = ti.ndarray(real, (len(self.bodies_host), 16))
+        self.acc.fill(0)
+        self.serial = runtime.serial(n)
+        self.reset(world)
+
+    @property
+    def count(self):
+        return len(self.bodies_host)
+
+    def reset(self, world):
+        self.bodies.from_numpy(self._initial.astype(runtime.np_real()))
+
+    def _fit_to(self, world, x, predict=False, h=0.0):
+        ps = world.particles
+        _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc, self.serial)
+        _fit(self.bodies, self.acc, world.gravity_vec, h, world.damping, predict,
+             self.polar_iterations)
+
+    def after_stabilize(self, world, h):
+        ps = world.particles
+        self._fit_to(world, ps.x_prev, predict=True, h=h)
+        _goals(ps.x, ps.x_prev, self.body, self.rigid, self.bodies, True, self.serial)
+
+    def project(self, world, h):
+        ps = world.particles
+        self._fit_to(world, ps.x)
+        _goals(ps.x, ps.x_prev, self.body, self.rigid, self.bodies, False, self.serial)
+
+    def end_substep(self, world, h):
+        _velocities(self.bodies, 1.0 / h, self.sleep_speed)
+
+    def residual(self, world):
+        ps = world.particles
+        self._fit_to(world, ps.x)
+        return {"max_goal_deviation": float(_deviation(ps.x, self.body, self.rigid,
+                                                       self.bodies))}
+
+    def states(self):
+        """Per body: centre of mass, quaternion (w, x, y, z), velocity, angular velocity."""
+        a = self.bodies.to_numpy()
+        return a[:, C:C + 3], a[:, Q:Q + 4], a[:, V:V + 3], a[:, W:W + 3]

@@ -1,0 +1,203 @@
+"""Building rigid bodies into a Scene: shapes voxelised into particles 2r apart (a solid
+lattice), each particle's signed distance to the body's surface for deep contacts, and the
+one ShapeMatching group all bodies share. Used by Scene.add_rigid; nothing here runs during a
+step.
+
+A shape is a Box(size), Sphere(radius), Capsule(radius, length) (along its local x) or any
+closed TriangleMesh (for example load_obj(path)). The body is the particle lattice: its mass
+is spread equally over the particles, its inertia is theirs (each a small cube of side 2r),
+and its surface for the signed distances and for drawing is the shape's own.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import geometry
+from .constraints.rigid import ShapeMatching
+
+
+@dataclass
+class Box:
+    size: tuple = (1.0, 1.0, 1.0)
+
+    def lattice(self, d):
+        e = np.asarray(self.size, dtype=float)
+        n = np.floor(e / d + 1e-9).astype(int)
+        if np.any(n < 1):
+            return np.zeros((0, 3))
+        axes = [(np.arange(n[k]) - (n[k] - 1) / 2) * d for k in range(3)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+    def sdf(self, p):
+        e = 0.5 * np.asarray(self.size, dtype=float)
+        q = np.abs(p) - e
+        outside = np.linalg.norm(np.maximum(q, 0), axis=1)
+        phi = outside + np.minimum(q.max(axis=1), 0)
+        grad = np.zeros_like(p)
+        k = q.argmax(axis=1)                          # inside: the nearest face's normal
+        grad[np.arange(len(p)), k] = np.where(p[np.arange(len(p)), k] >= 0, 1.0, -1.0)
+        return phi, grad
+
+    def mesh(self):
+        return geometry.box_mesh(self.size)
+
+
+@dataclass
+class Sphere:
+    radius: float = 0.5
+
+    def lattice(self, d):
+        k = int(np.floor(self.radius / d)) + 1
+        ax = np.arange(-k, k + 1) * d
+        p = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+        return p[np.linalg.norm(p, axis=1) <= self.radius - d / 2 + 1e-9]
+
+    def sdf(self, p):
+        r = np.linalg.norm(p, axis=1)
+        grad = np.where(r[:, None] > 1e-12, p / np.maximum(r, 1e-12)[:, None], [0.0, 1.0, 0.0])
+        return r - self.radius, grad
+
+    def mesh(self):
+        return geometry.icosphere(2, self.radius)
+
+
+@dataclass
+class Capsule:
+    radius: float = 0.25
+    length: float = 1.0          # of the cylinder between the two hemispheres, along x
+
+    def _axis_point(self, p):
+        t = np.clip(p[:, 0], -self.length / 2, self.length / 2)
+        return np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=1)
+
+    def lattice(self, d):
+        half = self.length / 2 + self.radius
+        kx, kr = int(np.floor(half / d)) + 1, int(np.floor(self.radius / d)) + 1
+        p = np.stack(np.meshgrid(np.arange(-kx, kx + 1) * d, np.arange(-kr, kr + 1) * d,
+                                 np.arange(-kr, kr + 1) * d, indexing="ij"), -1).reshape(-1, 3)
+        dist = np.linalg.norm(p - self._axis_point(p), axis=1)
+        return p[dist <= self.radius - d / 2 + 1e-9]
+
+    def sdf(self, p):
+        off = p - self._axis_point(p)
+        r = np.linalg.norm(off, axis=1)
+        grad = np.where(r[:, None] > 1e-12, off / np.maximum(r, 1e-12)[:, None],
+                        [0.0, 1.0, 0.0])
+        return r - self.radius, grad
+
+    def mesh(self):
+        return geometry.capsule_mesh(self.radius, self.length)
+
+
+class MeshShape:
+    """Any closed, outward-wound TriangleMesh, voxelised by its winding number."""
+
+    def __init__(self, mesh, what="shape"):
+        mesh.validate(closed=True, what=what)
+        if mesh.volume() <= 1e-12:
+            raise ValueError(f"{what}: the mesh encloses zero volume")
+        self._mesh = mesh
+
+    def lattice(self, d):
+        lo, hi = self._mesh.vertices.min(0), self._mesh.vertices.max(0)
+        axes = [np.arange(lo[k] + d / 2, hi[k], d) for k in range(3)]
+        if any(len(a) == 0 for a in axes):
+            return np.zeros((0, 3))
+        p = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        return p[geometry.winding_numbers(self._mesh, p) > 0.5]
+
+    def sdf(self, p):
+        q, dist = geometry.closest_points(self._mesh, p)
+        inside = geometry.winding_numbers(self._mesh, p) > 0.5
+        phi = np.where(inside, -dist, dist)
+        away = (q - p) * np.where(inside, 1.0, -1.0)[:, None]      # outward
+        grad = away / np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-12)
+        return phi, grad
+
+    def mesh(self):
+        return self._mesh
+
+
+def as_shape(shape):
+    if isinstance(shape, (Box, Sphere, Capsule, MeshShape)):
+        return shape
+    if isinstance(shape, geometry.TriangleMesh):
+        return MeshShape(shape)
+    raise ValueError(f"shape={shape!r}: expected Box, Sphere, Capsule or a closed TriangleMesh")
+
+
+def quaternion(rotation):
+    """A unit quaternion (w, x, y, z) from None, a quaternion or a 3x3 rotation matrix."""
+    if rotation is None:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    r = np.asarray(rotation, dtype=float)
+    if r.shape == (4,) and np.all(np.isfinite(r)) and np.linalg.norm(r) > 1e-12:
+        return r / np.linalg.norm(r)
+    if r.shape == (3, 3) and np.all(np.isfinite(r)) and \
+            np.allclose(r @ r.T, np.eye(3), atol=1e-6) and np.linalg.det(r) > 0:
+        w = np.sqrt(max(1.0 + np.trace(r), 1e-12)) / 2
+        if w > 1e-3:
+            return np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w),
+                             (r[1, 0] - r[0, 1]) / (4 * w)])
+        k = int(np.argmax(np.diag(r)))              # a half turn: use the largest axis
+        i, j = (k + 1) % 3, (k + 2) % 3
+        s = np.sqrt(max(1.0 + r[k, k] - r[i, i] - r[j, j], 1e-12)) * 2
+        q = np.zeros(4)
+        q[0] = (r[j, i] - r[i, j]) / s
+        q[1 + k], q[1 + i], q[1 + j] = s / 4, (r[i, k] + r[k, i]) / s, (r[j, k] + r[k, j]) / s
+        return q / np.linalg.norm(q)
+    raise ValueError(f"rotation={rotation!r}: expected a unit quaternion (w, x, y, z) or a "
+                     f"3x3 rotation matrix")
+
+
+def rotation_matrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def rigid_group(scene):
+    if scene._rigid is None:
+        scene._rigid = scene.add_constraint(ShapeMatching())
+    return scene._rigid
+
+
+def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, velocity=None,
+              angular_velocity=None, name=None, color=None):
+    from .scene import _positive, _vec3
+    shape = as_shape(shape)
+    position = _vec3(position, "position")
+    q = quaternion(rotation)
+    v = np.zeros(3) if velocity is None else _vec3(velocity, "velocity")
+    w = np.zeros(3) if angular_velocity is None else _vec3(angular_velocity, "angular_velocity")
+    d = 2 * scene.radius
+    local = shape.lattice(d)
+    if len(local) == 0:
+        raise ValueError(f"{name or 'rigid'}: the shape {shape} is smaller than one particle "
+                         f"(spacing 2r = {d}); make it larger or the scene's radius smaller")
+    if mass is None:
+        density = _positive(1000.0 if density is None else density, "density")
+        mass = density * d ** 3 * len(local)
+    elif density is not None:
+        raise ValueError("give density or mass, not both")
+    mass = _positive(mass, "mass")
+    masses = np.full(len(local), mass / len(local))
+    com = local.mean(axis=0)
+    rest = local - com
+    phi, grad = shape.sdf(local)
+    R = rotation_matrix(q)
+    x = position + rest @ R.T
+    handle = scene.add_particles(x, velocities=v + np.cross(w, x - position), mass=masses,
+                                 name=name or "rigid", self_collide=False, color=color,
+                                 kind="rigid")
+    group = rigid_group(scene)
+    mesh = shape.mesh()
+    size = float(np.linalg.norm(rest.max(0) - rest.min(0)) + d)
+    handle.rigid_body = group.add_body(handle.start, rest, np.column_stack([phi, grad]),
+                                       masses, position, q, v, w, size, d)
+    handle.rigid_mesh = geometry.TriangleMesh(mesh.vertices - com, mesh.triangles)
+    handle.rigid, handle.show_particles = group, False
+    handle.rigid_flat = isinstance(shape, Box)        # drawn with flat faces
+    handle.constraints.append(group)
+    return handle
