@@ -37,6 +37,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_granular.py --write
 	$(BIN)/python benchmarks/bench_cloth.py --write
 	$(BIN)/python benchmarks/bench_fluid.py --write
+	$(BIN)/python benchmarks/bench_rigid.py --write
 	$(BIN)/python benchmarks/bench_launch.py --write
 	$(BIN)/python benchmarks/bench_capture.py --write
 

@@ -151,3 +151,17 @@ def test_fluid_demos_capture_headless_frames(tmp_path, name):
     img = iio.imread(pngs[-1]).astype(float)
     blue = (img[:, :, 2] - img[:, :, 0]) > 60
     assert blue.mean() > 0.003, blue.mean()
+
+
+@pytest.mark.parametrize("name", ["rigid_pile", "rigid_stack", "rigid_fluid"])
+def test_rigid_demos_capture_headless_frames(tmp_path, name):
+    """Five headless frames of each rigid demo, the bodies drawn as shaded meshes."""
+    import imageio.v3 as iio
+    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
+                  "--res", "320x240")
+    assert out.returncode == 0, out.stderr
+    pngs = sorted(tmp_path.glob("frame_*.png"))
+    assert len(pngs) == 5
+    img = iio.imread(pngs[-1]).astype(float)
+    saturated = (img.max(axis=2) - img.min(axis=2)) > 60
+    assert saturated.mean() > 0.005, saturated.mean()
