@@ -19,11 +19,13 @@ from .constraints.cloth import ramp
 from .constraints.distance import DistanceConstraints
 from .geometry import TriangleMesh, icosphere, load_obj
 from .rigid import Box, Capsule, Sphere
+from .rod import helix, straight_rod
 from .runtime import init
 from .scene import Handle, Scene
 from .stats import SimulationError
 from .world import World
 
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
-           "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule", "TriangleMesh", "icosphere", "load_obj",
+           "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule",
+           "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "__version__"]

@@ -192,6 +192,9 @@ def main(argv=None):
         parser.print_help()
         return 2
     signal.signal(signal.SIGTERM, _terminate)
+    # Ctrl-C closes the video cleanly even where the parent started us with SIGINT ignored
+    # (a background job of a non-interactive shell).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return cmd_list(args) if args.command == "list" else cmd_run(args)
     except (UsageError, SceneFileError, ValueError, ArchUnavailable) as e:

@@ -13,6 +13,8 @@ from . import runtime
 GROUP_MASK = (1 << 24) - 1
 SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
 FLUID = 1 << 25            # fluid particles: the density constraint separates them, not contacts
+ROD = 1 << 26              # rod particles: neighbours within two links along the rod never collide
+ROD_SKIP = 2
 
 
 @ti.func
@@ -23,6 +25,15 @@ def collides(phase_i, phase_j):
     same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
     both_fluid = (phase_i & phase_j & FLUID) != 0
     return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not both_fluid
+
+
+@ti.func
+def collides_ij(phase_i, phase_j, i, j):
+    """collides(), and along a rod (particles in order) the two next links on either side are
+    left out: a bent rod brings them closer than 2r, and its own constraints hold them."""
+    near_on_rod = (phase_i & phase_j & ROD) != 0 and (phase_i & GROUP_MASK) == (
+        phase_j & GROUP_MASK) and ti.abs(i - j) <= ROD_SKIP
+    return collides(phase_i, phase_j) and not near_on_rod
 
 
 def vector_arg(values, dtype=None):

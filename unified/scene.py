@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, fluid, rigid, runtime
+from . import cloth, fluid, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
@@ -46,6 +46,7 @@ class Handle:
     rigid_body: int = None              # this body's index in it
     rigid_mesh: object = None           # its surface in the body frame (about its centre)
     rigid_flat: bool = False            # draw with flat faces (boxes) instead of smooth
+    rod: object = None                  # a Cosserat rod's CosseratRods group
 
     @property
     def indices(self):
@@ -136,6 +137,7 @@ class Scene:
         self.groups = []
         self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
         self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
+        self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
 
     def _validate_settings(self):
         self.dt = _positive(self.dt, "dt")
@@ -365,6 +367,21 @@ class Scene:
         """Freeze rigid bodies slower than `speed` [m/s] for 30 substeps until something
         pushes them (0, the default, turns sleeping off)."""
         rigid.rigid_group(self).sleep_speed = _positive(speed, "speed", allow_zero=True)
+
+    # ---------------------------------------------------------------- rods
+    def add_rod(self, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
+                bend_twist_compliance=1e-2, rest_shape="initial", fixed=None, clamp="none",
+                **kw):
+        """A rod through `points` (n >= 2, (n, 3) [m]; see unified.straight_rod and
+        unified.helix): `radius` [m] and `density` [kg/m^3] for its mass and inertia;
+        compliances per unit length 1 / (E A) [1/N] and 1 / (E I) [1/(N m^2)], or
+        young_modulus / shear_modulus [Pa]; rest_shape "initial" or "straight"; fixed:
+        particle ids to pin; clamp: "none", "first", "last" or "both" (pins the end particle
+        and its segment's orientation); twist_end: a function of time giving the last
+        segment's turn [rad] about its axis (it is clamped); mode: "cosserat" or "rope"
+        (distance and bending springs only, no orientations); self_collide, name, color."""
+        return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
+                           bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 
     # ---------------------------------------------------------------- colliders
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,

@@ -16,7 +16,7 @@ particles spawned inside each other drift apart instead of exploding.
 import taichi as ti
 
 from .. import runtime
-from ..particles import FLUID, collides, vector_arg
+from ..particles import FLUID, collides_ij, vector_arg
 from .base import Constraint
 from .rigid import GRAD, PHI, Q, quat_to_matrix
 
@@ -73,7 +73,7 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
             cnt = 0.0
             for k in range(nbr_count[i]):
                 j = nbr[i, k]
-                if collides(phase[i], phase[j]):
+                if collides_ij(phase[i], phase[j], i, j):
                     d = x[i] - x[j]
                     dist = d.norm()
                     n = ti.Vector([0.0, 0.0, 0.0])
@@ -127,7 +127,7 @@ def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types
     for i in range(x.shape[0]):
         for k in range(nbr_count[i]):
             j = nbr[i, k]
-            if collides(phase[i], phase[j]):
+            if collides_ij(phase[i], phase[j], i, j):
                 ti.atomic_max(m, rest - (x[i] - x[j]).norm())
     return m
 

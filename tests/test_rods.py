@@ -1,0 +1,126 @@
+"""Cosserat rods and ropes: cantilever against Euler-Bernoulli, twist and buckling, unit
+quaternions, ropes without orientations, and bad input. (Issue 7 is not finished: a helix
+with a curved rest shape does not yet return to its shape after a bounce, so that test is
+not here yet; see the issue's note.)"""
+import textwrap
+
+import numpy as np
+import pytest
+
+import unified as u
+from conftest import run_python
+
+
+def test_cantilever_tip_deflection_matches_euler_bernoulli():
+    """f64: a 1 m rod (r = 1 cm, 1000 kg/m^3, E = 1 GPa) clamped at one end sags under its
+    own weight to w L^4 / (8 E I) = 4.9 cm within 10 % (measured 4 %: 20 segments, small
+    steps, 400 substeps x 1 iteration, damped to rest in 50 frames)."""
+    code = textwrap.dedent("""
+        import numpy as np, unified as u
+        u.init(arch="cpu", precision="f64")
+        L, r, rho, E = 1.0, 0.01, 1000.0, 1e9
+        s = u.Scene(radius=0.025, substeps=400, iterations=1, damping=20.0,
+                    particle_collisions=False)
+        s.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=20), radius=r, density=rho,
+                  young_modulus=E, clamp="first", name="beam")
+        w = s.build()
+        w.step(50)
+        I = np.pi * r ** 4 / 4
+        print("RESULT", 1 - w.positions("beam")[-1, 1], rho * np.pi * r ** 2 * 9.81 * L ** 4
+              / (8 * E * I), w.stats()["max_speed"])
+    """)
+    out = run_python(code)
+    assert out.returncode == 0, out.stderr
+    got, theory, speed = map(float, out.stdout.split("RESULT")[1].split())
+    assert got == pytest.approx(theory, rel=0.10)
+    assert speed < 1e-2                           # at rest
+
+
+def twisted(angle, frames, segments=20, bump=0.0):
+    scene = u.Scene(radius=0.025, substeps=40, iterations=2, gravity=(0, 0, 0), damping=4.0)
+    pts = u.straight_rod((0, 0.5, 0), (1, 0.5, 0), segments=segments)
+    pts[:, 2] += bump * np.sin(np.pi * pts[:, 0])     # an imperfection to buckle from
+    scene.add_rod(pts, radius=0.01, rest_shape="straight",
+                  young_modulus=1e7, clamp="both", twist_end=lambda t: angle * min(t, 1.0),
+                  name="rod", self_collide=False)
+    world = scene.build()
+    world.step(frames)
+    return world
+
+
+def test_a_small_end_turn_gives_a_twist_growing_linearly_along_the_rod():
+    angle = 0.5
+    world = twisted(angle, 120)
+    group = world.group("rods")
+    q = group.orientations()
+    # Twist of each segment about the rod axis, relative to the first (in its frame).
+    twist = [2 * np.arctan2(qq[3], qq[0]) for qq in              # about d3 (local z)
+             [_rel(q[0], qk) for qk in q]]
+    twist = np.unwrap(twist)
+    ideal = angle * np.arange(len(q)) / (len(q) - 1)
+    assert np.abs(twist - ideal).max() < 0.05 * angle, twist
+    assert group.measures(world)["rod"]["total_twist"] == pytest.approx(angle, rel=0.05)
+    x = world.positions("rod")
+    assert np.abs(x[:, 1:] - [0.5, 0.0]).max() < 0.01       # still straight
+
+
+def test_a_large_end_turn_buckles_the_rod_out_of_its_axis():
+    """Three turns of one end: the rod leaves its axis by over 15 times the 1 mm imperfection
+    it started with (measured 23 mm; its ends are held 1 m apart, so it has no slack to coil
+    further), while a small turn lets it relax straight (the test above)."""
+    world = twisted(6 * np.pi, 150, segments=30, bump=0.001)
+    x = world.positions("rod")
+    off_axis = np.linalg.norm(x[:, 1:] - [0.5, 0.0], axis=1).max()
+    assert off_axis > 0.015, off_axis
+
+
+def _rel(a, b):
+    """conj(a) * b for quaternions (w, x, y, z)."""
+    w1, v1 = a[0], -a[1:]
+    w2, v2 = b[0], b[1:]
+    return np.array([w1 * w2 - v1 @ v2, *(w1 * v2 + w2 * v1 + np.cross(v1, v2))])
+
+
+def test_quaternions_keep_unit_length_over_ten_thousand_substeps():
+    code = textwrap.dedent("""
+        import numpy as np, unified as u
+        u.init(arch="cpu", precision="f64")
+        s = u.Scene(radius=0.02, substeps=100, iterations=2, particle_collisions=False)
+        s.add_rod(u.straight_rod((0, 1, 0), (0.8, 1.2, 0.1), segments=20), radius=0.01,
+                  young_modulus=1e6, clamp="first", name="whip")
+        w = s.build()
+        w.step(100)                                 # 10^4 substeps of swinging
+        q = w.group("rods").orientations()
+        print("RESULT", np.abs(np.linalg.norm(q, axis=1) - 1).max(), w.stats()["max_speed"])
+    """)
+    out = run_python(code)
+    assert out.returncode == 0, out.stderr
+    drift, speed = map(float, out.stdout.split("RESULT")[1].split())
+    assert drift < 1e-6 and speed > 0.1
+
+
+def test_rope_mode_has_no_orientations():
+    scene = u.Scene(radius=0.02, substeps=10)
+    scene.add_rod(u.straight_rod((0, 1, 0), (1, 1, 0), spacing=0.04), mode="rope",
+                  clamp="first", name="rope")
+    world = scene.build()
+    names = [g.name for g in world.groups]
+    assert "rods" not in names and {"rope.stretch", "rope.bend"} <= set(names)
+    world.step(30)
+    assert world.stats()["residuals"]["rope.stretch"]["max_stretch"] < 0.05
+
+
+@pytest.mark.parametrize("points, kw, needle", [
+    ([[0, 0, 0]], {}, "at least two points"),
+    ([[0, 0, 0], [0, 0, 0]], {}, "coincide"),
+    ([[0, 0, 0], [1, 0, 0], [1, 0, 0]], {}, "coincide"),
+    ([[0, 0, 0], [np.nan, 0, 0]], {}, "not finite"),
+    ([[0, 0, 0], [1, 0, 0]], {"radius": 0}, "radius"),
+    ([[0, 0, 0], [1, 0, 0]], {"radius": -1}, "radius"),
+    ([[0, 0, 0], [1, 0, 0]], {"mode": "spaghetti"}, "mode"),
+    ([[0, 0, 0], [1, 0, 0]], {"clamp": "middle"}, "clamp"),
+    ([[0, 0, 0], [1, 0, 0]], {"young_modulus": -5}, "young_modulus"),
+])
+def test_bad_rod_input_is_a_clear_value_error(points, kw, needle):
+    with pytest.raises(ValueError, match=needle):
+        u.Scene(radius=0.02).add_rod(points, **kw)

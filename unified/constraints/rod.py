@@ -1,0 +1,305 @@
+"""Cosserat rods (Kugelstadt & Schoemer 2016, "Position and Orientation Based Cosserat Rods"),
+solved with XPBD compliance in the shared loop.
+
+A rod is a chain of particles (its centreline) and, per segment between particles a and b of
+rest length l, an orientation quaternion q whose third director d3 = R(q) e3 should follow
+the segment. All rods of a scene are one group; its per-segment arrays exist only in scenes
+with rods.
+
+Stretch-shear, per segment (3 components, dimensionless):
+    C = (x_b - x_a) / l - d3.
+With an orientation change written as a small rotation vector theta (d3 += theta x d3), the
+Jacobians are -I/l, I/l and [d3]x, so the system matrix is
+    K = (w_a + w_b) / l^2 I + w_perp (I - d3 d3^T) + alpha~,
+diagonal in (d3, perpendicular) and inverted exactly; compliance alpha = c / l with c =
+1 / (E A) along d3 (stretch) and 1 / (G A) across it (shear).
+Bend-twist, per pair of adjacent segments (3 components, 1/m): the Darboux vector
+    Omega = (2 / l_bar) Im(conj(q_a) q_b)  against its rest value (sign-flipped to the closer
+of +-Omega_0, since q and -q are one rotation), in the frame of segment a: components 1, 2
+bend, 3 twists. With theta_a, theta_b world rotation vectors, dOmega = M R_a^T (theta_b -
+theta_a) / l_bar with M = Re(r) I - [Im(r)]x, r = conj(q_a) q_b, so K = M D M^T / l_bar^2 +
+alpha~ (a 3x3 solve), D the sum of the segments' inverse inertias on the frame axes
+(1 / I_perp, 1 / I_perp, 1 / I_axis), alpha_k = c_k / l_bar, c = 1 / (E I), 1 / (E I),
+1 / (G J).
+Orientation updates are applied as exact rotations (exp(theta) q, then normalised), so
+quaternions keep unit length. Each substep predicts q <- exp(h omega) q and, at its end,
+omega = 2 log(q conj(q_prev)) / h.
+
+Segments of even index are solved, then those of odd index (no two in a batch share a
+particle or an orientation), and the same for bend-twist pairs: Gauss-Seidel in two parallel
+batches, or one serial sweep on a small CPU scene.
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from .base import Constraint
+from .rigid import quat_mul, quat_to_matrix, rotation_quat
+
+# Per segment: rest length, q (4), q_prev (4), omega (3), inverse inertia (3, frame axes),
+# compliance per unit length (shear, stretch), lambda (3), fixed flag.
+S_L, S_Q, S_QP, S_W, S_WI, S_C, S_LAM, S_FIX, S_COUNT = 0, 1, 5, 9, 12, 15, 17, 20, 21
+# Per bend-twist pair: rest Darboux (3), l_bar, compliance per unit length (3), lambda (3).
+P_OM, P_L, P_C, P_LAM, P_COUNT = 0, 3, 4, 7, 10
+
+
+@ti.func
+def _q(a: ti.template(), s, col):
+    return ti.Vector([a[s, col], a[s, col + 1], a[s, col + 2], a[s, col + 3]])
+
+
+@ti.func
+def _v(a: ti.template(), s, col):
+    return ti.Vector([a[s, col], a[s, col + 1], a[s, col + 2]])
+
+
+@ti.func
+def _set(a: ti.template(), s, col, v: ti.template(), n: ti.template()):
+    for k in ti.static(range(n)):
+        a[s, col + k] = v[k]
+
+
+@ti.func
+def _conj(q):
+    return ti.Vector([q[0], -q[1], -q[2], -q[3]])
+
+
+@ti.func
+def _turn(seg: ti.template(), s, theta):
+    if seg[s, S_FIX] == 0:
+        q = quat_mul(rotation_quat(theta), _q(seg, s, S_Q))
+        _set(seg, s, S_Q, q / q.norm(), 4)
+
+
+@ti.func
+def _stretch_shear(x: ti.template(), inv_mass: ti.template(), sid: ti.template(),
+                   seg: ti.template(), s, inv_h2, reset):
+    a, b = sid[s, 0], sid[s, 1]
+    l = seg[s, S_L]
+    q = _q(seg, s, S_Q)
+    d3 = quat_to_matrix(q) @ ti.Vector([0.0, 0.0, 1.0])
+    C = (x[b] - x[a]) / l - d3
+    if reset != 0:
+        _set(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
+    lam = _v(seg, s, S_LAM)
+    wa, wb = inv_mass[a], inv_mass[b]
+    wq = seg[s, S_WI] * (1.0 - seg[s, S_FIX])
+    base = (wa + wb) / (l * l)
+    a_shear, a_stretch = seg[s, S_C] / l * inv_h2, seg[s, S_C + 1] / l * inv_h2
+    # Split into the part along d3 (stretch) and across it (shear); K is diagonal there.
+    rhs = -C
+    rhs_par = rhs.dot(d3) - a_stretch * lam.dot(d3)
+    lam_perp = lam - lam.dot(d3) * d3
+    rhs_perp = (rhs - rhs.dot(d3) * d3) - a_shear * lam_perp
+    k_par, k_perp = base + a_stretch, base + wq + a_shear
+    dl = ti.Vector([0.0, 0.0, 0.0])
+    if k_par > 1e-12:
+        dl += rhs_par / k_par * d3
+    if k_perp > 1e-12:
+        dl += rhs_perp / k_perp
+    _set(seg, s, S_LAM, lam + dl, 3)
+    x[a] -= wa / l * dl
+    x[b] += wb / l * dl
+    _turn(seg, s, wq * dl.cross(d3))
+
+
+@ti.func
+def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, inv_h2,
+                reset):
+    sa, sb = pid[p, 0], pid[p, 1]
+    qa, qb = _q(seg, sa, S_Q), _q(seg, sb, S_Q)
+    lb = pair[p, P_L]
+    rel = quat_mul(_conj(qa), qb)
+    omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
+    rest = _v(pair, p, P_OM)
+    # q and -q are one rotation: compare against the closer of +-rest.
+    if (omega - rest).norm_sqr() > (omega + rest).norm_sqr():
+        rest = -rest
+    C = omega - rest
+    if reset != 0:
+        _set(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
+    lam = _v(pair, p, P_LAM)
+    wa = _v(seg, sa, S_WI) * (1.0 - seg[sa, S_FIX])
+    wb = _v(seg, sb, S_WI) * (1.0 - seg[sb, S_FIX])
+    # dOmega = M R_a^T (theta_b - theta_a) / l_bar with M = rel_w I - [rel_v]x (exact to
+    # first order, also for curved rest shapes where rel is far from the identity).
+    M = ti.Matrix([[rel[0], rel[3], -rel[2]], [-rel[3], rel[0], rel[1]],
+                   [rel[2], -rel[1], rel[0]]])
+    alpha = ti.Vector([pair[p, P_C + k] for k in ti.static(range(3))]) / lb * inv_h2
+    K = M @ ti.Matrix([[wa[0] + wb[0], 0.0, 0.0], [0.0, wa[1] + wb[1], 0.0],
+                       [0.0, 0.0, wa[2] + wb[2]]]) @ M.transpose() / (lb * lb)
+    for k in ti.static(range(3)):
+        K[k, k] += alpha[k]
+    if K.determinant() > 1e-30:
+        dl = K.inverse() @ (-C - alpha * lam)
+        _set(pair, p, P_LAM, lam + dl, 3)
+        g = M.transpose() @ dl
+        Ra = quat_to_matrix(qa)
+        _turn(seg, sb, Ra @ (wb * g) / lb)
+        _turn(seg, sa, -(Ra @ (wa * g)) / lb)
+
+
+@ti.kernel
+def _predict(seg: ti.types.ndarray(), h: float):
+    for s in range(seg.shape[0]):
+        q = _q(seg, s, S_Q)
+        _set(seg, s, S_QP, q, 4)
+        if seg[s, S_FIX] == 0:
+            q = quat_mul(rotation_quat(h * _v(seg, s, S_W)), q)
+            _set(seg, s, S_Q, q / q.norm(), 4)
+
+
+@ti.kernel
+def _project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.types.ndarray(),
+             seg: ti.types.ndarray(), pid: ti.types.ndarray(), pair: ti.types.ndarray(),
+             inv_h2: float, reset: ti.i32, n_pairs: ti.i32, serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for s in range(seg.shape[0]):
+            _stretch_shear(x, inv_mass, sid, seg, s, inv_h2, reset)
+        ti.loop_config(serialize=True)
+        for p in range(n_pairs):
+            _bend_twist(seg, pid, pair, p, inv_h2, reset)
+    else:
+        for parity in ti.static(range(2)):
+            for k in range((seg.shape[0] + 1 - parity) // 2):
+                _stretch_shear(x, inv_mass, sid, seg, 2 * k + parity, inv_h2, reset)
+        for parity in ti.static(range(2)):
+            for k in range((n_pairs + 1 - parity) // 2):
+                _bend_twist(seg, pid, pair, 2 * k + parity, inv_h2, reset)
+
+
+@ti.kernel
+def _angular_velocity(seg: ti.types.ndarray(), inv_h: float):
+    for s in range(seg.shape[0]):
+        dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QP)))
+        if dq[0] < 0:
+            dq = -dq
+        v = ti.Vector([dq[1], dq[2], dq[3]])
+        n = v.norm()
+        w = ti.Vector([0.0, 0.0, 0.0])
+        if n > 1e-12:
+            w = 2.0 * ti.atan2(n, dq[0]) * inv_h * v / n
+        _set(seg, s, S_W, w, 3)
+
+
+@ti.kernel
+def _set_orientation(seg: ti.types.ndarray(), s: ti.i32, w: float, x: float, y: float,
+                     z: float):
+    seg[s, S_Q], seg[s, S_Q + 1], seg[s, S_Q + 2], seg[s, S_Q + 3] = w, x, y, z
+
+
+class CosseratRods(Constraint):
+    """Every Cosserat rod of the scene; see the module docstring. Rods are added with
+    add_rod (segments, pairs, per-segment arrays as numpy) before the world is built."""
+
+    name = "rods"
+
+    def __init__(self):
+        self.seg_ids, self.seg_rows, self.pair_ids, self.pair_rows = [], [], [], []
+        self.rods = []          # per rod: dict(name, segments slice, pairs slice)
+        self.drivers = []       # (segment, function of time -> quaternion)
+
+    def add_rod(self, name, particle_ids, rows, pair_rows):
+        s0, p0 = len(self.seg_rows), len(self.pair_rows)
+        n = len(rows)
+        self.seg_ids += [(particle_ids[k], particle_ids[k + 1]) for k in range(n)]
+        self.seg_rows += list(rows)
+        self.pair_ids += [(s0 + k, s0 + k + 1) for k in range(n - 1)]
+        self.pair_rows += list(pair_rows)
+        rod = dict(name=name, segments=slice(s0, s0 + n), pairs=slice(p0, p0 + n - 1))
+        self.rods.append(rod)
+        return rod
+
+    def attach(self, world):
+        real, npr = runtime.real(), runtime.np_real()
+        self._seg_initial = np.asarray(self.seg_rows, dtype=float)
+        self.sid = ti.ndarray(ti.i32, (len(self.seg_ids), 2))
+        self.sid.from_numpy(np.asarray(self.seg_ids, dtype=np.int32))
+        self.seg = ti.ndarray(real, (len(self.seg_rows), S_COUNT))
+        # A rod of one segment has no bend-twist pair: keep one inert row so arrays exist.
+        pairs = np.asarray(self.pair_rows, dtype=float).reshape(-1, P_COUNT)
+        pid = np.asarray(self.pair_ids, dtype=np.int32).reshape(-1, 2)
+        self.pid = ti.ndarray(ti.i32, (max(len(pid), 1), 2))
+        self.pair = ti.ndarray(real, (max(len(pairs), 1), P_COUNT))
+        self._pair_initial = pairs
+        if len(pid):
+            self.pid.from_numpy(pid)
+        self.serial = runtime.serial(len(self.seg_rows) + len(pairs))
+        self._n_pairs = len(pairs)
+        self.reset(world)
+
+    def reset(self, world):
+        npr = runtime.np_real()
+        self.seg.from_numpy(self._seg_initial.astype(npr))
+        if self._n_pairs:
+            self.pair.from_numpy(self._pair_initial.astype(npr))
+        else:
+            self.pair.fill(0)
+        self.time = 0.0
+
+    def begin_substep(self, world, h):
+        self.time += h
+        _predict(self.seg, h)
+        for s, drive in self.drivers:
+            q = np.asarray(drive(self.time), dtype=float)
+            q = q / np.linalg.norm(q)
+            _set_orientation(self.seg, int(s), *q.tolist())
+        self._first = True
+
+    def project(self, world, h):
+        ps = world.particles
+        _project(ps.x, ps.inv_mass, self.sid, self.seg, self.pid, self.pair, 1.0 / (h * h),
+                 1 if self._first else 0, self._n_pairs, self.serial)
+        self._first = False
+
+    def end_substep(self, world, h):
+        _angular_velocity(self.seg, 1.0 / h)
+
+    # ------------------------------------------------------------------ measures (host)
+    def orientations(self):
+        return self.seg.to_numpy()[:, S_Q:S_Q + 4]
+
+    def measures(self, world):
+        """Per rod: max stretch |l_now / l - 1|, max bend-twist error |Omega - Omega_0| l_bar
+        [rad], and total twist [rad] (the sum of the twist components of Omega l_bar)."""
+        x = world.particles.positions()
+        seg = self.seg.to_numpy()
+        q = seg[:, S_Q:S_Q + 4]
+        ids = np.asarray(self.seg_ids)
+        stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / seg[:, S_L] - 1)
+        out = {}
+        for rod in self.rods:
+            m = dict(max_stretch=float(stretch[rod["segments"]].max()))
+            ps = range(rod["pairs"].start, rod["pairs"].stop)
+            err, twist = 0.0, 0.0
+            for p in ps:
+                a, b = self.pair_ids[p]
+                rel = _qmul(_qconj(q[a]), q[b])
+                om = rel[1:] * 2.0          # times l_bar / l_bar
+                rest = self._pair_initial[p, P_OM:P_OM + 3] * self._pair_initial[p, P_L]
+                if np.linalg.norm(om - rest) > np.linalg.norm(om + rest):
+                    om = -om
+                err = max(err, float(np.linalg.norm(om - rest)))
+                twist += float(om[2])
+            m.update(max_bend_twist_error=err, total_twist=twist)
+            out[rod["name"]] = m
+        return out
+
+    def residual(self, world):
+        per_rod = self.measures(world)
+        return dict(max_stretch=max(v["max_stretch"] for v in per_rod.values()),
+                    max_bend_twist_error=max(v["max_bend_twist_error"]
+                                             for v in per_rod.values()),
+                    total_twist=sum(v["total_twist"] for v in per_rod.values()))
+
+
+def _qmul(a, b):
+    return np.array([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                     a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                     a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                     a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
+
+
+def _qconj(q):
+    return np.array([q[0], -q[1], -q[2], -q[3]])
