@@ -123,9 +123,27 @@ def test_interrupted_capture_leaves_a_playable_video(tmp_path):
     assert frames >= written - 1          # at most the frame in flight is missing
 
 
-@pytest.mark.parametrize("name", ["cloth_drape", "flag", "balloon", "balloon_burst"])
-def test_cloth_demos_capture_headless_frames(tmp_path, name):
-    """Five headless frames of each cloth and balloon demo, drawn as shaded meshes."""
+def _saturated(img):
+    return (img.max(axis=2) - img.min(axis=2)) > 60
+
+
+def _blue(img):
+    return (img[:, :, 2] - img[:, :, 0]) > 60
+
+
+# Per demo: which pixels show its subject, the least share of the frame they must cover, and
+# the least contrast of the frame. Cloth and balloons: their surface colour; fluids: the
+# water's blue (coloured by speed); rigid bodies: their shaded meshes.
+CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloon",
+                                                 "balloon_burst")},
+            **{n: (_blue, 0.003, 0) for n in ("dam_break", "fluid_drop", "fluid_cloth")},
+            **{n: (_saturated, 0.005, 0) for n in ("rigid_pile", "rigid_stack",
+                                                   "rigid_fluid")}}
+
+
+@pytest.mark.parametrize("name", sorted(CAPTURED))
+def test_demos_capture_headless_frames(tmp_path, name):
+    """Five headless frames of each cloth, fluid and rigid demo, its subject visible."""
     import imageio.v3 as iio
     out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
                   "--res", "320x240")
@@ -133,35 +151,7 @@ def test_cloth_demos_capture_headless_frames(tmp_path, name):
     pngs = sorted(tmp_path.glob("frame_*.png"))
     assert len(pngs) == 5
     img = iio.imread(pngs[-1]).astype(float)
-    assert img.std() > 5
-    # The surface colour of the demo's cloth or balloon covers a visible part of the frame.
-    saturated = (img.max(axis=2) - img.min(axis=2)) > 60
-    assert saturated.mean() > 0.01, saturated.mean()
-
-
-@pytest.mark.parametrize("name", ["dam_break", "fluid_drop", "fluid_cloth"])
-def test_fluid_demos_capture_headless_frames(tmp_path, name):
-    """Five headless frames of each fluid demo; the water (blue, coloured by speed) shows."""
-    import imageio.v3 as iio
-    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
-                  "--res", "320x240")
-    assert out.returncode == 0, out.stderr
-    pngs = sorted(tmp_path.glob("frame_*.png"))
-    assert len(pngs) == 5
-    img = iio.imread(pngs[-1]).astype(float)
-    blue = (img[:, :, 2] - img[:, :, 0]) > 60
-    assert blue.mean() > 0.003, blue.mean()
-
-
-@pytest.mark.parametrize("name", ["rigid_pile", "rigid_stack", "rigid_fluid"])
-def test_rigid_demos_capture_headless_frames(tmp_path, name):
-    """Five headless frames of each rigid demo, the bodies drawn as shaded meshes."""
-    import imageio.v3 as iio
-    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
-                  "--res", "320x240")
-    assert out.returncode == 0, out.stderr
-    pngs = sorted(tmp_path.glob("frame_*.png"))
-    assert len(pngs) == 5
-    img = iio.imread(pngs[-1]).astype(float)
-    saturated = (img.max(axis=2) - img.min(axis=2)) > 60
-    assert saturated.mean() > 0.005, saturated.mean()
+    shows, least, contrast = CAPTURED[name]
+    assert img.std() > contrast
+    covered = shows(img).mean()
+    assert covered > least, covered

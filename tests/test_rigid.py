@@ -9,6 +9,7 @@ import pytest
 import unified as u
 from conftest import run_python
 from unified.constraints.rigid import polar_rotations
+from unified.quaternion import to_matrix as rotation
 
 
 def test_bodies_stay_rigid_through_a_tumbling_fall_and_a_collision():
@@ -77,13 +78,6 @@ def test_torque_free_asymmetric_body_conserves_angular_momentum():
     # ... while the angular velocity itself precesses (the body is not spinning about an axis
     # of symmetry), so the check is not trivially met by keeping omega constant.
     assert np.linalg.norm(end["angular_velocity"] - start["angular_velocity"]) > 0.1
-
-
-def rotation(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def test_a_stack_of_five_boxes_stands_for_ten_seconds():

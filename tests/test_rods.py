@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import unified as u
+from unified import quaternion
 from conftest import run_python
 
 
@@ -55,7 +56,7 @@ def test_a_small_end_turn_gives_a_twist_growing_linearly_along_the_rod():
     q = group.orientations()
     # Twist of each segment about the rod axis, relative to the first (in its frame).
     twist = [2 * np.arctan2(qq[3], qq[0]) for qq in              # about d3 (local z)
-             [_rel(q[0], qk) for qk in q]]
+             quaternion.multiply(quaternion.conjugate(q[0]), q)]
     twist = np.unwrap(twist)
     ideal = angle * np.arange(len(q)) / (len(q) - 1)
     assert np.abs(twist - ideal).max() < 0.05 * angle, twist
@@ -72,13 +73,6 @@ def test_a_large_end_turn_buckles_the_rod_out_of_its_axis():
     x = world.positions("rod")
     off_axis = np.linalg.norm(x[:, 1:] - [0.5, 0.0], axis=1).max()
     assert off_axis > 0.015, off_axis
-
-
-def _rel(a, b):
-    """conj(a) * b for quaternions (w, x, y, z)."""
-    w1, v1 = a[0], -a[1:]
-    w2, v2 = b[0], b[1:]
-    return np.array([w1 * w2 - v1 @ v2, *(w1 * v2 + w2 * v1 + np.cross(v1, v2))])
 
 
 def test_quaternions_keep_unit_length_over_ten_thousand_substeps():

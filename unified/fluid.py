@@ -9,6 +9,7 @@ tension (the fluid_drop demo turns them on).
 """
 import numpy as np
 
+from .checks import positive, vec3
 from .constraints.fluid import FluidDensity
 from .emitter import FluidEmitter, disc_points
 from .particles import FLUID
@@ -21,21 +22,20 @@ FLUID_ITERATIONS = 4    # a scene's default iterations once it has fluid (see Sc
 
 
 def _options(scene, spacing, options):
-    from .scene import _positive
     unknown = set(options) - set(DEFAULTS)
     if unknown:
         raise ValueError(f"unknown fluid option(s) {sorted(unknown)}; expected some of "
                          f"{sorted(DEFAULTS)}")
-    spacing = 2 * scene.radius if spacing is None else _positive(spacing, "spacing")
+    spacing = 2 * scene.radius if spacing is None else positive(spacing, "spacing")
     opts = dict(DEFAULTS, **options)
-    opts["rest_density"] = _positive(opts["rest_density"], "rest_density")
-    opts["smoothing"] = _positive(opts["smoothing"], "smoothing")
+    opts["rest_density"] = positive(opts["rest_density"], "rest_density")
+    opts["smoothing"] = positive(opts["smoothing"], "smoothing")
     if opts["smoothing"] < 1.5:
         raise ValueError(f"smoothing={opts['smoothing']!r}: the kernel radius must span at "
                          f"least 1.5 spacings, or the density estimate has no neighbours")
     for key in ("relaxation", "solid_weight", "viscosity", "vorticity", "cohesion",
                 "surface_tension"):
-        opts[key] = _positive(opts[key], key, allow_zero=True)
+        opts[key] = positive(opts[key], key, allow_zero=True)
     if opts["viscosity"] > 1:
         raise ValueError(f"viscosity={opts['viscosity']!r}: XSPH c must be in [0, 1]")
     ap = opts["artificial_pressure"]
@@ -72,14 +72,13 @@ def fluid_group(scene, spacing, options):
 def add_fluid_block(scene, lower, upper, spacing=None, velocity=(0.0, 0.0, 0.0), jitter=0.0,
                     inside=None, name=None, color=None, color_by="speed", draw_scale=1.0,
                     **options):
-    from .scene import _positive, _vec3
-    lower, upper = _vec3(lower, "lower"), _vec3(upper, "upper")
+    lower, upper = vec3(lower, "lower"), vec3(upper, "upper")
     group, spacing = fluid_group(scene, spacing, options)
     counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
     if np.any(counts < 1):
         raise ValueError(f"fluid block lower={lower.tolist()} upper={upper.tolist()} is smaller "
                          f"than one particle spacing ({spacing})")
-    jitter = _positive(jitter, "jitter", allow_zero=True)
+    jitter = positive(jitter, "jitter", allow_zero=True)
     if jitter >= 0.5:
         raise ValueError(f"jitter={jitter!r}: must be in [0, 0.5)")
     axes = [lower[a] + spacing * (0.5 + np.arange(counts[a])) for a in range(3)]
@@ -94,7 +93,7 @@ def add_fluid_block(scene, lower, upper, spacing=None, velocity=(0.0, 0.0, 0.0),
         pts = pts[keep]
     if jitter:
         pts += scene.rng.uniform(-jitter, jitter, pts.shape) * spacing
-    handle = scene.add_particles(pts, velocities=_vec3(velocity, "velocity"),
+    handle = scene.add_particles(pts, velocities=vec3(velocity, "velocity"),
                                  mass=group.rest_density * spacing ** 3, name=name or "fluid",
                                  self_collide=False, color=color or (0.2, 0.45, 0.85),
                                  kind="fluid", phase_flags=FLUID)
@@ -104,11 +103,10 @@ def add_fluid_block(scene, lower, upper, spacing=None, velocity=(0.0, 0.0, 0.0),
 def _fluid_handle(handle, group, color_by, draw_scale):
     """draw_scale: drawn radius in half spacings; about 1.5 merges the particles into a
     smoother, blobby surface."""
-    from .scene import _positive
     if color_by not in ("speed", "density", None):
         raise ValueError(f"color_by={color_by!r}: expected 'speed', 'density' or None")
     handle.fluid, handle.color_by = group, color_by
-    handle.draw_radius = 0.5 * group.spacing * _positive(draw_scale, "draw_scale")
+    handle.draw_radius = 0.5 * group.spacing * positive(draw_scale, "draw_scale")
     handle.constraints.append(group)
     return handle
 
@@ -116,19 +114,18 @@ def _fluid_handle(handle, group, color_by, draw_scale):
 def add_fluid_emitter(scene, position, direction=(0.0, -1.0, 0.0), speed=1.0, radius=None,
                       rate=None, until=1.0, start=0.0, spacing=None, name=None, color=None,
                       color_by="speed", draw_scale=1.0, **options):
-    from .scene import _positive, _vec3
-    position, direction = _vec3(position, "position"), _vec3(direction, "direction")
+    position, direction = vec3(position, "position"), vec3(direction, "direction")
     if np.linalg.norm(direction) < 1e-12:
         raise ValueError(f"direction={direction.tolist()}: must not be zero")
-    speed = _positive(speed, "speed")
+    speed = positive(speed, "speed")
     group, spacing = fluid_group(scene, spacing, options)
-    radius = 2 * spacing if radius is None else _positive(radius, "radius")
+    radius = 2 * spacing if radius is None else positive(radius, "radius")
     disc = disc_points(position, direction, radius, spacing)
-    start = _positive(start, "start", allow_zero=True)
-    until = _positive(until, "until")
+    start = positive(start, "start", allow_zero=True)
+    until = positive(until, "until")
     if until <= start:
         raise ValueError(f"until={until!r}: must be later than start={start!r}")
-    rate = len(disc) * speed / spacing if rate is None else _positive(rate, "rate")
+    rate = len(disc) * speed / spacing if rate is None else positive(rate, "rate")
     interval = len(disc) / rate
     layers = int(np.floor((until - start) / interval + 1e-9)) + 1
     if layers * len(disc) > MAX_EMITTED:

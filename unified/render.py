@@ -11,7 +11,7 @@ import time
 import numpy as np
 import taichi as ti
 
-from . import runtime
+from . import quaternion, runtime
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .geometry import TriangleMesh
 
@@ -172,13 +172,7 @@ class Renderer:
 
     def _update_rigid_meshes(self):
         c, q, _, _ = self.world.group("rigid").states()
-        w, x, y, z = (q[:, k] for k in range(4))
-        R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
-                                2 * (x * z + w * y)], -1),
-                      np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
-                                2 * (y * z - w * x)], -1),
-                      np.stack([2 * (x * z - w * y), 2 * (y * z + w * x),
-                                1 - 2 * (x * x + y * y)], -1)], 1)[self.rigid_owner]
+        R = quaternion.to_matrix(q)[self.rigid_owner]
         self.rigid_vertices.from_numpy((c[self.rigid_owner] + np.einsum(
             "vij,vj->vi", R, self.rigid_rest)).astype(np.float32))
         self.rigid_normals.from_numpy(np.einsum("vij,vj->vi", R, self.rigid_rest_normals)

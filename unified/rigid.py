@@ -12,7 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import positive, vec3
 from . import geometry
+from .quaternion import from_rotation, to_matrix as quaternion_matrix
 from .constraints.rigid import ShapeMatching
 
 
@@ -126,37 +128,6 @@ def as_shape(shape):
     raise ValueError(f"shape={shape!r}: expected Box, Sphere, Capsule or a closed TriangleMesh")
 
 
-def quaternion(rotation):
-    """A unit quaternion (w, x, y, z) from None, a quaternion or a 3x3 rotation matrix."""
-    if rotation is None:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    r = np.asarray(rotation, dtype=float)
-    if r.shape == (4,) and np.all(np.isfinite(r)) and np.linalg.norm(r) > 1e-12:
-        return r / np.linalg.norm(r)
-    if r.shape == (3, 3) and np.all(np.isfinite(r)) and \
-            np.allclose(r @ r.T, np.eye(3), atol=1e-6) and np.linalg.det(r) > 0:
-        w = np.sqrt(max(1.0 + np.trace(r), 1e-12)) / 2
-        if w > 1e-3:
-            return np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w),
-                             (r[1, 0] - r[0, 1]) / (4 * w)])
-        k = int(np.argmax(np.diag(r)))              # a half turn: use the largest axis
-        i, j = (k + 1) % 3, (k + 2) % 3
-        s = np.sqrt(max(1.0 + r[k, k] - r[i, i] - r[j, j], 1e-12)) * 2
-        q = np.zeros(4)
-        q[0] = (r[j, i] - r[i, j]) / s
-        q[1 + k], q[1 + i], q[1 + j] = s / 4, (r[i, k] + r[k, i]) / s, (r[j, k] + r[k, j]) / s
-        return q / np.linalg.norm(q)
-    raise ValueError(f"rotation={rotation!r}: expected a unit quaternion (w, x, y, z) or a "
-                     f"3x3 rotation matrix")
-
-
-def rotation_matrix(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def rigid_group(scene):
     if scene._rigid is None:
         scene._rigid = scene.add_constraint(ShapeMatching())
@@ -165,28 +136,27 @@ def rigid_group(scene):
 
 def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, velocity=None,
               angular_velocity=None, name=None, color=None):
-    from .scene import _positive, _vec3
     shape = as_shape(shape)
-    position = _vec3(position, "position")
-    q = quaternion(rotation)
-    v = np.zeros(3) if velocity is None else _vec3(velocity, "velocity")
-    w = np.zeros(3) if angular_velocity is None else _vec3(angular_velocity, "angular_velocity")
+    position = vec3(position, "position")
+    q = from_rotation(rotation)
+    v = np.zeros(3) if velocity is None else vec3(velocity, "velocity")
+    w = np.zeros(3) if angular_velocity is None else vec3(angular_velocity, "angular_velocity")
     d = 2 * scene.radius
     local = shape.lattice(d)
     if len(local) == 0:
         raise ValueError(f"{name or 'rigid'}: the shape {shape} is smaller than one particle "
                          f"(spacing 2r = {d}); make it larger or the scene's radius smaller")
     if mass is None:
-        density = _positive(1000.0 if density is None else density, "density")
+        density = positive(1000.0 if density is None else density, "density")
         mass = density * d ** 3 * len(local)
     elif density is not None:
         raise ValueError("give density or mass, not both")
-    mass = _positive(mass, "mass")
+    mass = positive(mass, "mass")
     masses = np.full(len(local), mass / len(local))
     com = local.mean(axis=0)
     rest = local - com
     phi, grad = shape.sdf(local)
-    R = rotation_matrix(q)
+    R = quaternion_matrix(q)
     x = position + rest @ R.T
     handle = scene.add_particles(x, velocities=v + np.cross(w, x - position), mass=masses,
                                  name=name or "rigid", self_collide=False, color=color,

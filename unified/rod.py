@@ -16,11 +16,12 @@ should move less than about r per substep.
 """
 import numpy as np
 
+from .checks import positive
 from .constraints.distance import DistanceConstraints
 from .constraints.rod import (P_C, P_COUNT, P_L, P_OM, S_C, S_COUNT, S_FIX, S_L, S_Q, S_QP,
                               S_WI, CosseratRods)
+from . import quaternion
 from .particles import ROD
-from .rigid import quaternion
 
 
 def straight_rod(start, end, segments=None, spacing=None):
@@ -76,7 +77,7 @@ def frames(points):
                       + axis * np.dot(axis, d1) * (1 - np.cos(ang)))
             d1 -= np.dot(d1, t[k]) * t[k]
             d1 /= np.linalg.norm(d1)
-        quats.append(quaternion(np.column_stack([d1, np.cross(t[k], d1), t[k]])))
+        quats.append(quaternion.from_rotation(np.column_stack([d1, np.cross(t[k], d1), t[k]])))
     return np.array(quats)
 
 
@@ -100,10 +101,9 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
             bend_twist_compliance=1e-2, rest_shape="initial", fixed=None, clamp="none",
             young_modulus=None, shear_modulus=None, mode="cosserat", twist_end=None,
             self_collide=True, name="rod", color=None):
-    from .scene import _positive
     pts, seg_len = _check_points(points, name)
-    radius = _positive(radius, "radius")
-    density = _positive(density, "density")
+    radius = positive(radius, "radius")
+    density = positive(density, "density")
     if rest_shape not in ("initial", "straight"):
         raise ValueError(f"rest_shape={rest_shape!r}: expected 'initial' or 'straight'")
     if mode not in ("cosserat", "rope"):
@@ -149,15 +149,12 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
         clamped.append(len(seg_len) - 1)
     rows[clamped, S_FIX] = 1.0
     pair_rows = np.zeros((len(seg_len) - 1, P_COUNT))
-    for k in range(len(seg_len) - 1):
-        lb = 0.5 * (seg_len[k] + seg_len[k + 1])
-        pair_rows[k, P_L] = lb
-        pair_rows[k, P_C:P_C + 3] = bend_c
-        if rest_shape == "initial":
-            a, b = quats[k], quats[k + 1]
-            rel = np.array([a[0] * b[0] + a[1:] @ b[1:],
-                            *(a[0] * b[1:] - b[0] * a[1:] - np.cross(a[1:], b[1:]))])
-            pair_rows[k, P_OM:P_OM + 3] = 2 / lb * rel[1:]
+    lb = 0.5 * (seg_len[:-1] + seg_len[1:])
+    pair_rows[:, P_L] = lb
+    pair_rows[:, P_C:P_C + 3] = bend_c
+    if rest_shape == "initial":
+        rel = quaternion.multiply(quaternion.conjugate(quats[:-1]), quats[1:])
+        pair_rows[:, P_OM:P_OM + 3] = 2 / lb[:, None] * rel[:, 1:]
     group = scene._rods
     if group is None:
         group = scene._rods = scene.add_constraint(CosseratRods())
@@ -171,11 +168,7 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
         group.seg_rows[-1][S_FIX] = 1.0
 
         def drive(t, q0=q0, axis=axis):
-            a = float(twist_end(t))
-            turn = np.array([np.cos(a / 2), *(np.sin(a / 2) * axis)])
-            w, v = turn[0], turn[1:]
-            return np.array([w * q0[0] - v @ q0[1:], *(w * q0[1:] + q0[0] * v
-                                                       + np.cross(v, q0[1:]))])
+            return quaternion.multiply(quaternion.about(axis, float(twist_end(t))), q0)
         group.drivers.append((s0 + len(seg_len) - 1, drive))
     handle.rod = group
     handle.constraints.append(group)

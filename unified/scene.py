@@ -10,6 +10,7 @@ from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
 from .forces import Aerodynamics
+from .checks import count, positive, vec3
 from .particles import SELF_COLLIDE
 
 SOLVERS = ("jacobi", "gauss-seidel", "cg")
@@ -57,37 +58,11 @@ class Handle:
         return slice(self.start, self.start + self.count)
 
 
-def _vec3(value, what):
-    try:
-        v = np.asarray(value, dtype=float).reshape(3)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}={value!r}: expected three numbers") from None
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{what}={value!r}: must be finite")
-    return v
-
-
-def _positive(value, what, allow_zero=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}={value!r}: expected a number") from None
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ValueError(f"{what}={value!r}: must be {'>= 0' if allow_zero else '> 0'} and finite")
-    return v
-
-
-def _count(value, what, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{what}={value!r}: expected an integer >= {minimum}")
-    return int(value)
-
-
 def _material(friction, static_friction, restitution):
-    friction = _positive(friction, "friction", allow_zero=True)
-    static = friction if static_friction is None else _positive(
+    friction = positive(friction, "friction", allow_zero=True)
+    static = friction if static_friction is None else positive(
         static_friction, "static_friction", allow_zero=True)
-    restitution = _positive(restitution, "restitution", allow_zero=True)
+    restitution = positive(restitution, "restitution", allow_zero=True)
     if restitution > 1:
         raise ValueError(f"restitution={restitution!r}: must be in [0, 1]")
     return dict(friction=friction, static_friction=static, restitution=restitution)
@@ -140,22 +115,22 @@ class Scene:
         self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
 
     def _validate_settings(self):
-        self.dt = _positive(self.dt, "dt")
-        self.substeps = _count(self.substeps, "substeps")
-        self.iterations = _count(self.iterations, "iterations")
-        self.radius = _positive(self.radius, "radius")
-        self.gravity = _vec3(self.gravity, "gravity")
+        self.dt = positive(self.dt, "dt")
+        self.substeps = count(self.substeps, "substeps")
+        self.iterations = count(self.iterations, "iterations")
+        self.radius = positive(self.radius, "radius")
+        self.gravity = vec3(self.gravity, "gravity")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver={self.solver!r}: expected one of {', '.join(SOLVERS)}")
-        self.sor = _positive(self.sor, "sor")
+        self.sor = positive(self.sor, "sor")
         if self.sor >= 2:
             raise ValueError(f"sor={self.sor!r}: the relaxation factor must be in (0, 2)")
-        self.damping = _positive(self.damping, "damping", allow_zero=True)
+        self.damping = positive(self.damping, "damping", allow_zero=True)
         self.contact_material = _material(self.friction, self.static_friction, 0.0)
-        self.stabilization_iterations = _count(self.stabilization_iterations,
+        self.stabilization_iterations = count(self.stabilization_iterations,
                                                "stabilization_iterations", minimum=0)
-        self.mass_scaling = _positive(self.mass_scaling, "mass_scaling", allow_zero=True)
-        self.max_depenetration_speed = _positive(self.max_depenetration_speed,
+        self.mass_scaling = positive(self.mass_scaling, "mass_scaling", allow_zero=True)
+        self.max_depenetration_speed = positive(self.max_depenetration_speed,
                                                  "max_depenetration_speed")
 
     # ---------------------------------------------------------------- particles
@@ -181,7 +156,7 @@ class Scene:
         if v.shape != x.shape or not np.all(np.isfinite(v)):
             raise ValueError(f"velocities: expected finite values of shape {x.shape} or (3,)")
         if mass is None:
-            mass = _positive(density, "density") * (2 * self.radius) ** 3
+            mass = positive(density, "density") * (2 * self.radius) ** 3
         m = np.broadcast_to(np.asarray(mass, dtype=float), (n,)).copy()
         if not np.all(np.isfinite(m)) or np.any(m <= 0):
             raise ValueError(f"mass: must be finite and > 0 (got {m[~(np.isfinite(m) & (m > 0))][0]})")
@@ -213,9 +188,9 @@ class Scene:
         jitter: random offset per particle, as a fraction of the spacing, in [0, 0.5).
         Other keywords as for add_particles.
         """
-        lower, upper = _vec3(lower, "lower"), _vec3(upper, "upper")
-        spacing = 2 * self.radius if spacing is None else _positive(spacing, "spacing")
-        jitter = _positive(jitter, "jitter", allow_zero=True)
+        lower, upper = vec3(lower, "lower"), vec3(upper, "upper")
+        spacing = 2 * self.radius if spacing is None else positive(spacing, "spacing")
+        jitter = positive(jitter, "jitter", allow_zero=True)
         if jitter >= 0.5:
             raise ValueError(f"jitter={jitter!r}: must be in [0, 0.5)")
         counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
@@ -226,7 +201,7 @@ class Scene:
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         if jitter:
             grid += self.rng.uniform(-jitter, jitter, grid.shape) * spacing
-        return self.add_particles(grid, velocities=_vec3(velocity, "velocity"), **kw)
+        return self.add_particles(grid, velocities=vec3(velocity, "velocity"), **kw)
 
     # ---------------------------------------------------------------- constraints
     def add_constraint(self, group):
@@ -272,12 +247,12 @@ class Scene:
         links: number of particles (default: spaced 2r apart, touching); fixed: "first",
         "both", "none" or a list of particle indices in the chain.
         """
-        start, end = _vec3(start, "start"), _vec3(end, "end")
+        start, end = vec3(start, "start"), vec3(end, "end")
         length = float(np.linalg.norm(end - start))
         if length < 2 * self.radius:
             raise ValueError(f"chain from {start.tolist()} to {end.tolist()} is shorter than "
                              f"one link (2r = {2 * self.radius})")
-        n = int(round(length / (2 * self.radius))) + 1 if links is None else _count(
+        n = int(round(length / (2 * self.radius))) + 1 if links is None else count(
             links, "links", minimum=2)
         pins = {"first": [0], "both": [0, n - 1], "none": []}.get(fixed, fixed)
         if isinstance(fixed, str) and fixed not in ("first", "both", "none"):
@@ -366,7 +341,7 @@ class Scene:
     def set_rigid_sleeping(self, speed):
         """Freeze rigid bodies slower than `speed` [m/s] for 30 substeps until something
         pushes them (0, the default, turns sleeping off)."""
-        rigid.rigid_group(self).sleep_speed = _positive(speed, "speed", allow_zero=True)
+        rigid.rigid_group(self).sleep_speed = positive(speed, "speed", allow_zero=True)
 
     # ---------------------------------------------------------------- rods
     def add_rod(self, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
@@ -387,7 +362,7 @@ class Scene:
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,
                   restitution=0.0):
         """A static half-space: particles stay on the side `normal` points to."""
-        point, normal = _vec3(point, "point"), _vec3(normal, "normal")
+        point, normal = vec3(point, "point"), vec3(normal, "normal")
         length = np.linalg.norm(normal)
         if length < 1e-12:
             raise ValueError(f"normal={normal.tolist()}: must not be zero")
@@ -397,7 +372,7 @@ class Scene:
     def add_box_container(self, lower, upper, friction=0.5, static_friction=None,
                           restitution=0.0, open_top=True):
         """A static box [lower, upper] [m] that keeps inside the particles that are inside."""
-        lower, upper = _vec3(lower, "lower"), _vec3(upper, "upper")
+        lower, upper = vec3(lower, "lower"), vec3(upper, "upper")
         if np.any(upper - lower <= 2 * self.radius):
             raise ValueError(f"box container lower={lower.tolist()} upper={upper.tolist()}: "
                              f"each side must be longer than one particle (2r)")
@@ -407,8 +382,8 @@ class Scene:
     def add_sphere_collider(self, center, radius, friction=0.5, static_friction=None,
                             restitution=0.0):
         """A static solid sphere [m]; particles stay outside it."""
-        center = _vec3(center, "center")
-        return self._collider(SPHERE, center, np.zeros(3), _positive(radius, "radius"),
+        center = vec3(center, "center")
+        return self._collider(SPHERE, center, np.zeros(3), positive(radius, "radius"),
                               _material(friction, static_friction, restitution))
 
     def _collider(self, kind, a, b, s, material):

@@ -32,7 +32,7 @@ batches, or one serial sweep on a small CPU scene.
 import numpy as np
 import taichi as ti
 
-from .. import runtime
+from .. import quaternion, runtime
 from .base import Constraint
 from .rigid import quat_mul, quat_to_matrix, rotation_quat
 
@@ -268,22 +268,19 @@ class CosseratRods(Constraint):
         q = seg[:, S_Q:S_Q + 4]
         ids = np.asarray(self.seg_ids)
         stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / seg[:, S_L] - 1)
+        # Omega l_bar and its rest value for every pair at once (q and -q: the closer sign).
+        pid = np.asarray(self.pair_ids, dtype=int).reshape(-1, 2)
+        om = 2.0 * quaternion.multiply(quaternion.conjugate(q[pid[:, 0]]), q[pid[:, 1]])[:, 1:]
+        rest = self._pair_initial[:, P_OM:P_OM + 3] * self._pair_initial[:, P_L:P_L + 1]
+        flip = np.linalg.norm(om - rest, axis=1) > np.linalg.norm(om + rest, axis=1)
+        om[flip] *= -1
+        err = np.linalg.norm(om - rest, axis=1)
         out = {}
         for rod in self.rods:
-            m = dict(max_stretch=float(stretch[rod["segments"]].max()))
-            ps = range(rod["pairs"].start, rod["pairs"].stop)
-            err, twist = 0.0, 0.0
-            for p in ps:
-                a, b = self.pair_ids[p]
-                rel = _qmul(_qconj(q[a]), q[b])
-                om = rel[1:] * 2.0          # times l_bar / l_bar
-                rest = self._pair_initial[p, P_OM:P_OM + 3] * self._pair_initial[p, P_L]
-                if np.linalg.norm(om - rest) > np.linalg.norm(om + rest):
-                    om = -om
-                err = max(err, float(np.linalg.norm(om - rest)))
-                twist += float(om[2])
-            m.update(max_bend_twist_error=err, total_twist=twist)
-            out[rod["name"]] = m
+            p = rod["pairs"]
+            out[rod["name"]] = dict(max_stretch=float(stretch[rod["segments"]].max()),
+                                    max_bend_twist_error=float(err[p].max(initial=0.0)),
+                                    total_twist=float(om[p, 2].sum()))
         return out
 
     def residual(self, world):
@@ -293,13 +290,3 @@ class CosseratRods(Constraint):
                                              for v in per_rod.values()),
                     total_twist=sum(v["total_twist"] for v in per_rod.values()))
 
-
-def _qmul(a, b):
-    return np.array([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                     a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                     a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                     a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
-
-
-def _qconj(q):
-    return np.array([q[0], -q[1], -q[2], -q[3]])
