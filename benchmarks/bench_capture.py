@@ -1,14 +1,16 @@
-"""How often a headless capture loses its mesh draws, with one draw per frame and with two.
+"""How often a headless capture's read-back loses a mesh draw, and what guarding it costs.
 
-    python benchmarks/bench_capture.py [--frames 40] [--write]
+    python benchmarks/bench_capture.py [--frames 100] [--write]
 
-With Mesa's software Vulkan a frame read back after a single draw now and then lacks its
-mesh draws (cloth, balloon, floor) while its particles are there. This captures the
-balloon_burst demo both ways and counts the frames whose share of strongly coloured pixels
-(the balloon) falls under half the run's median. Renderer.frame() draws twice.
+With Mesa's software Vulkan a read-back now and then lacks one of the frame's mesh draws (the
+floor, a balloon) while the rest is there. This captures balloon_burst two ways: one draw and
+read-back per frame, and Renderer.frame(), which reads back again when the background grew
+since the last frame. A frame counts as short of a mesh when its background (pixels of the
+clear colour) exceeds the run's median by more than 1 % of the image.
 """
 import argparse
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -22,36 +24,47 @@ from unified import demos  # noqa: E402
 from unified.render import Renderer  # noqa: E402
 
 
-def coloured_share(img):
-    img = img.astype(float)
-    return ((img.max(axis=2) - img.min(axis=2)) > 60).mean()
+def background_share(img, background):
+    colour = np.round(np.asarray(background) * 255)
+    return (np.abs(img.astype(float) - colour).max(axis=2) <= 2).mean()
 
 
-def dropped(draws, frames):
+def capture(frames, res, guarded):
+    """(frames short of a mesh, extra read-backs, ms per frame) over a run of balloon_burst."""
     module = demos.find("balloon_burst")
     world = module.build().build()
-    r = Renderer(world, (320, 240), module.camera)
+    r = Renderer(world, res, module.camera)
     r.warm_up()
-    shares = []
+    shares, seconds = [], 0.0
     for _ in range(frames):
         world.step()
-        for _ in range(draws):
+        t = time.perf_counter()
+        if guarded:
+            img = r.frame()
+        else:
             r.draw()
-        shares.append(coloured_share(r.image()))
+            img = r.image()
+        seconds += time.perf_counter() - t
+        shares.append(background_share(img, r.background))
     shares = np.array(shares)
-    return int((shares < 0.5 * np.median(shares)).sum())
+    return int((shares > np.median(shares) + 0.01).sum()), r.rereads, 1e3 * seconds / frames
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
     args = ap.parse_args()
     u.init(arch="cpu")
-    lines = [f"{machine()}; balloon_burst, 320x240, {args.frames} frames", "",
-             "| draws per frame | frames without their mesh |", "|---:|---:|"]
-    for draws in (1, 2):
-        lines.append(f"| {draws} | {dropped(draws, args.frames)} of {args.frames} |")
+    lines = [f"{machine()}; balloon_burst, {args.frames} frames", "",
+             "| resolution | read-backs | frames short of a mesh | extra read-backs | "
+             "ms per frame |", "|---|---|---:|---:|---:|"]
+    for res in ((320, 240), (1280, 720)):
+        for guarded in (False, True):
+            short, rereads, ms = capture(args.frames, res, guarded)
+            lines.append(f"| {res[0]}x{res[1]} | {'Renderer.frame()' if guarded else 'one'} | "
+                         f"{short} of {args.frames} | {rereads if guarded else '-'} | "
+                         f"{ms:.0f} |")
     table = "\n".join(lines)
     print(table)
     if args.write:
