@@ -1,7 +1,6 @@
 """Cosserat rods and ropes: cantilever against Euler-Bernoulli, twist and buckling, unit
-quaternions, ropes without orientations, and bad input. (Issue 7 is not finished: a helix
-with a curved rest shape does not yet return to its shape after a bounce, so that test is
-not here yet; see the issue's note.)"""
+quaternions, a helix that keeps its shape through a bounce, ropes without orientations, and
+bad input."""
 import textwrap
 
 import numpy as np
@@ -37,10 +36,9 @@ def test_cantilever_tip_deflection_matches_euler_bernoulli():
     assert speed < 1e-2                           # at rest
 
 
-def twisted(angle, frames, segments=20, bump=0.0):
+def twisted(angle, frames, segments=20):
     scene = u.Scene(radius=0.025, substeps=40, iterations=2, gravity=(0, 0, 0), damping=4.0)
     pts = u.straight_rod((0, 0.5, 0), (1, 0.5, 0), segments=segments)
-    pts[:, 2] += bump * np.sin(np.pi * pts[:, 0])     # an imperfection to buckle from
     scene.add_rod(pts, radius=0.01, rest_shape="straight",
                   young_modulus=1e7, clamp="both", twist_end=lambda t: angle * min(t, 1.0),
                   name="rod", self_collide=False)
@@ -65,14 +63,58 @@ def test_a_small_end_turn_gives_a_twist_growing_linearly_along_the_rod():
     assert np.abs(x[:, 1:] - [0.5, 0.0]).max() < 0.01       # still straight
 
 
-def test_a_large_end_turn_buckles_the_rod_out_of_its_axis():
-    """Three turns of one end: the rod leaves its axis by over 15 times the 1 mm imperfection
-    it started with (measured 23 mm; its ends are held 1 m apart, so it has no slack to coil
-    further), while a small turn lets it relax straight (the test above)."""
-    world = twisted(6 * np.pi, 150, segments=30, bump=0.001)
-    x = world.positions("rod")
-    off_axis = np.linalg.norm(x[:, 1:] - [0.5, 0.0], axis=1).max()
-    assert off_axis > 0.015, off_axis
+def arch(turns, frames=150, span=0.9):
+    """A rod with a straight rest shape, bent into an arch (its ends 0.9 m apart, 0.99 m of
+    rod, so it has slack) with a 1 mm out-of-plane imperfection; one end turns."""
+    angle = 2 * np.pi * turns
+    scene = u.Scene(radius=0.025, substeps=40, iterations=2, gravity=(0, 0, 0), damping=4.0)
+    pts = u.straight_rod((0, 0.5, 0), (span, 0.5, 0), segments=30)
+    pts[:, 1] += 0.19 * np.sin(np.pi * pts[:, 0] / span)
+    pts[:, 2] += 0.001 * np.sin(np.pi * pts[:, 0] / span)
+    scene.add_rod(pts, radius=0.01, rest_shape="straight", young_modulus=1e7, clamp="both",
+                  twist_end=lambda t: angle * min(t, 1.0), name="rod", self_collide=False)
+    world = scene.build()
+    world.step(frames)
+    return np.abs(world.positions("rod")[:, 2]).max()
+
+
+def test_a_large_end_turn_buckles_the_arch_out_of_its_plane():
+    """Three turns of one end of a planar arch make it leave its plane by over 40 times the
+    1 mm imperfection (measured 84 mm after 2.5 s, still growing: twist turning into
+    writhe); a 0.5 rad turn leaves it in its plane (measured 1.2 mm)."""
+    assert arch(3.0) > 0.04
+    assert arch(0.08) < 0.003
+
+
+def shape_error(x, rest):
+    """Largest distance of a particle from the rest shape moved rigidly onto x (Kabsch)."""
+    a, b = x - x.mean(axis=0), rest - rest.mean(axis=0)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    R = U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    return np.abs(a - b @ R.T).max()
+
+
+def test_a_helix_keeps_its_helical_shape_through_a_bounce():
+    """A 3-turn helix (radius 0.1 m, rod radius 1 cm, E = 10 MPa: a rubber spring) with its
+    helical rest shape, no gravity, thrown at the floor at 2 m/s and glancing at 0.3 m/s:
+    it squashes (measured up to 14 cm off its shape), bounces off, and comes back to its
+    shape within 3 mm (measured 0.8 mm after 4 s, damped)."""
+    scene = u.Scene(radius=0.01, substeps=20, iterations=2, gravity=(0, 0, 0), damping=3.0)
+    rest = u.helix(center=(0, 0.1, 0), radius=0.1, pitch=0.05, turns=3, spacing=0.02)
+    scene.add_rod(rest, radius=0.01, young_modulus=1e7, name="spring")
+    scene.add_plane((0, 0, 0), (0, 1, 0))
+    world = scene.build()
+    v = np.tile([0.3, -2.0, 0.0], (world.particles.count, 1))
+    world.particles.v.from_numpy(v.astype(world.particles.velocities().dtype))
+    worst = 0.0
+    for _ in range(240):
+        world.step()
+        worst = max(worst, shape_error(world.positions("spring"), rest))
+    x = world.positions("spring")
+    assert worst > 0.02                     # the bounce did deform it
+    assert x[:, 1].min() > 0.05             # it left the floor again
+    assert shape_error(x, rest) < 3e-3
+    assert np.isfinite(x).all()
 
 
 def test_quaternions_keep_unit_length_over_ten_thousand_substeps():

@@ -154,6 +154,7 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
     pair_rows[:, P_C:P_C + 3] = bend_c
     if rest_shape == "initial":
         rel = quaternion.multiply(quaternion.conjugate(quats[:-1]), quats[1:])
+        rel *= np.where(rel[:, :1] < 0, -1.0, 1.0)     # the rest rotation with Re >= 0
         pair_rows[:, P_OM:P_OM + 3] = 2 / lb[:, None] * rel[:, 1:]
     group = scene._rods
     if group is None:

@@ -110,11 +110,15 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
     qa, qb = _q(seg, sa, S_Q), _q(seg, sb, S_Q)
     lb = pair[p, P_L]
     rel = quat_mul(_conj(qa), qb)
-    omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
     rest = _v(pair, p, P_OM)
-    # q and -q are one rotation: compare against the closer of +-rest.
-    if (omega - rest).norm_sqr() > (omega + rest).norm_sqr():
-        rest = -rest
+    # q and -q are one rotation: take the sign of rel closer to the rest rotation r0 (as
+    # 4-vectors). Comparing only the imaginary parts with +-rest, as in the paper, takes a
+    # bend against a curved rest shape for the rest shape mirrored, and pushes it on.
+    r0v = 0.5 * lb * rest
+    r0w = ti.sqrt(ti.max(1.0 - r0v.norm_sqr(), 0.0))
+    if rel[0] * r0w + rel[1] * r0v[0] + rel[2] * r0v[1] + rel[3] * r0v[2] < 0:
+        rel = -rel
+    omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
     C = omega - rest
     if reset != 0:
         _set(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
@@ -126,8 +130,12 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
     M = ti.Matrix([[rel[0], rel[3], -rel[2]], [-rel[3], rel[0], rel[1]],
                    [rel[2], -rel[1], rel[0]]])
     alpha = ti.Vector([pair[p, P_C + k] for k in ti.static(range(3))]) / lb * inv_h2
-    K = M @ ti.Matrix([[wa[0] + wb[0], 0.0, 0.0], [0.0, wa[1] + wb[1], 0.0],
-                       [0.0, 0.0, wa[2] + wb[2]]]) @ M.transpose() / (lb * lb)
+    # Both segments' inverse inertias in frame a: diag(w_a) + R diag(w_b) R^T, R = R(rel).
+    Rr = quat_to_matrix(rel)
+    Wb = Rr @ ti.Matrix([[wb[0], 0.0, 0.0], [0.0, wb[1], 0.0], [0.0, 0.0, wb[2]]]) @ \
+        Rr.transpose()
+    K = M @ (ti.Matrix([[wa[0], 0.0, 0.0], [0.0, wa[1], 0.0], [0.0, 0.0, wa[2]]]) + Wb) @ \
+        M.transpose() / (lb * lb)
     for k in ti.static(range(3)):
         K[k, k] += alpha[k]
     if K.determinant() > 1e-30:
@@ -135,7 +143,7 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
         _set(pair, p, P_LAM, lam + dl, 3)
         g = M.transpose() @ dl
         Ra = quat_to_matrix(qa)
-        _turn(seg, sb, Ra @ (wb * g) / lb)
+        _turn(seg, sb, Ra @ (Wb @ g) / lb)
         _turn(seg, sa, -(Ra @ (wa * g)) / lb)
 
 
@@ -268,12 +276,14 @@ class CosseratRods(Constraint):
         q = seg[:, S_Q:S_Q + 4]
         ids = np.asarray(self.seg_ids)
         stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / seg[:, S_L] - 1)
-        # Omega l_bar and its rest value for every pair at once (q and -q: the closer sign).
+        # Omega l_bar and its rest value for every pair at once, rel's sign as in _bend_twist.
         pid = np.asarray(self.pair_ids, dtype=int).reshape(-1, 2)
-        om = 2.0 * quaternion.multiply(quaternion.conjugate(q[pid[:, 0]]), q[pid[:, 1]])[:, 1:]
+        rel = quaternion.multiply(quaternion.conjugate(q[pid[:, 0]]), q[pid[:, 1]])
         rest = self._pair_initial[:, P_OM:P_OM + 3] * self._pair_initial[:, P_L:P_L + 1]
-        flip = np.linalg.norm(om - rest, axis=1) > np.linalg.norm(om + rest, axis=1)
-        om[flip] *= -1
+        r0 = np.concatenate([np.sqrt(np.maximum(1 - (rest / 2) ** 2 @ np.ones(3), 0))[:, None],
+                             rest / 2], axis=1)
+        rel *= np.where((rel * r0).sum(axis=1, keepdims=True) < 0, -1.0, 1.0)
+        om = 2.0 * rel[:, 1:]
         err = np.linalg.norm(om - rest, axis=1)
         out = {}
         for rod in self.rods:
