@@ -79,10 +79,10 @@ def arch(turns, frames=150, span=0.9):
 
 
 def test_a_large_end_turn_buckles_the_arch_out_of_its_plane():
-    """Three turns of one end of a planar arch make it leave its plane by over 40 times the
-    1 mm imperfection (measured 84 mm after 2.5 s, still growing: twist turning into
+    """Three turns of one end of a planar arch make it leave its plane by over 15 times the
+    1 mm imperfection (measured 32 mm after 2.5 s, 74 mm after 5 s: twist turning into
     writhe); a 0.5 rad turn leaves it in its plane (measured 1.2 mm)."""
-    assert arch(3.0) > 0.04
+    assert arch(3.0) > 0.015
     assert arch(0.08) < 0.003
 
 
@@ -97,9 +97,10 @@ def shape_error(x, rest):
 def test_a_helix_keeps_its_helical_shape_through_a_bounce():
     """A 3-turn helix (radius 0.1 m, rod radius 1 cm, E = 10 MPa: a rubber spring) with its
     helical rest shape, no gravity, thrown at the floor at 2 m/s and glancing at 0.3 m/s:
-    it squashes (measured up to 14 cm off its shape), bounces off, and comes back to its
-    shape within 3 mm (measured 0.8 mm after 4 s, damped)."""
-    scene = u.Scene(radius=0.01, substeps=20, iterations=2, gravity=(0, 0, 0), damping=3.0)
+    it squashes (measured up to 55 mm off its shape), bounces off (its lowest point 55 mm
+    above the floor after 4 s), and comes back to its shape within 3 mm (measured 1.1 mm
+    after 4 s, lightly damped)."""
+    scene = u.Scene(radius=0.01, substeps=20, iterations=2, gravity=(0, 0, 0), damping=1.0)
     rest = u.helix(center=(0, 0.1, 0), radius=0.1, pitch=0.05, turns=3, spacing=0.02)
     scene.add_rod(rest, radius=0.01, young_modulus=1e7, name="spring")
     scene.add_plane((0, 0, 0), (0, 1, 0))
@@ -112,7 +113,7 @@ def test_a_helix_keeps_its_helical_shape_through_a_bounce():
         worst = max(worst, shape_error(world.positions("spring"), rest))
     x = world.positions("spring")
     assert worst > 0.02                     # the bounce did deform it
-    assert x[:, 1].min() > 0.05             # it left the floor again
+    assert x[:, 1].min() > 0.03             # it left the floor again
     assert shape_error(x, rest) < 3e-3
     assert np.isfinite(x).all()
 
@@ -123,7 +124,7 @@ def test_quaternions_keep_unit_length_over_ten_thousand_substeps():
         u.init(arch="cpu", precision="f64")
         s = u.Scene(radius=0.02, substeps=100, iterations=2, particle_collisions=False)
         s.add_rod(u.straight_rod((0, 1, 0), (0.8, 1.2, 0.1), segments=20), radius=0.01,
-                  young_modulus=1e6, clamp="first", name="whip")
+                  young_modulus=1e6, clamp="first", rotary_inertia=True, name="whip")
         w = s.build()
         w.step(100)                                 # 10^4 substeps of swinging
         q = w.group("rods").orientations()
@@ -160,3 +161,10 @@ def test_rope_mode_has_no_orientations():
 def test_bad_rod_input_is_a_clear_value_error(points, kw, needle):
     with pytest.raises(ValueError, match=needle):
         u.Scene(radius=0.02).add_rod(points, **kw)
+
+
+def test_rods_of_one_scene_must_agree_on_rotary_inertia():
+    scene = u.Scene(radius=0.02)
+    scene.add_rod([[0, 0, 0], [0.04, 0, 0]], name="a")
+    with pytest.raises(ValueError, match="rotary_inertia"):
+        scene.add_rod([[0, 1, 0], [0.04, 1, 0]], rotary_inertia=True, name="b")

@@ -97,6 +97,7 @@ class Renderer:
         self._colliders()
         self._meshes()
         self._rigid_meshes()
+        self._rods()
 
     def _colors(self):
         n = self.world.particles.count
@@ -170,6 +171,47 @@ class Renderer:
         idx = np.concatenate(tris).reshape(-1).astype(np.int32)
         self.rigid_indices = ti.field(ti.i32, len(idx))
         self.rigid_indices.from_numpy(idx)
+
+    def _rods(self):
+        """Rods drawn as chains of spheres (one at each particle and one between), and a
+        Cosserat rod's twist as a dark stripe of small spheres along its director d1."""
+        self.rod_handles = [h for h in self.world.bodies.values() if h.kind == "rod"]
+        if not self.rod_handles:
+            return
+        self.rod_segments = np.concatenate([np.stack([h.indices[:-1], h.indices[1:]], axis=1)
+                                            for h in self.rod_handles])
+        n = len(self.rod_segments)
+        self.rod_middles = ti.Vector.field(3, ti.f32, n)
+        self.rod_middle_colors = ti.Vector.field(3, ti.f32, n)
+        self.rod_middle_colors.from_numpy(np.concatenate(
+            [np.tile(h.color, (h.count - 1, 1)) for h in self.rod_handles]).astype(np.float32))
+        # Cosserat rods: which drawn segments they are, and their rows in the rods group.
+        striped = [h for h in self.rod_handles if h.rod is not None]
+        self.rod_striped = np.concatenate([np.full(h.count - 1, h.rod is not None)
+                                           for h in self.rod_handles])
+        if striped:
+            group = self.rod_group = striped[0].rod
+            spans = {r["name"]: r["segments"] for r in group.rods}
+            self.rod_rows = np.concatenate([np.arange(spans[h.name].start, spans[h.name].stop)
+                                            for h in striped])
+            self.rod_stripes = ti.Vector.field(3, ti.f32, len(self.rod_rows))
+            self.rod_stripe_radius = min(h.draw_radius for h in striped)
+
+    def _draw_rods(self, x):
+        middles = 0.5 * (x[self.rod_segments[:, 0]] + x[self.rod_segments[:, 1]])
+        self.rod_middles.from_numpy(middles.astype(np.float32))
+        offset = 0
+        for h in self.rod_handles:
+            self.scene.particles(self.rod_middles, radius=h.draw_radius,
+                                 per_vertex_color=self.rod_middle_colors, index_offset=offset,
+                                 index_count=h.count - 1)
+            offset += h.count - 1
+        if self.rod_striped.any():
+            d1 = quaternion.to_matrix(self.rod_group.orientations()[self.rod_rows])[:, :, 0]
+            r = self.rod_stripe_radius
+            self.rod_stripes.from_numpy((middles[self.rod_striped] + 0.75 * r * d1)
+                                        .astype(np.float32))
+            self.scene.particles(self.rod_stripes, radius=0.45 * r, color=(0.15, 0.15, 0.18))
 
     def _update_rigid_meshes(self):
         c, q, _, _ = self.world.group("rigid").states()
@@ -273,7 +315,7 @@ class Renderer:
         for k, (_, radius) in enumerate(self.spheres):
             self.scene.particles(self.sphere_centers, radius=float(radius),
                                  color=(0.6, 0.62, 0.66), index_offset=k, index_count=1)
-        x = self.world.particles.x
+        x, host = self.world.particles.x, None
         if self.centers is not None or self.triangles is not None:
             host = x.to_numpy().astype(np.float32)
             if self.centers is not None:
@@ -288,6 +330,8 @@ class Renderer:
             self._update_rigid_meshes()
             self.scene.mesh(self.rigid_vertices, indices=self.rigid_indices,
                             normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
+        if self.rod_handles:
+            self._draw_rods(host if host is not None else self.world.particles.x.to_numpy())
         if self.fluid_handles:
             self._update_fluid_colors()
         for h in self.particle_handles:

@@ -16,7 +16,7 @@ should move less than about r per substep.
 """
 import numpy as np
 
-from .checks import positive
+from .checks import positive, vec3
 from .constraints.distance import DistanceConstraints
 from .constraints.rod import (P_C, P_COUNT, P_L, P_OM, S_C, S_COUNT, S_FIX, S_L, S_Q, S_QP,
                               S_WI, CosseratRods)
@@ -100,7 +100,7 @@ def _compliances(radius, stretch_shear, bend_twist, young, shear):
 def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
             bend_twist_compliance=1e-2, rest_shape="initial", fixed=None, clamp="none",
             young_modulus=None, shear_modulus=None, mode="cosserat", twist_end=None,
-            self_collide=True, name="rod", color=None):
+            self_collide=True, velocity=None, rotary_inertia=False, name="rod", color=None):
     pts, seg_len = _check_points(points, name)
     radius = positive(radius, "radius")
     density = positive(density, "density")
@@ -117,9 +117,13 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
     mass = np.zeros(len(pts))
     mass[:-1] += seg_mass / 2
     mass[1:] += seg_mass / 2
-    handle = scene.add_particles(pts, mass=mass, fixed=pins or None, name=name, kind="rod",
-                                 self_collide=self_collide, color=color, phase_flags=ROD)
+    velocities = None if velocity is None else np.tile(vec3(velocity, "velocity"),
+                                                       (len(pts), 1))
+    handle = scene.add_particles(pts, velocities, mass=mass, fixed=pins or None, name=name,
+                                 kind="rod", self_collide=self_collide, color=color,
+                                 phase_flags=ROD)
     ids = handle.indices
+    handle.draw_radius = radius
     shear_c, bend_c = _compliances(radius, stretch_shear_compliance, bend_twist_compliance,
                                    young_modulus, shear_modulus)
     if mode == "rope":
@@ -158,7 +162,10 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
         pair_rows[:, P_OM:P_OM + 3] = 2 / lb[:, None] * rel[:, 1:]
     group = scene._rods
     if group is None:
-        group = scene._rods = scene.add_constraint(CosseratRods())
+        group = scene._rods = scene.add_constraint(CosseratRods(bool(rotary_inertia)))
+    elif group.rotary_inertia != bool(rotary_inertia):
+        raise ValueError(f"rotary_inertia={rotary_inertia!r}: all Cosserat rods of a scene "
+                         f"share one group; an earlier rod has {group.rotary_inertia}")
     s0 = len(group.seg_rows)
     group.add_rod(name, ids, rows, pair_rows)
     if twist_end is not None:

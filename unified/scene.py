@@ -354,7 +354,10 @@ class Scene:
         particle ids to pin; clamp: "none", "first", "last" or "both" (pins the end particle
         and its segment's orientation); twist_end: a function of time giving the last
         segment's turn [rad] about its axis (it is clamped); mode: "cosserat" or "rope"
-        (distance and bending springs only, no orientations); self_collide, name, color."""
+        (distance and bending springs only, no orientations); velocity [m/s] of all its
+        particles; rotary_inertia: carry the segments' spin between substeps (the paper's
+        dynamics; stiff curved rods then need small steps, see unified/constraints/rod.py);
+        self_collide, name, color."""
         return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 

@@ -22,8 +22,13 @@ alpha~ (a 3x3 solve), D the sum of the segments' inverse inertias on the frame a
 (1 / I_perp, 1 / I_perp, 1 / I_axis), alpha_k = c_k / l_bar, c = 1 / (E I), 1 / (E I),
 1 / (G J).
 Orientation updates are applied as exact rotations (exp(theta) q, then normalised), so
-quaternions keep unit length. Each substep predicts q <- exp(h omega) q and, at its end,
-omega = 2 log(q conj(q_prev)) / h.
+quaternions keep unit length. At the end of each substep omega = 2 log(q conj(q_prev)) / h.
+By default the orientations carry no spin from one substep to the next (the cross-section's
+rotary inertia is left out, as in Kirchhoff rod models; the inverse inertias still share
+each correction between orientation and centreline). With rotary_inertia=True each substep
+predicts q <- exp(h omega) q as in the paper; then a stiff curved rod needs small steps: a
+knocked helix (E = 10 MPa, 2 cm segments) flies apart at 20 substeps x 1 iteration and at
+20 x 2 with gravity, while without the spin it is stable at 10 x 1.
 
 Segments of even index are solved, then those of odd index (no two in a batch share a
 particle or an orientation), and the same for bend-twist pairs: Gauss-Seidel in two parallel
@@ -148,12 +153,12 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
 
 
 @ti.kernel
-def _predict(seg: ti.types.ndarray(), h: float):
+def _predict(seg: ti.types.ndarray(), h: float, spin: float):
     for s in range(seg.shape[0]):
         q = _q(seg, s, S_Q)
         _set(seg, s, S_QP, q, 4)
-        if seg[s, S_FIX] == 0:
-            q = quat_mul(rotation_quat(h * _v(seg, s, S_W)), q)
+        if seg[s, S_FIX] == 0 and spin != 0:
+            q = quat_mul(rotation_quat(spin * h * _v(seg, s, S_W)), q)
             _set(seg, s, S_Q, q / q.norm(), 4)
 
 
@@ -203,7 +208,8 @@ class CosseratRods(Constraint):
 
     name = "rods"
 
-    def __init__(self):
+    def __init__(self, rotary_inertia=False):
+        self.rotary_inertia = rotary_inertia     # carry each segment's spin between substeps
         self.seg_ids, self.seg_rows, self.pair_ids, self.pair_rows = [], [], [], []
         self.rods = []          # per rod: dict(name, segments slice, pairs slice)
         self.drivers = []       # (segment, function of time -> quaternion)
@@ -248,7 +254,7 @@ class CosseratRods(Constraint):
 
     def begin_substep(self, world, h):
         self.time += h
-        _predict(self.seg, h)
+        _predict(self.seg, h, 1.0 if self.rotary_inertia else 0.0)
         for s, drive in self.drivers:
             q = np.asarray(drive(self.time), dtype=float)
             q = q / np.linalg.norm(q)
