@@ -1,5 +1,5 @@
-"""Ropes: three ropes pinned at one end swing down; one drapes over a sphere, two cross and
-wrap loosely around each other before they come to rest on the floor."""
+"""Ropes: one falls across a sphere and drapes over it; two pinned side by side swing down in
+crossing planes and wind loosely around each other."""
 import numpy as np
 
 import unified as u
@@ -7,28 +7,32 @@ import unified as u
 name = "rope"
 description = "ropes swinging, draping over a sphere and winding loosely around each other"
 frames = 300
-camera = dict(position=(0.3, 1.2, 2.6), lookat=(0.1, 0.6, 0.0))
+camera = dict(position=(1.1, 1.1, 1.7), lookat=(0.0, 0.55, 0.0))
+SPHERE = ((0.0, 0.35, -0.3), 0.2)
 
 
-def build(radius=0.012, length=1.1, mode="rope", substeps=16, iterations=2, **settings):
-    """Three ropes of `length` m (mode "rope": distance and bending springs; "cosserat":
-    full rods) of `radius` m, spaced 2 radius apart along their length."""
+def build(radius=0.012, length=1.0, mode="rope", substeps=16, iterations=2, **settings):
+    """Ropes of `length` m (mode "rope": distance and bending springs; "cosserat": full
+    rods) of `radius` m, their particles 2 radius apart. One falls free across a sphere and
+    drapes over it; two pinned 6 cm apart start out level at right angles to each other,
+    swing down in crossing planes, collide and wind loosely around each other."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
-                    friction=0.4, **settings)
+                    friction=0.5, **settings)
     spacing = 2 * radius
-    rope = dict(radius=radius, density=600.0, mode=mode, fixed=[0])
-    # One starts above the sphere and falls across it.
-    scene.add_rod(u.straight_rod((-0.55, 1.05, -0.35), (-0.55 + length, 1.05, -0.35),
-                                 spacing=spacing), name="draped", color=(0.85, 0.55, 0.2),
+    rope = dict(radius=radius, density=600.0, mode=mode)
+    center, r = SPHERE
+    scene.add_rod(u.straight_rod((center[0] - length / 2, center[1] + r + 0.25, center[2]),
+                                 (center[0] + length / 2, center[1] + r + 0.25, center[2]),
+                                 spacing=spacing), name="draped", color=(0.9, 0.6, 0.2),
                   **rope)
-    # Two pinned near each other swing towards each other, cross and wind together.
-    scene.add_rod(u.straight_rod((-0.25, 1.4, 0.25), (-0.25 + length, 1.4, 0.3),
-                                 spacing=spacing), name="left", color=(0.25, 0.5, 0.85),
-                  **rope)
-    scene.add_rod(u.straight_rod((0.45, 1.4, 0.3), (0.45 - length, 1.4, 0.25),
-                                 spacing=spacing), name="right", color=(0.85, 0.3, 0.35),
-                  **rope)
-    scene.add_sphere_collider((0.05, 0.55, -0.35), 0.22, friction=0.4)
+    top = 1.25
+    scene.add_rod(u.straight_rod((-0.03, top, 0.2), (-0.03 + length, top, 0.2),
+                                 spacing=spacing), fixed=[0], name="swing_x",
+                  color=(0.25, 0.5, 0.85), **rope)
+    scene.add_rod(u.straight_rod((0.03, top, 0.2), (0.03, top, 0.2 - length),
+                                 spacing=spacing), fixed=[0], name="swing_z",
+                  color=(0.85, 0.3, 0.35), **rope)
+    scene.add_sphere_collider(center, r, friction=0.5)
     scene.add_plane(friction=0.6)
     return scene
 
@@ -37,9 +41,9 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the ropes"
     assert x[:, 1].min() > -1e-3, "a rope went through the floor"
-    center = np.array([0.05, 0.55, -0.35])
+    center, r = SPHERE
     inside = np.linalg.norm(world.positions("draped") - center, axis=1).min()
-    assert inside > 0.22 - 1e-3, "the rope went into the sphere"
+    assert inside > r - 1e-3, "the rope went into the sphere"
     stretch = max(v["max_stretch"] for k, v in world.stats()["residuals"].items()
                   if k.endswith(".stretch"))
     assert stretch < 0.1, f"a rope stretched {stretch:.1%}"

@@ -136,7 +136,7 @@ def _blue(img):
 # water's blue (coloured by speed); rigid bodies: their shaded meshes.
 CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloon",
                                                  "balloon_burst")},
-            **{n: (_blue, 0.003, 0) for n in ("dam_break", "fluid_drop", "fluid_cloth")},
+            **{n: (_blue, 0.001, 0) for n in ("dam_break", "fluid_drop", "fluid_cloth")},
             **{n: (_saturated, 0.005, 0) for n in ("rigid_pile", "rigid_stack",
                                                    "rigid_fluid")}}
 

@@ -202,7 +202,7 @@ class Renderer:
         self.rod_middles.from_numpy(middles.astype(np.float32))
         offset = 0
         for h in self.rod_handles:
-            self.scene.particles(self.rod_middles, radius=h.draw_radius,
+            self.scene.particles(self.rod_middles, radius=self._sprite(h.draw_radius),
                                  per_vertex_color=self.rod_middle_colors, index_offset=offset,
                                  index_count=h.count - 1)
             offset += h.count - 1
@@ -211,7 +211,8 @@ class Renderer:
             r = self.rod_stripe_radius
             self.rod_stripes.from_numpy((middles[self.rod_striped] + 0.75 * r * d1)
                                         .astype(np.float32))
-            self.scene.particles(self.rod_stripes, radius=0.45 * r, color=(0.15, 0.15, 0.18))
+            self.scene.particles(self.rod_stripes, radius=self._sprite(0.45 * r),
+                                 color=(0.15, 0.15, 0.18))
 
     def _update_rigid_meshes(self):
         c, q, _, _ = self.world.group("rigid").states()
@@ -300,6 +301,12 @@ class Renderer:
         arr.from_numpy(np.asarray(points, dtype=np.float32))
         return arr
 
+    def _sprite(self, radius):
+        """The radius to give GGUI for a sphere of `radius` [m]: GGUI sizes particle sprites
+        by the window's width where its projection uses the height, so at 16:9 they came
+        out 1.78 times too big (a 0.2 m collider sphere hid the rope draped over it)."""
+        return float(radius) * self.res[1] / self.res[0]
+
     def draw(self):
         self.canvas.set_background_color(self.background)
         self.camera.apply(self.cam)
@@ -313,7 +320,7 @@ class Renderer:
         if self.lines is not None:
             self.scene.lines(self.lines, width=2.0, color=(0.35, 0.38, 0.45))
         for k, (_, radius) in enumerate(self.spheres):
-            self.scene.particles(self.sphere_centers, radius=float(radius),
+            self.scene.particles(self.sphere_centers, radius=self._sprite(radius),
                                  color=(0.6, 0.62, 0.66), index_offset=k, index_count=1)
         x, host = self.world.particles.x, None
         if self.centers is not None or self.triangles is not None:
@@ -337,7 +344,7 @@ class Renderer:
         for h in self.particle_handles:
             count = h.emitter.emitted if h.emitter else h.count
             if count:
-                self.scene.particles(x, radius=h.draw_radius or self.world.radius,
+                self.scene.particles(x, radius=self._sprite(h.draw_radius or self.world.radius),
                                      per_vertex_color=self.color, index_offset=h.start,
                                      index_count=count)
         self.canvas.scene(self.scene)
