@@ -1,32 +1,41 @@
-"""Helix spring: a stiff helical rod with a helical rest shape bounces on the floor and keeps
-its shape (Cosserat stretch, shear, bend and twist)."""
+"""Helix spring: a helical rod with a helical rest shape, in zero gravity, thrown against the
+floor of a box; it squashes, bounces off and keeps its shape (Cosserat stretch, shear, bend
+and twist)."""
 import numpy as np
 
 import unified as u
 
 name = "helix_spring"
-description = "a helical spring bouncing on the floor, keeping its shape"
-frames = 240
-camera = dict(position=(0.9, 0.6, 1.2), lookat=(0.0, 0.25, 0.0))
+description = "a helical spring in zero gravity bouncing off a floor, keeping its shape"
+frames = 300
+camera = dict(position=(1.3, 1.0, 1.8), lookat=(0.0, 0.4, 0.0))
 
 
-def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=1e7, substeps=20,
-          iterations=2, **settings):
+def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=1e7, speed=2.0,
+          substeps=20, iterations=2, **settings):
     """A rubber spring (E in Pa) of `turns` turns of `coil` m radius wound from a rod of
-    `wire` m radius, dropped on its side from 0.3 m, a little tilted and spinning. On its
-    side its coils carry its weight by bending; standing up, a rubber spring this size would
-    squash under its own weight (its axial stiffness comes from the wire's torsion)."""
+    `wire` m radius, thrown at `speed` m/s down at the floor of a 0.8 m high box, tumbling.
+    No gravity: under gravity a spring this soft sags at these steps (rods come out too
+    soft unless the steps are small; see the README)."""
     scene = u.Scene(name=name, radius=wire, substeps=substeps, iterations=iterations,
-                    friction=0.4, **settings)
+                    gravity=(0, 0, 0), damping=1.0, friction=0.3, **settings)
     pts = u.helix(radius=coil, pitch=pitch, turns=turns, spacing=2 * wire)
     pts -= pts.mean(axis=0)
-    tilt = np.pi / 2 - 0.2                      # its axis nearly horizontal
+    tilt = 0.6
     c, s = np.cos(tilt), np.sin(tilt)
-    pts = pts @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [0, coil + 0.3, 0]
+    pts = pts @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [0, 0.45, 0]
     scene.add_rod(pts, radius=wire, young_modulus=young_modulus, name="spring",
-                  velocity=(0.3, 0, 0), color=(0.85, 0.35, 0.25))
-    scene.add_plane(friction=0.4)
+                  velocity=(0.4, -speed, 0.2), color=(0.85, 0.35, 0.25))
+    scene.add_box_container((-0.6, 0, -0.6), (0.6, 0.8, 0.6), friction=0.3)
     return scene
+
+
+def shape_error(x, rest):
+    """Largest distance of a particle from the rest shape moved rigidly onto x (Kabsch)."""
+    a, b = x - x.mean(axis=0), rest - rest.mean(axis=0)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    R = U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    return float(np.abs(a - b @ R.T).max())
 
 
 def check(world):
@@ -35,3 +44,7 @@ def check(world):
     assert x[:, 1].min() > -1e-3, "the spring went through the floor"
     res = world.stats()["residuals"]["rods"]
     assert res["max_stretch"] < 0.05, f"the wire stretched {res['max_stretch']:.1%}"
+    rest = u.helix(radius=0.1, pitch=0.07, turns=4.0, spacing=0.024)     # build's defaults
+    if len(rest) == len(x) and world.time > 3.5:        # bounced and settled
+        error = shape_error(x, rest)
+        assert error < 0.01, f"the spring is {error * 1e3:.0f} mm off its shape"

@@ -1,0 +1,49 @@
+"""Twisted rod: an elastic rod clamped at both ends, with a little slack, has one end turned
+round and round; past a critical twist it buckles out of its plane and coils into loops
+that wrap around each other (plectonemes), colliding with itself."""
+import numpy as np
+
+import unified as u
+
+name = "twisted_rod"
+description = "a rod clamped at both ends, one end turned until it coils into loops"
+frames = 360
+camera = dict(position=(0.15, 0.8, 1.05), lookat=(0.0, 0.62, 0.0))
+
+
+def build(length=1.2, span=0.8, radius=0.01, turns=8.0, turn_time=5.0, young_modulus=1e7,
+          substeps=40, iterations=2, damping=4.0, **settings):
+    """A rod of `length` m between clamps `span` m apart (the slack lets it coil), with no
+    gravity; the right end turns `turns` times over `turn_time` s."""
+    scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
+                    gravity=(0, 0, 0), damping=damping, friction=0.2, **settings)
+    n = int(round(length / (2 * radius)))
+    # A shallow arch of the rod's length between the clamps (its rest shape is straight),
+    # 1 mm out of its plane so the buckling picks a side.
+    s = np.linspace(0, 1, n + 1)
+    rise = _rise(length, span)
+    pts = np.stack([span * (s - 0.5), 0.55 + rise * np.sin(np.pi * s),
+                    0.001 * np.sin(np.pi * s)], axis=1)
+    angle = 2 * np.pi * turns
+    scene.add_rod(pts, radius=radius, rest_shape="straight", young_modulus=young_modulus,
+                  clamp="both", twist_end=lambda t: angle * min(t / turn_time, 1.0),
+                  name="rod", color=(0.3, 0.65, 0.45))
+    return scene
+
+
+def _rise(length, span):
+    """The height of a half sine over `span` whose arc is `length` long (bisection)."""
+    t = np.linspace(0, 1, 2001)
+    lo, hi = 0.0, length
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        arc = np.hypot(np.diff(span * t), np.diff(mid * np.sin(np.pi * t))).sum()
+        lo, hi = (mid, hi) if arc < length else (lo, mid)
+    return lo
+
+
+def check(world):
+    x = world.positions("rod")
+    assert np.all(np.isfinite(x)), "NaN in the rod"
+    res = world.stats()["residuals"]["rods"]
+    assert res["max_stretch"] < 0.05, f"the rod stretched {res['max_stretch']:.1%}"
