@@ -133,17 +133,19 @@ def _blue(img):
 
 # Per demo: which pixels show its subject, the least share of the frame they must cover, and
 # the least contrast of the frame. Cloth and balloons: their surface colour; fluids: the
-# water's blue (coloured by speed); rigid bodies: their shaded meshes.
+# water's blue (coloured by speed); rigid bodies: their shaded meshes; rods: their colour.
 CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloon",
                                                  "balloon_burst")},
             **{n: (_blue, 0.001, 0) for n in ("dam_break", "fluid_drop", "fluid_cloth")},
             **{n: (_saturated, 0.005, 0) for n in ("rigid_pile", "rigid_stack",
-                                                   "rigid_fluid")}}
+                                                   "rigid_fluid")},
+            **{n: (_saturated, 0.002, 0) for n in ("rope", "twisted_rod", "helix_spring",
+                                                   "rod_pile")}}
 
 
 @pytest.mark.parametrize("name", sorted(CAPTURED))
 def test_demos_capture_headless_frames(tmp_path, name):
-    """Five headless frames of each cloth, fluid and rigid demo, its subject visible."""
+    """Five headless frames of each cloth, fluid, rigid and rod demo, its subject visible."""
     import imageio.v3 as iio
     out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
                   "--res", "320x240")

@@ -49,3 +49,18 @@ def test_cloth_demos_keep_strain_under_five_percent(name, group):
             worst = max(worst, world.stats()["residuals"][group]["max_strain"])
     assert worst < 0.05, worst
     module.check(world)
+
+
+def test_helix_spring_demo_bounces_and_keeps_its_shape():
+    """The helix_spring demo for its default 300 frames: it squashes on the floor, bounces
+    off, and its check asserts it is back within 1 cm of its helical shape (Kabsch-aligned;
+    measured 3.5 mm at 5 s)."""
+    module = demos.find("helix_spring")
+    world = module.build().build()
+    lowest = []
+    for _ in range(module.frames):
+        world.step()
+        lowest.append(world.positions("spring")[:, 1].min())
+    module.check(world)
+    touched = min(lowest)
+    assert touched < 0.02 and lowest[-1] > touched + 0.05      # it hit the floor, then left

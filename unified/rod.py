@@ -12,7 +12,9 @@ Spacing rule: the particles are the polyline's points; rods collide through the 
 particle contacts with the scene's particle radius r, so keep segments about 2r long
 (straight_rod and helix do by default): longer segments leave gaps another rod can slip
 through at speed, shorter ones put neighbours inside each other. As everywhere, a particle
-should move less than about r per substep.
+should move less than about r per substep. Checked in the rod_pile demo (40 rods falling up
+to 2.7 m at 12 substeps): particles of different rods never came closer than 1.4 r (sampled
+every 10 frames), and its check asserts more than r at the end.
 """
 import numpy as np
 

@@ -300,9 +300,12 @@ class CosseratRods(Constraint):
         return out
 
     def residual(self, world):
+        """The worst stretch and bend-twist error over all rods, the summed twist, and each
+        rod's own three measures under per_rod."""
         per_rod = self.measures(world)
         return dict(max_stretch=max(v["max_stretch"] for v in per_rod.values()),
                     max_bend_twist_error=max(v["max_bend_twist_error"]
                                              for v in per_rod.values()),
-                    total_twist=sum(v["total_twist"] for v in per_rod.values()))
+                    total_twist=sum(v["total_twist"] for v in per_rod.values()),
+                    per_rod=per_rod)
 
