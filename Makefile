@@ -38,6 +38,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_cloth.py --write
 	$(BIN)/python benchmarks/bench_fluid.py --write
 	$(BIN)/python benchmarks/bench_rigid.py --write
+	$(BIN)/python benchmarks/bench_rods.py --write
 	$(BIN)/python benchmarks/bench_launch.py --write
 	$(BIN)/python benchmarks/bench_capture.py --write
 

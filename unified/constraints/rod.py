@@ -27,8 +27,8 @@ By default the orientations carry no spin from one substep to the next (the cros
 rotary inertia is left out, as in Kirchhoff rod models; the inverse inertias still share
 each correction between orientation and centreline). With rotary_inertia=True each substep
 predicts q <- exp(h omega) q as in the paper; then a stiff curved rod needs small steps: a
-knocked helix (E = 10 MPa, 2 cm segments) flies apart at 20 substeps x 1 iteration and at
-20 x 2 with gravity, while without the spin it is stable at 10 x 1.
+knocked helix (E = 10 MPa, 2 cm segments) flies apart at 20 substeps x 1 iteration, while
+without the spin it is stable at 10 x 1 (benchmarks/bench_rods.py, PERFORMANCE.md).
 
 Segments of even index are solved, then those of odd index (no two in a batch share a
 particle or an orientation), and the same for bend-twist pairs: Gauss-Seidel in two parallel
