@@ -1,14 +1,17 @@
-"""How often a headless capture's read-back loses a mesh draw, and what guarding it costs.
+"""How often a headless capture loses a mesh draw, with each mesh submitted once or twice.
 
-    python benchmarks/bench_capture.py [--frames 100] [--write]
+    python benchmarks/bench_capture.py [--runs 6] [--frames 30] [--write]
 
-With Mesa's software Vulkan a read-back now and then lacks one of the frame's mesh draws (the
-floor, a balloon) while the rest is there. This captures balloon_burst two ways: one draw and
-read-back per frame, and Renderer.frame(), which reads back again when the background grew
-since the last frame. A frame counts as short of a mesh when its background (pixels of the
-clear colour) exceeds the run's median by more than 1 % of the image.
+With Mesa's software Vulkan one mesh draw of a frame (the floor, balloon_burst's balloon)
+is now and then missing from the read-back while the rest is there; some processes lose
+one in nearly every other frame, others none. Each run is a fresh process capturing the
+balloon_burst demo at 320x240 and reading every frame back three times; a read-back counts
+as short of a mesh when its background (pixels of the clear colour) exceeds the run's
+median by more than 1 % of the image. Renderer draws each mesh twice (mesh_repeats = 2).
 """
 import argparse
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -20,8 +23,8 @@ import numpy as np  # noqa: E402
 
 import unified as u  # noqa: E402
 from bench_common import machine, write_table  # noqa: E402
-from unified import demos  # noqa: E402
-from unified.render import Renderer  # noqa: E402
+
+READS = 3
 
 
 def background_share(img, background):
@@ -29,42 +32,51 @@ def background_share(img, background):
     return (np.abs(img.astype(float) - colour).max(axis=2) <= 2).mean()
 
 
-def capture(frames, res, guarded):
-    """(frames short of a mesh, extra read-backs, ms per frame) over a run of balloon_burst."""
+def capture(frames, repeats):
+    """(read-backs short of a mesh, ms per frame) over one run of balloon_burst."""
+    from unified import demos
+    from unified.render import Renderer
     module = demos.find("balloon_burst")
     world = module.build().build()
-    r = Renderer(world, res, module.camera)
+    r = Renderer(world, (320, 240), module.camera)
+    r.mesh_repeats = repeats
     r.warm_up()
     shares, seconds = [], 0.0
     for _ in range(frames):
         world.step()
         t = time.perf_counter()
-        if guarded:
-            img = r.frame()
-        else:
-            r.draw()
-            img = r.image()
+        shares.append(background_share(r.frame(), r.background))
         seconds += time.perf_counter() - t
-        shares.append(background_share(img, r.background))
+        for _ in range(READS - 1):
+            r.draw()
+            shares.append(background_share(r.image(), r.background))
     shares = np.array(shares)
-    return int((shares > np.median(shares) + 0.01).sum()), r.rereads, 1e3 * seconds / frames
+    return int((shares > np.median(shares) + 0.01).sum()), 1e3 * seconds / frames
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--frames", type=int, default=100)
+    ap.add_argument("--runs", type=int, default=6)
+    ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
+    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)     # repeats, in this process
     args = ap.parse_args()
-    u.init(arch="cpu")
-    lines = [f"{machine()}; balloon_burst, {args.frames} frames", "",
-             "| resolution | read-backs | frames short of a mesh | extra read-backs | "
-             "ms per frame |", "|---|---|---:|---:|---:|"]
-    for res in ((320, 240), (1280, 720)):
-        for guarded in (False, True):
-            short, rereads, ms = capture(args.frames, res, guarded)
-            lines.append(f"| {res[0]}x{res[1]} | {'Renderer.frame()' if guarded else 'one'} | "
-                         f"{short} of {args.frames} | {rereads if guarded else '-'} | "
-                         f"{ms:.0f} |")
+    if args.one:
+        u.init(arch="cpu")
+        print(json.dumps(capture(args.frames, args.one)))
+        return
+    lines = [f"{machine()}; balloon_burst, 320x240, {args.runs} processes x {args.frames} "
+             f"frames x {READS} read-backs", "",
+             "| each mesh drawn | read-backs short of a mesh, per process | ms per frame |",
+             "|---:|---|---:|"]
+    for repeats in (1, 2):
+        results = [json.loads(subprocess.run(
+            [sys.executable, __file__, "--frames", str(args.frames), "--one", str(repeats)],
+            capture_output=True, text=True, check=True).stdout.strip().splitlines()[-1])
+            for _ in range(args.runs)]
+        lost = ", ".join(str(n) for n, _ in results)
+        ms = np.mean([m for _, m in results])
+        lines.append(f"| {repeats}x | {lost} (of {READS * args.frames} each) | {ms:.0f} |")
     table = "\n".join(lines)
     print(table)
     if args.write:

@@ -86,7 +86,11 @@ class Renderer:
         except Exception as e:  # Taichi raises RuntimeError with a Vulkan message
             raise RenderError(f"cannot open a GGUI window ({e}). {VULKAN_HINT}") from None
         self.show_window = show_window
-        self._background_seen, self.rereads = None, 0     # see frame()
+        # With Mesa's software Vulkan one mesh draw of a frame is now and then missing from
+        # it (the floor, or balloon_burst's balloon: on CI too), in some processes in nearly
+        # half the frames. Submitting every mesh twice has kept all of them (cause unknown;
+        # benchmarks/bench_capture.py counts the losses both ways).
+        self.mesh_repeats = 2
         self.canvas = self.window.get_canvas()
         self.scene = self.window.get_scene()
         self.cam = ti.ui.Camera()
@@ -301,6 +305,10 @@ class Renderer:
         arr.from_numpy(np.asarray(points, dtype=np.float32))
         return arr
 
+    def _mesh(self, vertices, **kw):
+        for _ in range(self.mesh_repeats):
+            self.scene.mesh(vertices, **kw)
+
     def _sprite(self, radius):
         """The radius to give GGUI for a sphere of `radius` [m]: GGUI sizes particle sprites
         by the window's width where its projection uses the height, so at 16:9 they came
@@ -316,7 +324,7 @@ class Renderer:
         self.scene.point_light(tuple(p + np.array([0.0, 2.0 * self.camera.distance, 0.0])),
                                (0.9, 0.9, 0.9))
         if self.quads is not None:
-            self.scene.mesh(self.quads, color=(0.78, 0.80, 0.84), two_sided=True)
+            self._mesh(self.quads, color=(0.78, 0.80, 0.84), two_sided=True)
         if self.lines is not None:
             self.scene.lines(self.lines, width=2.0, color=(0.35, 0.38, 0.45))
         for k, (_, radius) in enumerate(self.spheres):
@@ -330,13 +338,13 @@ class Renderer:
                 x = self.centers
             if self.triangles is not None:
                 self._update_meshes(host)
-                self.scene.mesh(self.mesh_vertices, indices=self.mesh_indices,
-                                normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
-                                two_sided=True)
+                self._mesh(self.mesh_vertices, indices=self.mesh_indices,
+                           normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
+                           two_sided=True)
         if self.rigid_handles:
             self._update_rigid_meshes()
-            self.scene.mesh(self.rigid_vertices, indices=self.rigid_indices,
-                            normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
+            self._mesh(self.rigid_vertices, indices=self.rigid_indices,
+                       normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
         if self.rod_handles:
             self._draw_rods(host if host is not None else self.world.particles.x.to_numpy())
         if self.fluid_handles:
@@ -349,34 +357,10 @@ class Renderer:
                                      index_count=count)
         self.canvas.scene(self.scene)
 
-    def frame(self, tries=4, tolerance=0.002):
-        """Draw the current state and return it as an image (for captures).
-
-        With Mesa's software Vulkan a read-back now and then lacks one of its mesh draws (the
-        floor, a balloon) while everything else is there: about one in ten, now and then two
-        in a row. A lost draw only uncovers background, so a frame whose background grew by
-        more than `tolerance` of the image since the last frame is read back again (up to
-        `tries` times, until two in a row agree) and the read-back showing the most is kept.
-        `rereads` counts the extra read-backs; benchmarks/bench_capture.py reports them."""
-        background = np.round(np.asarray(self.background) * 255).astype(np.int16)
-        step = 3                                    # count on every 3rd row and column
-        slack = tolerance * (self.res[0] // step) * (self.res[1] // step)
-        best, best_count, last = None, None, None
-        for attempt in range(tries):
-            self.draw()
-            img = self.image()
-            seen = img[::step, ::step].astype(np.int16)
-            count = int((np.abs(seen - background).max(axis=2) <= 2).sum())
-            if best is None or count < best_count:
-                best, best_count = img, count
-            if self._background_seen is not None and count <= self._background_seen + slack:
-                break
-            if attempt >= 2 and np.array_equal(img, last):
-                break
-            last = img
-            self.rereads += attempt < tries - 1
-        self._background_seen = best_count
-        return best
+    def frame(self):
+        """Draw the current state and return it as an image (for captures)."""
+        self.draw()
+        return self.image()
 
     def image(self):
         """The current frame as uint8 (height, width, 3). Call draw() first."""
