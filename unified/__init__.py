@@ -17,7 +17,9 @@ _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")   # keep stdout for ou
 from .constraints.base import Constraint, ScalarConstraint
 from .constraints.cloth import ramp
 from .constraints.distance import DistanceConstraints
+from .fields import Attractor, Drag, ForceField, Gravity, Turbulence, Vortex, Wind
 from .geometry import TriangleMesh, icosphere, load_obj
+from .integrators import INTEGRATORS
 from .rigid import Box, Capsule, Sphere
 from .rod import helix, straight_rod
 from .runtime import init
@@ -28,4 +30,5 @@ from .world import World
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
            "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
-           "ramp", "__version__"]
+           "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
+           "Turbulence", "INTEGRATORS", "__version__"]

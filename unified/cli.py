@@ -67,6 +67,8 @@ def _parser():
     run.add_argument("--precision", default="f32", choices=["f32", "f64"])
     run.add_argument("--substeps", type=_pos_int, help="override the scene's substeps")
     run.add_argument("--iterations", type=_pos_int, help="override the scene's iterations")
+    run.add_argument("--integrator", help="a force-driven scene's integrator: one of "
+                     "forward_euler, symplectic_euler, verlet, rk4, backward_euler, newmark")
     run.add_argument("--seed", type=_nonneg_int, help="random seed (jitter, ti.random)")
     run.add_argument("--stats", help="write per-frame stats as JSON Lines to this file")
     run.add_argument("--check", action="store_true",
@@ -120,6 +122,15 @@ def cmd_run(args):
         scene.substeps = args.substeps
     if args.iterations:
         scene.iterations = args.iterations
+    if args.integrator:
+        from .integrators import INTEGRATORS
+        if args.integrator not in INTEGRATORS:
+            raise UsageError(f"--integrator {args.integrator}: expected one of "
+                             f"{', '.join(INTEGRATORS)}")
+        if scene.integrator is None:
+            raise UsageError(f"--integrator: {module.name} is a position-based scene, not a "
+                             f"force-driven one (it has no integrator to replace)")
+        scene.integrator = args.integrator
     world = scene.build()
     frames = module.frames if args.frames is None else args.frames
 

@@ -9,7 +9,9 @@ from . import cloth, fluid, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
+from .fields import ForceField
 from .forces import Aerodynamics
+from .integrators import INTEGRATORS, Springs
 from .checks import count, positive, vec3
 from .particles import SELF_COLLIDE
 
@@ -84,13 +86,17 @@ class Scene:
     which lets piles stand with few iterations (0 turns it off); max_depenetration_speed
     [m/s]: how fast overlap already present at a substep's start may be pushed apart;
     check_nan: a frame that produces NaN or Inf raises SimulationError.
+    integrator: None (the position-based loop) or the name of a force integrator for a
+    force-driven scene (integrators.py: "forward_euler", "symplectic_euler", "verlet",
+    "rk4", "backward_euler", "newmark"), whose particles move under add_force fields and
+    add_springs springs; newton_iterations: Newton steps per substep of the implicit ones.
     """
 
     def __init__(self, dt=1 / 60, substeps=4, iterations=None, radius=0.02,
                  gravity=(0.0, -9.81, 0.0), solver="gauss-seidel", sor=1.0, damping=0.0,
                  friction=0.3, static_friction=None, particle_collisions=True,
                  stabilization_iterations=2, mass_scaling=1.0, max_depenetration_speed=0.1,
-                 check_nan=True, seed=None,
+                 check_nan=True, seed=None, integrator=None, newton_iterations=1,
                  name="scene"):
         # iterations: 2 by default, 4 once the scene has fluid (fluid.py, FLUID_ITERATIONS)
         self.iterations_given = iterations is not None
@@ -103,6 +109,8 @@ class Scene:
         self.mass_scaling = mass_scaling
         self.max_depenetration_speed = max_depenetration_speed
         self.check_nan, self.name = check_nan, name
+        self.integrator, self.newton_iterations = integrator, newton_iterations
+        self.force_fields, self.springs = [], []
         self.rng = np.random.default_rng(runtime.seed() if seed is None else seed)
         self._validate_settings()
         self._x, self._v, self._inv_mass, self._phase = [], [], [], []
@@ -132,6 +140,10 @@ class Scene:
         self.mass_scaling = positive(self.mass_scaling, "mass_scaling", allow_zero=True)
         self.max_depenetration_speed = positive(self.max_depenetration_speed,
                                                  "max_depenetration_speed")
+        if self.integrator is not None and self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator={self.integrator!r}: expected one of "
+                             f"{', '.join(INTEGRATORS)} (or None for the position-based loop)")
+        self.newton_iterations = count(self.newton_iterations, "newton_iterations")
 
     # ---------------------------------------------------------------- particles
     def add_particles(self, positions, velocities=None, mass=None, density=1000.0, name=None,
@@ -360,6 +372,43 @@ class Scene:
         self_collide, name, color."""
         return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
+
+    # ---------------------------------------------------------------- forces
+    def add_force(self, field):
+        """A force field (unified.fields: Gravity, Wind, Drag, Vortex, Attractor, Turbulence,
+        or a ForceField of your own) acting on every particle of a force-driven scene."""
+        self._needs_integrator("add_force")
+        if not isinstance(field, ForceField):
+            raise ValueError(f"add_force: expected a ForceField, got {type(field).__name__}")
+        self.force_fields.append(field)
+        return field
+
+    def add_springs(self, pairs, stiffness, damping=0.0, rest=None):
+        """Damped springs between particle `pairs` (m, 2) of a force-driven scene: stiffness
+        k [N/m], damping c [N s/m] (scalars or one per spring), rest lengths [m] (default:
+        the current distances). f_i = (k (l - L) + c (v_j - v_i).n) n."""
+        self._needs_integrator("add_springs")
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        if len(pairs) == 0 or pairs.min() < 0 or pairs.max() >= self.count:
+            raise ValueError(f"springs: particle ids must lie in [0, {self.count})")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise ValueError("springs: a spring joins a particle to itself")
+        x = np.concatenate(self._x) if self._x else np.zeros((0, 3))
+        if rest is None:
+            rest = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+        for what, value in (("stiffness", stiffness), ("damping", damping), ("rest", rest)):
+            value = np.asarray(value, dtype=float)
+            if not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise ValueError(f"springs: {what} must be finite and >= 0")
+        springs = Springs(pairs, stiffness, damping, rest)
+        self.springs.append(springs)
+        return springs
+
+    def _needs_integrator(self, what):
+        if self.integrator is None:
+            raise ValueError(f"{what}: forces move particles only in a force-driven scene; "
+                             f"make it with Scene(integrator=...), one of "
+                             f"{', '.join(INTEGRATORS)}")
 
     # ---------------------------------------------------------------- colliders
     def add_plane(self, point=(0, 0, 0), normal=(0, 1, 0), friction=0.5, static_friction=None,

@@ -9,6 +9,8 @@ from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
 from .particles import FLUID, GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
+from .fields import Gravity
+from .integrators import ForceSolver
 from .solver import Solver
 from .stats import SimulationError, frame_stats, residuals
 
@@ -49,7 +51,14 @@ class World:
             pad = 0.05 * (hi - lo).max() + 2 * radius
             most = max([32] + [g.max_neighbors for g in self.groups if g.needs_neighbors])
             self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius, most)
-        self.solver_impl = Solver(self)
+        self.integrator = scene.integrator
+        if scene.integrator is None:
+            self.solver_impl = Solver(self)
+        else:                               # force-driven: gravity is one more field
+            fields = ([Gravity(self.gravity)] if np.any(self.gravity) else []) + \
+                list(scene.force_fields)
+            self.solver_impl = ForceSolver(self, scene.integrator, fields, scene.springs,
+                                           scene.newton_iterations)
         self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
@@ -152,3 +161,5 @@ class World:
         for g in self.groups:
             g.reset(self)
         self.frame, self.time, self._last_stats = 0, 0.0, None
+        if self.integrator is not None:
+            self.solver_impl.time = 0.0

@@ -1,0 +1,136 @@
+"""Force integrators (integrators.py) on the lecture's examples: convergence orders on the
+circular orbit, energy behaviour over long runs, backward Euler on a stiff spring, and a
+stiff hanging chain solved implicitly. Discretisation errors are measured in f64 (in a
+subprocess: the suite's runtime is f32)."""
+import textwrap
+
+import numpy as np
+import pytest
+
+import unified as u
+from conftest import run_python
+
+ORBIT = """
+    import numpy as np, unified as u
+    u.init(arch="cpu", precision="f64")
+    k, m, R = 4.0, 1.0, 1.0                    # the lecture's circle: x(t) = R (cos, sin)(wt)
+    w = np.sqrt(k / m)
+    T = 2 * np.pi / w
+
+    def orbit(name, steps, t_end):
+        s = u.Scene(dt=t_end, substeps=steps, gravity=(0, 0, 0), integrator=name,
+                    particle_collisions=False)
+        s.add_particles([[0, 0, 0], [R, 0, 0]], velocities=[[0, 0, 0], [0, R * w, 0]],
+                        mass=[m, m], fixed=[0], name="p")
+        s.add_springs([[0, 1]], stiffness=k, rest=0.0)      # a central spring force -k x
+        return s.build()
+"""
+
+
+def test_measured_convergence_orders_match_theory():
+    """Position error at t = 0.3 T for 50, 100, 200, 400 steps (a time that is not a
+    symmetry point of the orbit, where symplectic Euler's error would cancel): the orders
+    from successive halvings are within 0.3 of 1 (forward, backward, symplectic Euler),
+    2 (Verlet, Newmark) and 4 (RK4); measured within 0.01."""
+    code = textwrap.dedent(ORBIT) + textwrap.dedent("""
+        for name in u.INTEGRATORS:
+            errors = []
+            for steps in (50, 100, 200, 400):
+                world = orbit(name, steps, 0.3 * T)
+                world.step(1)
+                exact = R * np.array([np.cos(0.3 * w * T), np.sin(0.3 * w * T), 0.0])
+                errors.append(np.linalg.norm(world.positions("p")[1] - exact))
+            order = np.log2(np.array(errors[:-1]) / np.array(errors[1:])).mean()
+            print("RESULT", name, order)
+    """)
+    out = run_python(code)
+    assert out.returncode == 0, out.stderr
+    orders = {line.split()[1]: float(line.split()[2])
+              for line in out.stdout.splitlines() if line.startswith("RESULT")}
+    assert set(orders) == set(u.INTEGRATORS)
+    for name, order in orders.items():
+        assert order == pytest.approx(u.integrators.ORDER[name], abs=0.3), (name, order)
+
+
+def test_energy_over_long_runs():
+    """Steps of T/200, sampled every 37 steps so the samples fall at all phases of the
+    orbit: over 9990 steps (about 50 orbits) symplectic Euler and Verlet keep the energy
+    within 1 % (a bounded oscillation: measured 5e-4 and 3e-8); over 1998 steps forward
+    Euler's grows (measured 7 times) and backward Euler's decays (to 0.14)."""
+    code = textwrap.dedent(ORBIT) + textwrap.dedent("""
+        for name, frames in (("symplectic_euler", 270), ("verlet", 270),
+                             ("forward_euler", 54), ("backward_euler", 54)):
+            world = orbit(name, 37, 37 * T / 200)
+            e0 = world.solver_impl.energy()
+            lo = hi = 1.0
+            for _ in range(frames):
+                world.step(1)
+                ratio = world.solver_impl.energy() / e0
+                lo, hi = min(lo, ratio), max(hi, ratio)
+            print("RESULT", name, lo, hi, ratio)
+    """)
+    out = run_python(code)
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[1]: [float(v) for v in line.split()[2:]]
+            for line in out.stdout.splitlines() if line.startswith("RESULT")}
+    for name in ("symplectic_euler", "verlet"):
+        lo, hi, _ = rows[name]
+        assert 0.99 < lo and hi < 1.01, (name, lo, hi)
+    assert rows["forward_euler"][2] > 3.0
+    assert rows["backward_euler"][2] < 0.3
+
+
+def test_backward_euler_is_stable_on_a_stiff_spring_far_beyond_the_explicit_limit():
+    """A 1 kg particle on a spring of k = 1e8 N/m (omega = 1e4 /s; explicit schemes need
+    h < 2 / omega = 2e-4 s): backward Euler at h = 0.02 s, 100 times that limit, stays
+    bounded and loses energy; symplectic Euler just above the limit (h = 2.2e-4 s) blows
+    up. (f32: at this step the linear solve is well conditioned.)"""
+    def run(name, h, steps):
+        s = u.Scene(dt=h * steps, substeps=steps, gravity=(0, 0, 0), integrator=name,
+                    particle_collisions=False, check_nan=False)
+        s.add_particles([[0, 0, 0], [1.01, 0, 0]], mass=[1.0, 1.0], fixed=[0], name="p")
+        s.add_springs([[0, 1]], stiffness=1e8, rest=1.0)
+        world = s.build()
+        e0 = world.solver_impl.energy()
+        world.step(1)
+        return world.positions("p")[1], world.solver_impl.energy() / e0
+
+    x, ratio = run("backward_euler", 0.02, 100)
+    assert np.all(np.isfinite(x)) and abs(x[0] - 1.0) < 0.011 and ratio < 1.0
+    x, ratio = run("symplectic_euler", 2.2e-4, 400)
+    assert not np.all(np.isfinite(x)) or ratio > 100
+
+
+def test_a_stiff_hanging_chain_settles_to_its_static_stretch_implicitly():
+    """Ten 0.1 kg particles hanging from a pin on springs of k = 1e5 N/m, backward Euler at
+    1/60 s steps (8 times the explicit limit 2 / omega), damped: each spring stretches by
+    the weight it carries over k (the top one 9.81e-5 m) within 2 %."""
+    n, k, m = 10, 1e5, 0.1
+    s = u.Scene(dt=1 / 60, substeps=1, integrator="backward_euler", particle_collisions=False)
+    pts = [[0, 1 - 0.1 * i, 0] for i in range(n + 1)]
+    s.add_particles(pts, mass=[m] * (n + 1), fixed=[0], name="chain")
+    s.add_springs([[i, i + 1] for i in range(n)], stiffness=k, damping=50.0)
+    world = s.build()
+    world.step(120)
+    y = world.positions("chain")[:, 1].astype(float)
+    stretch = -np.diff(y) - 0.1
+    expected = m * 9.81 * np.arange(n, 0, -1) / k
+    assert stretch == pytest.approx(expected, rel=0.02, abs=2e-7)
+
+
+@pytest.mark.parametrize("kw, needle", [
+    (dict(integrator="leapfrog"), "integrator"),
+    (dict(integrator="rk4", newton_iterations=0), "newton_iterations"),
+])
+def test_bad_integrator_settings_are_clear_errors(kw, needle):
+    with pytest.raises(ValueError, match=needle):
+        u.Scene(**kw)
+
+
+def test_forces_need_a_force_driven_scene():
+    scene = u.Scene()
+    scene.add_particles([[0, 0, 0], [1, 0, 0]])
+    with pytest.raises(ValueError, match="integrator"):
+        scene.add_springs([[0, 1]], stiffness=1.0)
+    with pytest.raises(ValueError, match="integrator"):
+        scene.add_force(u.Drag(linear=1.0))
