@@ -69,6 +69,11 @@ def build(integrator="symplectic_euler", stiffness=2000.0, substeps=8, **setting
     return scene
 
 
+def error(world):
+    """The sweep's measure: how far the spring bead is off its wire [m]."""
+    return float(abs(np.hypot(*world.positions("spring_bead")[0, :2]) - RADIUS))
+
+
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN on the wire"

@@ -42,11 +42,15 @@ def build(integrator="symplectic_euler", rings=6, steps_per_orbit=60, **settings
     return scene
 
 
+def error(world):
+    """The sweep's measure: the largest relative drift of a planet off its orbit's radius."""
+    radii = np.linalg.norm(world.positions("planets"), axis=1)
+    return float(np.abs(radii / np.linspace(0.3, 0.9, len(radii)) - 1).max())
+
+
 def check(world):
     x = world.positions("planets")
     assert np.all(np.isfinite(x)), "NaN in the orbit"
     if world.integrator in ("symplectic_euler", "verlet", "rk4", "newmark"):
-        radii = np.linalg.norm(x, axis=1)
-        start = np.linspace(0.3, 0.9, len(x))
-        drift = np.abs(radii / start - 1).max()
+        drift = error(world)
         assert drift < 0.15, f"{world.integrator} drifted {drift:.0%} off its orbits"

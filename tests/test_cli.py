@@ -157,3 +157,32 @@ def test_demos_capture_headless_frames(tmp_path, name):
     assert img.std() > contrast
     covered = shows(img).mean()
     assert covered > least, covered
+
+
+def test_sweep_prints_a_row_per_setting_and_marks_the_pareto_front(tmp_path):
+    import csv
+    out = run_cli("sweep", "chain", "--substeps", "1,4", "--iterations", "1,3", "--frames", 4,
+                  "--csv", tmp_path / "s.csv")
+    assert out.returncode == 0, out.stderr
+    rows = [line for line in out.stdout.splitlines() if line.startswith("-")]
+    assert len(rows) == 4 and any(r.rstrip().endswith("*") for r in rows)
+    with open(tmp_path / "s.csv") as f:
+        data = [dict(r, ms=float(r["ms"]), error=float(r["error"])) for r in csv.DictReader(f)]
+    assert len(data) == 4
+    for r in data:           # marked rows are beaten by none; unmarked ones by some row
+        beaten = any(o["ms"] <= r["ms"] and o["error"] <= r["error"] and o is not r and
+                     (o["ms"] < r["ms"] or o["error"] < r["error"]) for o in data)
+        assert (r["pareto"] == "True") == (not beaten)
+    # more substeps and iterations lower the chain's stretch
+    assert data[-1]["error"] < data[0]["error"]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["sweep", "chain", "--substeps", "0,2"], "substeps"),
+    (["sweep", "chain", "--integrators", "rk4"], "position-based"),
+    (["sweep", "orbit", "--integrators", "leapfrog"], "leapfrog"),
+    (["run", "orbit", "--integrator", "leapfrog", "--no-render"], "leapfrog"),
+])
+def test_bad_sweep_and_integrator_arguments_exit_2(args, needle):
+    out = run_cli(*args)
+    assert out.returncode == 2 and needle in out.stderr and "Traceback" not in out.stderr

@@ -74,7 +74,72 @@ def _parser():
     run.add_argument("--check", action="store_true",
                      help="after the run, assert the demo's physical claims (exit 1 if not)")
     run.add_argument("--path", help="folder to look for the scene in (default: demos/)")
+    sw = sub.add_parser("sweep", help="a scene's error against ms per frame over settings")
+    sw.add_argument("scene", help="a demo name or a scene file .py")
+    sw.add_argument("--substeps", type=_int_list, default=[1, 2, 4, 8],
+                    help="comma-separated substeps (1,2,4,8)")
+    sw.add_argument("--iterations", type=_int_list, default=[1, 2, 4],
+                    help="comma-separated iterations (1,2,4)")
+    sw.add_argument("--integrators", type=_name_list, default=None,
+                    help="comma-separated integrators (force-driven scenes only)")
+    sw.add_argument("--frames", type=_pos_int, default=30, help="frames per run (30)")
+    sw.add_argument("--csv", help="also write the rows to this CSV file")
+    sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"])
+    sw.add_argument("--precision", default="f32", choices=["f32", "f64"])
+    sw.add_argument("--path", help="folder to look for the scene in (default: demos/)")
     return p
+
+
+def _int_list(text):
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers like 1,2,4") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 1 like 1,2,4")
+    return values
+
+
+def _name_list(text):
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def cmd_sweep(args):
+    from . import demos, sweep
+    from .integrators import INTEGRATORS
+    import unified as u
+    module = demos.find(args.scene, args.path)
+    u.init(arch=args.arch, precision=args.precision)
+    integrators = [None]
+    if args.integrators:
+        bad = [n for n in args.integrators if n not in INTEGRATORS]
+        if bad:
+            raise UsageError(f"--integrators {','.join(bad)}: expected some of "
+                             f"{', '.join(INTEGRATORS)}")
+        if module.build().integrator is None:
+            raise UsageError(f"--integrators: {module.name} is a position-based scene")
+        integrators = args.integrators
+    if args.csv:
+        try:
+            Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+            open(args.csv, "a").close()
+        except OSError as e:
+            raise UsageError(f"--csv {args.csv}: {e}") from None
+    total = len(integrators) * len(args.substeps) * len(args.iterations)
+    done = []
+
+    def progress(row):
+        done.append(row)
+        print(f"  {len(done)}/{total}: {row['integrator']} {row['substeps']} x "
+              f"{row['iterations']}: {row['ms']:.1f} ms, error {row['error']:.3g}",
+              file=sys.stderr, flush=True)
+    rows = sweep.sweep(module, args.frames, args.substeps, args.iterations, integrators,
+                       progress)
+    print(sweep.table(rows, module.name))
+    if args.csv:
+        sweep.write_csv(rows, args.csv)
+        print(f"wrote {args.csv}")
+    return 0
 
 
 def cmd_list(args):
@@ -207,7 +272,7 @@ def main(argv=None):
     # (a background job of a non-interactive shell).
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return cmd_list(args) if args.command == "list" else cmd_run(args)
+        return {"list": cmd_list, "run": cmd_run, "sweep": cmd_sweep}[args.command](args)
     except (UsageError, SceneFileError, ValueError, ArchUnavailable) as e:
         print(f"unified: error: {e}", file=sys.stderr)
         return 2

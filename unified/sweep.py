@@ -1,0 +1,79 @@
+"""`unified sweep`: a scene's error against its cost over settings of substeps and
+iterations (and integrators, for force-driven scenes), with the Pareto-best settings marked.
+
+The error of a run is the scene's own measure when its file defines `error(world)` (lower is
+better), else the largest of its groups' headline residuals (each group's first number in
+the stats: max strain, max penetration, density error, ...), taken at the last frame.
+Cost is the wall time per frame, rendering excluded, after one untimed frame (kernels
+compile).
+"""
+import csv
+import time
+
+import numpy as np
+
+
+def headline_error(world):
+    """The largest first number of each group's residual (see the module docstring)."""
+    worst = 0.0
+    for residual in world.stats()["residuals"].values():
+        for value in residual.values():
+            if isinstance(value, (int, float)) and np.isfinite(value):
+                worst = max(worst, abs(float(value)))
+                break
+    return worst
+
+
+def measure(module, frames, substeps, iterations, integrator=None):
+    """One run of the scene file `module` at these settings: (ms per frame, error)."""
+    scene = module.build()
+    scene.substeps, scene.iterations = substeps, iterations
+    if integrator is not None:
+        scene.integrator = integrator
+    world = scene.build()
+    world.step(1)
+    t0 = time.perf_counter()
+    world.step(max(frames - 1, 0))
+    ms = 1e3 * (time.perf_counter() - t0) / max(frames - 1, 1)
+    error = module.error(world) if hasattr(module, "error") else headline_error(world)
+    return ms, float(error)
+
+
+def pareto(rows):
+    """Marks rows (dicts with ms and error) that no other row beats in both."""
+    for r in rows:
+        r["pareto"] = not any(o is not r and o["ms"] <= r["ms"] and o["error"] <= r["error"]
+                              and (o["ms"] < r["ms"] or o["error"] < r["error"]) for o in rows)
+    return rows
+
+
+def sweep(module, frames, substeps, iterations, integrators=(None,), progress=None):
+    rows = []
+    for integrator in integrators:
+        for s in substeps:
+            for i in iterations:
+                ms, error = measure(module, frames, s, i, integrator)
+                rows.append(dict(integrator=integrator or "-", substeps=s, iterations=i,
+                                 ms=ms, error=error))
+                if progress:
+                    progress(rows[-1])
+    return pareto(rows)
+
+
+def table(rows, name):
+    lines = [f"{name}: error against ms per frame (* = Pareto-best: nothing is both faster "
+             "and more accurate)",
+             f"{'integrator':<17} {'substeps':>8} {'iterations':>10} {'ms/frame':>10} "
+             f"{'error':>12}  best"]
+    for r in rows:
+        lines.append(f"{r['integrator']:<17} {r['substeps']:>8} {r['iterations']:>10} "
+                     f"{r['ms']:>10.2f} {r['error']:>12.4g}  {'*' if r['pareto'] else ''}")
+    return "\n".join(lines)
+
+
+def write_csv(rows, path):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["integrator", "substeps", "iterations", "ms", "error",
+                                          "pareto"])
+        w.writeheader()
+        w.writerows(rows)
