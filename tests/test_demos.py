@@ -64,3 +64,16 @@ def test_helix_spring_demo_bounces_and_keeps_its_shape():
     module.check(world)
     touched = min(lowest)
     assert touched < 0.02 and lowest[-1] > touched + 0.05      # it hit the floor, then left
+
+
+def test_particle_dreams_recycles_its_particles():
+    """With 1 s lifetimes, after 1.5 s every particle has been born (none waits above the
+    scene), none is older than its lifetime, some were just reborn at their fountains, and
+    all are above the floor."""
+    module = demos.find("particle_dreams")
+    world = module.build(count=600, lifetime=1.0).build()
+    world.step(90)
+    module.check(world)
+    x = world.positions()
+    ages = world.group("lifetimes").age.to_numpy()
+    assert x[:, 1].max() < 20 and ages.max() <= 1.0 + 1e-6 and (ages < 0.2).any()

@@ -1,0 +1,95 @@
+"""Particle dreams: a force-driven particle effect after Karl Sims' "Particle Dreams"
+(1988). Three fountains spray particles into a vortex stirred by curl-noise turbulence;
+gravity pulls them down, air drag slows them, they bounce on the floor, and each is
+recycled to its fountain at the end of its lifetime. No constraints between particles:
+forces, a symplectic Euler step and a floor."""
+import numpy as np
+import taichi as ti
+
+import unified as u
+
+name = "particle_dreams"
+description = "fountains of particles in a vortex and turbulence, bouncing, recycled"
+frames = 480
+camera = dict(position=(0.0, 2.8, 5.2), lookat=(0.0, 0.8, 0.0))
+FOUNTAINS = [((-0.9, 0.05, 0.0), (0.95, 0.45, 0.2)), ((0.9, 0.05, 0.0), (0.3, 0.6, 0.95)),
+             ((0.0, 0.05, -0.9), (0.95, 0.85, 0.35))]
+
+
+@ti.kernel
+def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray(),
+             source: ti.types.ndarray(), lifetime: float, speed: float, h: float):
+    """Age every particle by h. Before its birth (age < 0) it waits, held still, high above
+    the scene; one past its lifetime starts again at its fountain."""
+    for i in range(x.shape[0]):
+        age[i] += h
+        if age[i] < 0:
+            x[i] = ti.Vector([source[i, 0], 50.0, source[i, 2]])
+            v[i] = ti.Vector([0.0, 0.0, 0.0])
+        elif age[i] > lifetime or age[i] < h:          # recycled, or just born
+            if age[i] > lifetime:
+                age[i] -= lifetime
+            x[i] = ti.Vector([source[i, 0], source[i, 1], source[i, 2]])
+            spread = ti.Vector([ti.random() - 0.5, 0.0, ti.random() - 0.5]) * 0.6
+            v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * ti.random())
+
+
+class Lifetimes(u.Constraint):
+    """Recycles particles at the end of their lifetime [s] (a group with no constraint: it
+    only acts at the end of each substep)."""
+
+    name = "lifetimes"
+
+    def __init__(self, sources, lifetime, speed, rng):
+        self.sources = np.asarray(sources, dtype=float)
+        self.lifetime, self.speed = float(lifetime), float(speed)
+        # Births staggered over the first lifetime, so the flow is steady from then on.
+        self.ages = -rng.uniform(0, lifetime, len(self.sources))
+
+    def attach(self, world):
+        from unified import runtime
+        self.age = ti.ndarray(runtime.real(), len(self.sources))
+        self.source = ti.ndarray(runtime.real(), (len(self.sources), 3))
+        self.source.from_numpy(self.sources.astype(runtime.np_real()))
+        self.reset(world)
+
+    def reset(self, world):
+        from unified import runtime
+        self.age.from_numpy(self.ages.astype(runtime.np_real()))
+
+    def end_substep(self, world, h):
+        ps = world.particles
+        _recycle(ps.x, ps.v, self.age, self.source, self.lifetime, self.speed, h)
+
+    def residual(self, world):
+        return {"oldest": float(self.age.to_numpy().max())}
+
+
+def build(count=6000, lifetime=4.0, speed=4.0, substeps=2, seed=1, **settings):
+    """`count` particles (a third per fountain) living `lifetime` s each, shot up at about
+    `speed` m/s."""
+    scene = u.Scene(name=name, substeps=substeps, radius=0.012, integrator="symplectic_euler",
+                    particle_collisions=False, seed=seed, **settings)
+    rng = np.random.default_rng(seed)
+    per = count // len(FOUNTAINS)
+    sources = []
+    for (origin, color) in FOUNTAINS:
+        start = np.tile(origin, (per, 1)) + [0.0, 50.0, 0.0]    # waiting to be born
+        scene.add_particles(start, mass=[0.01] * per, name=f"fountain{len(sources) // per}",
+                            color=color).draw_radius = 0.02
+        sources += [origin] * per
+    scene.add_force(u.Vortex(center=(0, 0, 0), axis=(0, 1, 0), strength=6.0, radius=0.8,
+                             inflow=1.5))
+    scene.add_force(u.Turbulence(strength=3.0, scale=0.6, speed=0.7))
+    scene.add_force(u.Drag(linear=0.004, quadratic=0.002))
+    scene.add_plane(friction=0.1, restitution=0.6)
+    scene.add_constraint(Lifetimes(sources, lifetime, speed, rng))
+    return scene
+
+
+def check(world):
+    x = world.positions()
+    assert np.all(np.isfinite(x)), "NaN in the particles"
+    assert x[:, 1].min() > -1e-3, "a particle went through the floor"
+    oldest = world.group("lifetimes").residual(world)["oldest"]
+    assert oldest <= 4.0 + 1e-6 or world.time == 0, "a particle outlived its lifetime"
