@@ -87,7 +87,16 @@ def _parser():
     sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"])
     sw.add_argument("--precision", default="f32", choices=["f32", "f64"])
     sw.add_argument("--path", help="folder to look for the scene in (default: demos/)")
+    rep = sub.add_parser("report", help="regenerate docs/REPORT.md (accuracy, stability)")
+    rep.add_argument("--quick", action="store_true", help="reduced sizes (for the tests)")
+    rep.add_argument("--out", help="folder for REPORT.md and its figures (default docs/)")
     return p
+
+
+def cmd_report(args):
+    from . import report
+    return report.main((["--quick"] if args.quick else []) +
+                       (["--out", args.out] if args.out else []))
 
 
 def _int_list(text):
@@ -272,7 +281,8 @@ def main(argv=None):
     # (a background job of a non-interactive shell).
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return {"list": cmd_list, "run": cmd_run, "sweep": cmd_sweep}[args.command](args)
+        return {"list": cmd_list, "run": cmd_run, "sweep": cmd_sweep,
+                "report": cmd_report}[args.command](args)
     except (UsageError, SceneFileError, ValueError, ArchUnavailable) as e:
         print(f"unified: error: {e}", file=sys.stderr)
         return 2

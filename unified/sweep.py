@@ -2,8 +2,9 @@
 iterations (and integrators, for force-driven scenes), with the Pareto-best settings marked.
 
 The error of a run is the scene's own measure when its file defines `error(world)` (lower is
-better), else the largest of its groups' headline residuals (each group's first number in
-the stats: max strain, max penetration, density error, ...), taken at the last frame.
+better), else the largest of its groups' headline residuals (each group's first "max_..."
+number in the stats: max strain, max penetration, max density error, ...), at the last
+frame.
 Cost is the wall time per frame, rendering excluded, after one untimed frame (kernels
 compile).
 """
@@ -14,12 +15,13 @@ import numpy as np
 
 
 def headline_error(world):
-    """The largest first number of each group's residual (see the module docstring)."""
+    """The largest headline residual over the groups: each group's first "max_..." number
+    (max strain, max penetration, max density error, ...); groups without one are left out."""
     worst = 0.0
     for residual in world.stats()["residuals"].values():
-        for value in residual.values():
-            if isinstance(value, (int, float)) and np.isfinite(value):
-                worst = max(worst, abs(float(value)))
+        for key, value in residual.items():
+            if key.startswith("max_") and isinstance(value, (int, float)):
+                worst = max(worst, abs(float(value)) if np.isfinite(value) else np.inf)
                 break
     return worst
 

@@ -1,0 +1,300 @@
+"""`unified report`: regenerates docs/REPORT.md and its figures (docs/report/*.png) from
+scratch: each integrator's error against step and cost, convergence orders, energy drift
+and stability limits on the lecture's orbit; a penalty spring against a projection on the
+bead on a wire; the constraint solvers' residual against iterations and time on a hanging
+chain; substeps against iterations at equal cost; every demo's error against cost; and the
+stiff and extreme cases of unified/stability.py. Discretisation errors in f64; the demo
+sweep runs in f32 in a child process. `--quick` runs everything at a reduced size (the
+test suite does) and writes to the folder given.
+"""
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import demos, plot, stability
+from .integrators import INTEGRATORS, ORDER
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _orbit(name, steps, t_end, k=4.0, m=1.0, R=1.0):
+    import unified as u
+    w = np.sqrt(k / m)
+    s = u.Scene(dt=t_end, substeps=steps, gravity=(0, 0, 0), integrator=name,
+                particle_collisions=False, check_nan=False)
+    s.add_particles([[0, 0, 0], [R, 0, 0]], velocities=[[0, 0, 0], [0, R * w, 0]],
+                    mass=[m, m], fixed=[0], name="p")
+    s.add_springs([[0, 1]], stiffness=k, rest=0.0)
+    return s.build(), w
+
+
+def orbit_section(quick, figures):
+    """Error at T (one full orbit) and at 0.3 T against h and wall time, measured orders,
+    energy after many steps, and the largest stable step found by bisection."""
+    T = np.pi                                   # k = 4, m = 1: omega = 2
+    steps_list = [25, 50, 100] if quick else [25, 50, 100, 200, 400, 800]
+    rows, err_series, time_series = [], [], []
+    for name in INTEGRATORS:
+        errors, walls = [], []
+        for steps in steps_list:
+            world, w = _orbit(name, steps, 0.3 * T)
+            t0 = time.perf_counter()
+            world.step(1)
+            walls.append(time.perf_counter() - t0)
+            exact = np.array([np.cos(0.3 * w * T), np.sin(0.3 * w * T), 0.0])
+            errors.append(float(np.linalg.norm(world.positions("p")[1] - exact)))
+        order = float(np.mean(np.log2(np.array(errors[:-1]) / np.array(errors[1:]))))
+        long_steps = 2000 if quick else 10000
+        world, _ = _orbit(name, long_steps, long_steps * T / 100)
+        e0 = world.solver_impl.energy()
+        world.step(1)
+        drift = world.solver_impl.energy() / e0
+        rows.append((name, ORDER[name], order, errors[-1], drift, stable_step(name, quick)))
+        hs = [0.3 * T / s for s in steps_list]
+        err_series.append((hs, errors))
+        time_series.append((walls, errors))
+    plot.loglog(err_series, figures / "orbit_error_vs_h.png")
+    plot.loglog(time_series, figures / "orbit_error_vs_time.png")
+    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(INTEGRATORS))
+    theory = {"symplectic_euler": "2/omega = 1", "verlet": "2/omega = 1",
+              "rk4": "2.83/omega = 1.41", "forward_euler": "none (grows at any h)",
+              "backward_euler": "unconditional", "newmark": "unconditional"}
+    lines = ["## Integrators on the orbit", "",
+             "A particle on a zero-length spring (k = 4 N/m, m = 1 kg, omega = 2 /s) to a fixed "
+             "centre, started on its circle: the exact motion is a circle of period "
+             "T = pi s. Errors are the distance from the exact position at t = 0.3 T (not a "
+             "symmetry point of the orbit, where errors of opposite sign cancel); the order "
+             f"is the mean slope over h = 0.3 T / {steps_list}.", "",
+             "| integrator | order (theory) | order (measured) | error at the finest h | "
+             f"energy after {2000 if quick else 10000} steps of T/100 / E0 | largest stable h "
+             "[s] (search) | theory |", "|---|---:|---:|---:|---:|---:|---|"]
+    for name, th, order, err, drift, h_max in rows:
+        lines.append(f"| {name} | {th} | {order:.2f} | {err:.2e} | {drift:.3g} | "
+                     f"{h_max} | {theory[name]} |")
+    lines += ["", "![error against h](report/orbit_error_vs_h.png)", "",
+              f"Error against step h (log-log; {legend}).", "",
+              "![error against wall time](report/orbit_error_vs_time.png)", "",
+              "Error against the wall time of the run (same colours): at equal time RK4 is "
+              "far ahead on this smooth problem; the Euler methods need tiny steps.", "",
+              "The largest stable step is found by bisection: a step is stable when the energy "
+              "stays under 10 E0 over 200 steps. Forward Euler grows at every h, so it has no "
+              "limit; the implicit methods stay bounded at every h tried (up to 10 s).", ""]
+    return lines
+
+
+def stable_step(name, quick):
+    """Bisection for the largest h whose energy stays under 10 E0 over 200 steps."""
+    if name == "forward_euler":
+        return "-"
+
+    def stable(h):
+        world, _ = _orbit(name, 200, 200 * h)
+        e0 = world.solver_impl.energy()
+        world.step(1)
+        e = world.solver_impl.energy()
+        return np.isfinite(e) and e < 10 * e0
+    lo, hi = 0.01, 10.0
+    if stable(hi):
+        return "> 10"
+    for _ in range(6 if quick else 14):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return f"{lo:.3f}"
+
+
+def bead_section(quick):
+    """The bead on a wire: the penalty spring's drift from the wire against its stiffness
+    and the step, against the projected bead."""
+    mod = demos.find("bead_on_wire")
+    lines = ["## Bead on a wire: a penalty spring against a projection", "",
+             "The bead_on_wire demo for 2 s (symplectic Euler): the largest distance of the "
+             "spring-held bead from its wire, and of the projected one, per penalty "
+             "stiffness and substeps (frames of 1/60 s). A spring bead whose drift is 'blew "
+             "up' went unstable: omega h = sqrt(k / m) h passed 2.", "",
+             "| stiffness k [N/m] | substeps | omega h | spring bead drift [m] | projected bead "
+             "drift [m] | ms/frame |", "|---:|---:|---:|---:|---:|---:|"]
+    for k in ([1e3, 1e5] if quick else [1e2, 1e3, 1e4, 1e5, 1e6]):
+        for substeps in ([8] if quick else [2, 8, 32]):
+            world = mod.build(stiffness=k, substeps=substeps, check_nan=False).build()
+            worst = proj = 0.0
+            t0 = time.perf_counter()
+            for _ in range(30 if quick else 120):
+                world.step()
+                worst = max(worst, mod.error(world))
+                proj = max(proj, abs(np.hypot(*world.positions("projected_bead")[0, :2])
+                                     - mod.RADIUS))
+            ms = 1e3 * (time.perf_counter() - t0) / (30 if quick else 120)
+            omega_h = np.sqrt(k / 0.1) / 60 / substeps
+            drift = "blew up" if not np.isfinite(worst) or worst > 0.5 else f"{worst:.2e}"
+            lines.append(f"| {k:.0e} | {substeps} | {omega_h:.2f} | {drift} | {proj:.1e} | "
+                         f"{ms:.1f} |")
+    lines += ["", "The projection keeps its bead on the wire to round-off at any step; the "
+              "penalty bead drifts by about m g / k and, once omega h > 2, needs more "
+              "substeps.", ""]
+    return lines
+
+
+def _hanging_chain(solver, iterations, sor=1.0, links=40, reverse=False):
+    import unified as u
+    s = u.Scene(substeps=1, iterations=iterations, solver=solver, sor=sor, radius=0.02,
+                particle_collisions=False)
+    h = s.add_chain((0, 2, 0), (1.6, 2, 0), links=links, name="chain")
+    if reverse:     # the same constraints, listed from the free end up
+        g = s.groups[-1]
+        g.indices = g.indices[::-1].copy()
+        g.params = g.params[::-1].copy()
+    world = s.build()
+    t0 = time.perf_counter()
+    world.step(10)
+    wall = (time.perf_counter() - t0) / 10
+    return world.stats()["residuals"]["chain.links"]["max_stretch"], wall, h
+
+
+def solver_section(quick, figures):
+    its = [1, 2, 4, 8] if quick else [1, 2, 4, 8, 16, 32, 64]
+    configs = [("jacobi", 1.0), ("jacobi", 1.5), ("gauss-seidel", 1.0), ("cg", 1.0)]
+    lines = ["## Constraint solvers on a hanging chain", "",
+             "A 40-link chain of rigid distance constraints, released horizontally: its max "
+             "stretch after ten 1/60 s frames of one substep, per solver and iterations "
+             "(time: per frame). "
+             "Jacobi averages its corrections (SOR factor omega); Gauss-Seidel sweeps the "
+             "links in order; cg solves all Lagrange multipliers together by conjugate "
+             "gradients each iteration.", "",
+             "| solver | " + " | ".join(f"{i} it" for i in its) + " | ms at the most |",
+             "|---|" + "---:|" * (len(its) + 1)]
+    err_series, time_series = [], []
+    for solver, sor in configs:
+        errs, walls = [], []
+        for i in its:
+            e, wall, _ = _hanging_chain(solver, i, sor)
+            errs.append(e)
+            walls.append(wall)
+        label = f"{solver} (omega {sor})" if solver == "jacobi" else solver
+        lines.append(f"| {label} | " + " | ".join(f"{e:.2e}" for e in errs) +
+                     f" | {1e3 * walls[-1]:.1f} |")
+        err_series.append((its, [max(e, 1e-12) for e in errs]))
+        time_series.append((walls, [max(e, 1e-12) for e in errs]))
+    plot.loglog(err_series, figures / "solvers_vs_iterations.png")
+    plot.loglog(time_series, figures / "solvers_vs_time.png")
+    names = [f"jacobi omega {s}" if n == "jacobi" else n for n, s in configs]
+    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(names))
+    fwd = _hanging_chain("gauss-seidel", 4)[0]
+    back = _hanging_chain("gauss-seidel", 4, reverse=True)[0]
+    lines += ["", "![residual against iterations](report/solvers_vs_iterations.png)", "",
+              f"Max stretch against iterations ({legend}).", "",
+              "![residual against time](report/solvers_vs_time.png)", "",
+              "Max stretch against the wall time of the step (same colours).", "",
+              f"Gauss-Seidel depends on the order of its constraints: after 4 iterations "
+              f"the chain's links listed from the pin down leave a max stretch of "
+              f"{fwd:.2e}, the same links listed from the free end up {back:.2e}.", ""]
+    return lines
+
+
+def substeps_section(quick):
+    """Substeps against iterations at equal cost (Macklin et al. 2019): a swinging pendulum
+    chain's free-end position after 1 s against a converged reference."""
+    import unified as u
+
+    def run(substeps, iterations):
+        s = u.Scene(substeps=substeps, iterations=iterations, radius=0.02,
+                    particle_collisions=False)
+        s.add_chain((0, 2, 0), (0.8, 2, 0), links=10, name="chain")
+        world = s.build()
+        t0 = time.perf_counter()
+        world.step(30 if quick else 60)
+        return world.positions("chain")[-1], time.perf_counter() - t0
+    ref, _ = run(200 if quick else 500, 10)
+    lines = ["## Substeps against iterations at equal cost", "",
+             f"A 10-link pendulum chain (rigid links) swinging from the horizontal: the free "
+             f"end's distance after {0.5 if quick else 1.0} s from a converged reference "
+             f"({200 if quick else 500} substeps x 10 iterations), at equal substeps x "
+             "iterations.", "", "| substeps x iterations | error [m] | ms |",
+             "|---|---:|---:|"]
+    budget = 16 if quick else 32
+    for s in [1, 2, 4, 8, 16, 32]:
+        if s > budget:
+            break
+        x, wall = run(s, budget // s)
+        lines.append(f"| {s} x {budget // s} | {np.linalg.norm(x - ref):.2e} | "
+                     f"{1e3 * wall:.0f} |")
+    lines += ["", "At the same cost, more substeps beat more iterations (small steps).", ""]
+    return lines
+
+
+def demo_section(quick):
+    lines = ["## Every demo: error against cost", "",
+             "`unified sweep` on each demo (f32, a child process each), over halving and "
+             "doubling its substeps and 1 or its iterations; error is the demo's own measure "
+             "or its groups' headline residual (unified/sweep.py); * marks the Pareto-best "
+             "settings.", ""]
+    for name in sorted(demos.available()):
+        module = demos.find(name)
+        base = module.build()
+        subs = sorted({max(1, base.substeps // 2), base.substeps}) if quick else \
+            sorted({max(1, base.substeps // 2), base.substeps, 2 * base.substeps})
+        its = sorted({1, base.iterations})
+        cmd = [sys.executable, "-m", "unified", "sweep", name, "--frames",
+               "3" if quick else "20", "--substeps", ",".join(map(str, subs)),
+               "--iterations", ",".join(map(str, its))]
+        out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+        table = [ln for ln in out.stdout.splitlines() if ln.startswith(("-", "integrator"))]
+        lines += [f"### {name}", "", "```", *(table or [out.stderr.strip()[-300:]]), "```", ""]
+    return lines
+
+
+def stability_section(quick):
+    lines = ["## Stability on stiff and extreme cases", "",
+             "Each case is a function in unified/stability.py and a test in "
+             "tests/test_stability.py that asserts the outcome stated here.", "",
+             "| case | outcome | measured |", "|---|---|---|"]
+    for case in stability.CASES:
+        result = case(quick=quick)
+        lines.append(f"| {result['case']} | {result['outcome']} | {result['measured']} |")
+    return lines + [""]
+
+
+def main(argv=None):
+    import argparse
+    import unified as u
+    ap = argparse.ArgumentParser(prog="unified report")
+    ap.add_argument("--quick", action="store_true", help="reduced sizes (for the tests)")
+    ap.add_argument("--out", default=str(ROOT / "docs"), help="folder for REPORT.md")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    figures = out / "report"
+    figures.mkdir(parents=True, exist_ok=True)
+    u.init(arch="cpu", precision="f64")
+    t0 = time.perf_counter()
+    lines = ["# Accuracy and stability report", "",
+             "Generated by `unified report`" + (" --quick" if args.quick else "") +
+             " (unified/report.py); rerun it to regenerate every table and figure. Timings "
+             "are on the machine that ran it: " + _machine() + ".", ""]
+    sections = [("orbit", lambda: orbit_section(args.quick, figures)),
+                ("bead", lambda: bead_section(args.quick)),
+                ("solvers", lambda: solver_section(args.quick, figures)),
+                ("substeps", lambda: substeps_section(args.quick)),
+                ("stability", lambda: stability_section(args.quick)),
+                ("demos", lambda: demo_section(args.quick))]
+    for label, section in sections:
+        t = time.perf_counter()
+        lines += section()
+        print(f"report: {label} in {time.perf_counter() - t:.0f} s", file=sys.stderr,
+              flush=True)
+    lines.append(f"The whole report took {time.perf_counter() - t0:.0f} s.")
+    (out / "REPORT.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {out / 'REPORT.md'}")
+    return 0
+
+
+def _machine():
+    import os
+    import platform
+    return f"{platform.machine()}, {os.cpu_count()} cores"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
