@@ -86,6 +86,92 @@ def orbit_section(quick, figures):
     return lines
 
 
+def _spring_chain(name, steps, t_end, n=10, k=1e4, m=0.1):
+    """A chain of n springs (k [N/m], particles of m [kg], 0.1 m apart) pinned at one end,
+    released horizontal under gravity: a stiff oscillator swinging down."""
+    import unified as u
+    s = u.Scene(dt=t_end, substeps=steps, integrator=name, particle_collisions=False,
+                check_nan=False)
+    s.add_particles([[0.1 * i, 1, 0] for i in range(n + 1)], mass=[m] * (n + 1), fixed=[0],
+                    name="chain")
+    s.add_springs([[i, i + 1] for i in range(n)], stiffness=k)
+    return s.build()
+
+
+def chain_section(quick, figures):
+    """The stiff spring chain: error at t_end against a converged RK4 reference, against h
+    and wall time; orders; the largest stable h by search against 2 / omega_max."""
+    n, k, m = 10, 1e4, 0.1
+    t_end = 0.05 if quick else 0.1
+    ref_steps = 500 if quick else 4000
+    reference = _spring_chain("rk4", ref_steps, t_end)
+    reference.step(1)
+    ref = reference.positions("chain")
+    steps_list = [50, 100, 200] if quick else [50, 100, 200, 400, 800]
+    # omega_max of the chain along its axis: M^-1 K of n free particles, one end pinned.
+    K = 2 * np.eye(n) - np.eye(n, k=1) - np.eye(n, k=-1)
+    K[-1, -1] = 1
+    omega_max = float(np.sqrt(np.linalg.eigvalsh(K * k / m).max()))
+    lines = ["## Integrators on a stiff spring chain", "",
+             f"{n} springs of k = {k:g} N/m between {m} kg particles 0.1 m apart, pinned at "
+             f"one end, released horizontal under gravity: after {t_end} s, the largest "
+             f"particle distance from an RK4 reference of {ref_steps} steps. The stiffest "
+             f"mode has omega_max = {omega_max:.0f} /s, so explicit schemes need "
+             f"h < 2 / omega_max = {2 / omega_max:.2e} s (RK4: 2.83 / omega_max).", "",
+             "| integrator | " + " | ".join(f"h = {t_end / s:.1e}" for s in steps_list) +
+             " | order | ms per step | largest stable h (search) |",
+             "|---|" + "---:|" * (len(steps_list) + 3)]
+    err_series, time_series = [], []
+    for name in INTEGRATORS:
+        errs, walls = [], []
+        for steps in steps_list:
+            world = _spring_chain(name, steps, t_end)
+            t0 = time.perf_counter()
+            world.step(1)
+            walls.append(time.perf_counter() - t0)
+            errs.append(float(np.abs(world.positions("chain") - ref).max()))
+        e = np.array(errs)
+        good = np.isfinite(e[:-1]) & np.isfinite(e[1:]) & (e[1:] > 0)
+        order = float(np.mean(np.log2(e[:-1][good] / e[1:][good]))) if good.any() else np.nan
+        h_max = _chain_stable_step(name, quick)
+        lines.append(f"| {name} | " + " | ".join(
+            f"{x:.1e}" if np.isfinite(x) and x < 1 else "unstable" for x in errs) +
+            f" | {order:.2f} | {1e3 * walls[-1] / steps_list[-1]:.2f} | {h_max} |")
+        err_series.append(([t_end / s for s in steps_list], errs))
+        time_series.append((walls, errs))
+    plot.loglog(err_series, figures / "chain_error_vs_h.png")
+    plot.loglog(time_series, figures / "chain_error_vs_time.png")
+    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(INTEGRATORS))
+    lines += ["", "![error against h](report/chain_error_vs_h.png)", "",
+              f"Error against h ({legend}).", "",
+              "![error against time](report/chain_error_vs_time.png)", "",
+              "Error against wall time (same colours). Orders near 1, 2 and 4 show once h "
+              "resolves the stiff mode; above the explicit limit only the implicit schemes "
+              "stay bounded (their error is then the damped or phase-shifted stiff mode).", ""]
+    return lines
+
+
+def _chain_stable_step(name, quick):
+    """Largest h (bisection) whose chain energy stays under 10 times its start over 100
+    steps; '-' for forward Euler (it grows at every h)."""
+    if name == "forward_euler":
+        return "-"
+
+    def stable(h):
+        world = _spring_chain(name, 100, 100 * h)
+        e0 = world.solver_impl.energy()
+        world.step(1)
+        e = world.solver_impl.energy()
+        return bool(np.isfinite(e) and abs(e) < 10 * abs(e0) + 10)
+    lo, hi = 1e-4, 0.1
+    if stable(hi):
+        return "> 0.1"
+    for _ in range(6 if quick else 12):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return f"{lo:.2e}"
+
+
 def stable_step(name, quick):
     """Bisection for the largest h whose energy stays under 10 E0 over 200 steps."""
     if name == "forward_euler":
@@ -135,6 +221,31 @@ def bead_section(quick):
     lines += ["", "The projection keeps its bead on the wire to round-off at any step; the "
               "penalty bead drifts by about m g / k and, once omega h > 2, needs more "
               "substeps.", ""]
+    stiffnesses = [1e3, 1e5] if quick else [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 1e7]
+    lines += ["The stiffness at which each integrator needs a smaller step than 1/480 s (8 "
+              "substeps): the smallest k of " + ", ".join(f"{k:.0e}" for k in stiffnesses) +
+              " whose spring bead leaves the wire by over 5 cm within 1 s.", "",
+              "| integrator | first k that needs a smaller step [N/m] | omega h there |",
+              "|---|---:|---:|"]
+    frames = 20 if quick else 60
+    for name in INTEGRATORS:
+        first = None
+        for k in stiffnesses:
+            world = mod.build(stiffness=k, substeps=8, integrator=name,
+                              check_nan=False).build()
+            worst = 0.0
+            for _ in range(frames):
+                world.step()
+                worst = max(worst, mod.error(world))
+            if not np.isfinite(worst) or worst > 0.05:
+                first = k
+                break
+        lines.append(f"| {name} | {'none up to %.0e' % stiffnesses[-1] if first is None else '%.0e' % first} | "
+                     f"{'-' if first is None else '%.2f' % (np.sqrt(first / 0.1) / 480)} |")
+    lines += ["", "The implicit schemes gain nothing here: the penalty is a force field, and "
+              "fields enter backward Euler and Newmark explicitly (only springs are in their "
+              "Newton solve, integrators.py); written as a spring to a pinned particle it "
+              "would be implicit.", ""]
     return lines
 
 
@@ -274,6 +385,7 @@ def main(argv=None):
              " (unified/report.py); rerun it to regenerate every table and figure. Timings "
              "are on the machine that ran it: " + _machine() + ".", ""]
     sections = [("orbit", lambda: orbit_section(args.quick, figures)),
+                ("chain", lambda: chain_section(args.quick, figures)),
                 ("bead", lambda: bead_section(args.quick)),
                 ("solvers", lambda: solver_section(args.quick, figures)),
                 ("substeps", lambda: substeps_section(args.quick)),
