@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 DEMO ?= granular
 FRAMES ?= 240
 
-.PHONY: setup demo test bench vulkan clean
+.PHONY: setup demo test bench images report vulkan clean
 
 setup: $(STAMP) vulkan
 
@@ -32,6 +32,16 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+# The README's images: frame 90 of the showcase and frame 60 of the granular demo.
+images: setup
+	$(BIN)/unified run unified --headless --frames 90 --out out/images/unified --res 960x540
+	cp out/images/unified/frame_00089.png docs/images/unified.png
+	$(BIN)/unified run granular --headless --frames 60 --out out/images/granular --res 960x540
+	cp out/images/granular/frame_00059.png docs/images/granular.png
+
+report: setup
+	$(BIN)/unified report
 
 bench: setup
 	$(BIN)/python benchmarks/bench_granular.py --write

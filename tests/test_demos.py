@@ -77,3 +77,17 @@ def test_particle_dreams_recycles_its_particles():
     x = world.positions()
     ages = world.group("lifetimes").age.to_numpy()
     assert x[:, 1].max() < 20 and ages.max() <= 1.0 + 1e-6 and (ages < 0.2).any()
+
+
+def test_the_showcase_runs_its_default_frames_and_keeps_its_claims():
+    """The `unified` demo at a reduced size (radius 0.015 instead of 0.01: about 1400
+    particles) for its 240 frames: every 40 frames its check holds (nothing leaks through
+    the hammock, the balloon within 5 % of its target volume, boxes rigid, no NaN)."""
+    module = demos.find("unified")
+    world = module.build(radius=0.015).build()
+    families = {h.kind for h in world.bodies.values()}
+    assert {"cloth", "balloon", "rigid", "rod", "fluid", "particles"} <= families, families
+    for frame in range(module.frames):
+        world.step()
+        if frame % 40 == 39:
+            module.check(world)

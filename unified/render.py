@@ -91,6 +91,7 @@ class Renderer:
         # half the frames. Submitting every mesh twice has kept all of them (cause unknown;
         # benchmarks/bench_capture.py counts the losses both ways).
         self.mesh_repeats = 2
+        self._background_seen, self.rereads = None, 0     # see frame()
         self.canvas = self.window.get_canvas()
         self.scene = self.window.get_scene()
         self.cam = ti.ui.Camera()
@@ -357,10 +358,34 @@ class Renderer:
                                      index_count=count)
         self.canvas.scene(self.scene)
 
-    def frame(self):
-        """Draw the current state and return it as an image (for captures)."""
-        self.draw()
-        return self.image()
+    def frame(self, tries=4, tolerance=0.002):
+        """Draw the current state and return it as an image (for captures).
+
+        Even with every mesh submitted twice (see __init__), a frame of a scene with several
+        meshes now and then comes back without one (3 frames in 200 of the showcase). A
+        lost draw only uncovers background, so a frame whose background grew by more than
+        `tolerance` of the image since the last frame is read back again (up to `tries`
+        times, until two in a row agree) and the read-back showing the most is kept.
+        `rereads` counts the extra read-backs."""
+        background = np.round(np.asarray(self.background) * 255).astype(np.int16)
+        step = 3                                    # count on every 3rd row and column
+        slack = tolerance * (self.res[0] // step) * (self.res[1] // step)
+        best, best_count, last = None, None, None
+        for attempt in range(tries):
+            self.draw()
+            img = self.image()
+            seen = img[::step, ::step].astype(np.int16)
+            count = int((np.abs(seen - background).max(axis=2) <= 2).sum())
+            if best is None or count < best_count:
+                best, best_count = img, count
+            if self._background_seen is not None and count <= self._background_seen + slack:
+                break
+            if attempt >= 2 and np.array_equal(img, last):
+                break
+            last = img
+            self.rereads += attempt < tries - 1
+        self._background_seen = best_count
+        return best
 
     def image(self):
         """The current frame as uint8 (height, width, 3). Call draw() first."""

@@ -131,7 +131,7 @@ def chain_section(quick, figures):
             walls.append(time.perf_counter() - t0)
             errs.append(float(np.abs(world.positions("chain") - ref).max()))
         e = np.array(errs)
-        good = np.isfinite(e[:-1]) & np.isfinite(e[1:]) & (e[1:] > 0)
+        good = (e[:-1] < 1) & (e[1:] < 1) & (e[1:] > 0)        # stable pairs only
         order = float(np.mean(np.log2(e[:-1][good] / e[1:][good]))) if good.any() else np.nan
         h_max = _chain_stable_step(name, quick)
         lines.append(f"| {name} | " + " | ".join(
@@ -240,8 +240,9 @@ def bead_section(quick):
             if not np.isfinite(worst) or worst > 0.05:
                 first = k
                 break
-        lines.append(f"| {name} | {'none up to %.0e' % stiffnesses[-1] if first is None else '%.0e' % first} | "
-                     f"{'-' if first is None else '%.2f' % (np.sqrt(first / 0.1) / 480)} |")
+        found = f"none up to {stiffnesses[-1]:.0e}" if first is None else f"{first:.0e}"
+        omega_h = "-" if first is None else f"{np.sqrt(first / 0.1) / 480:.2f}"
+        lines.append(f"| {name} | {found} | {omega_h} |")
     lines += ["", "The implicit schemes gain nothing here: the penalty is a force field, and "
               "fields enter backward Euler and Newmark explicitly (only springs are in their "
               "Newton solve, integrators.py); written as a spring to a pinned particle it "

@@ -1,0 +1,118 @@
+"""Custom constraints, written outside the engine (docs/EXTENDING.md walks through this
+file): a scalar one, a tether that keeps each bead within a length of its anchor; a
+non-scalar one, a box that keeps particles inside it while it moves; and a force field, a
+swirl. A curtain of beads on tethers swings in a swirl while a cloud of grains rides in the
+moving box."""
+import numpy as np
+import taichi as ti
+
+import unified as u
+
+name = "custom_constraint"
+description = "user-written constraints: tethers, a moving box, a swirl field"
+frames = 240
+camera = dict(position=(0.0, 1.2, 2.6), lookat=(0.0, 0.8, 0.0))
+
+
+# --- tether: a scalar constraint
+class Tether(u.ScalarConstraint):
+    """A particle stays within length L of a fixed anchor point: C = max(|x - a| - L, 0)."""
+
+    arity, param_count = 1, 4               # one particle; params: anchor (3), L
+    residual_key, mean_key = "max_excess", "mean_excess"
+
+    @staticmethod
+    @ti.func
+    def evaluate(p, q):
+        d = ti.Vector([p[0, 0] - q[0], p[0, 1] - q[1], p[0, 2] - q[2]])
+        length = d.norm()
+        C, n = 0.0, ti.Vector([0.0, 0.0, 0.0])
+        if length > q[3]:                   # slack tethers do nothing
+            C, n = length - q[3], d / length
+        return C, ti.Matrix([[n[0], n[1], n[2]]])
+# --- end tether
+
+
+# --- moving box: a non-scalar constraint
+@ti.kernel
+def _keep_inside(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), first: ti.i32,
+                 count: ti.i32, lo: ti.types.ndarray(), hi: ti.types.ndarray(), r: float):
+    for k in range(count):
+        i = first + k
+        if inv_mass[i] > 0:
+            x[i] = ti.max(ti.min(x[i], hi[0] - r), lo[0] + r)
+
+
+class MovingBox(u.Constraint):
+    """Keeps a body's particles inside a box of `size` whose centre follows center(t)."""
+
+    def __init__(self, handle, size, center, name="moving_box"):
+        self.first, self.count, self.name = handle.start, handle.count, name
+        self.half, self.center, self.time = np.asarray(size, float) / 2, center, 0.0
+
+    def attach(self, world):                # own arrays, made once at build
+        self.lo = ti.Vector.ndarray(3, u.runtime.real(), 1)
+        self.hi = ti.Vector.ndarray(3, u.runtime.real(), 1)
+        self.radius = world.radius
+
+    def begin_substep(self, world, h):      # move the box once per substep
+        self.time += h
+        c = np.asarray(self.center(self.time), float)
+        self.lo.from_numpy((c - self.half)[None].astype(u.runtime.np_real()))
+        self.hi.from_numpy((c + self.half)[None].astype(u.runtime.np_real()))
+
+    def project(self, world, h):            # one pass per solver iteration
+        ps = world.particles
+        _keep_inside(ps.x, ps.inv_mass, self.first, self.count, self.lo, self.hi,
+                     self.radius)
+
+    def reset(self, world):
+        self.time = 0.0
+
+    def residual(self, world):              # reaches the stats as residuals[name]
+        x = world.positions()[self.first:self.first + self.count]
+        c = np.asarray(self.center(self.time), float)
+        out = np.abs(x - c) - (self.half - self.radius)
+        return {"max_outside": float(max(out.max(), 0.0))}
+# --- end moving box
+
+
+# --- swirl: a force field (force-driven scenes)
+@ti.data_oriented
+class Swirl(u.ForceField):
+    """A horizontal swirl about the y axis: f = m s (-z, 0, x)."""
+
+    def __init__(self, strength):
+        self.strength = strength
+
+    @ti.func
+    def force(self, x, v, m, t):
+        return m * self.strength * ti.Vector([-x[2], 0.0, x[0]])
+# --- end swirl
+
+
+def build(beads=12, solver="gauss-seidel", **settings):
+    """A row of `beads` beads on 0.4 m tethers from anchors 1.4 m up, released sideways, and
+    a cloud of grains in a 0.3 m box moving in a circle."""
+    scene = u.Scene(name=name, radius=0.02, substeps=8, iterations=4, solver=solver,
+                    **settings)
+    xs = np.linspace(-0.6, 0.6, beads)
+    anchors = np.stack([xs, np.full(beads, 1.4), np.zeros(beads)], 1)
+    curtain = scene.add_particles(anchors + [0.4, 0.0, 0.0], name="beads",
+                                  color=(0.9, 0.55, 0.2))
+    params = np.concatenate([anchors, np.full((beads, 1), 0.4)], axis=1)
+    scene.add_constraint(Tether(curtain.indices[:, None], params, name="tethers"))
+    grains = scene.add_particle_block((-0.1, 0.4, -0.1), (0.1, 0.6, 0.1), name="grains",
+                                      color=(0.3, 0.6, 0.9))
+    scene.add_constraint(MovingBox(grains, (0.3, 0.3, 0.3), lambda t: (
+        0.3 * np.cos(2 * t), 0.5, 0.3 * np.sin(2 * t)), name="moving_box"))
+    scene.add_plane()
+    return scene
+
+
+def check(world):
+    x = world.positions()
+    assert np.all(np.isfinite(x)), "NaN in the scene"
+    res = world.stats()["residuals"]
+    assert res["tethers"]["max_excess"] < 0.01, "a tether stretched"
+    assert res["moving_box"]["max_outside"] < 0.01, "a grain left the moving box"
