@@ -33,12 +33,10 @@ demo: setup
 test: setup
 	$(BIN)/python -m pytest -q
 
-# The README's images: frame 90 of the showcase and frame 60 of the granular demo.
+# The README's image: frame 90 of the showcase.
 images: setup
 	$(BIN)/unified run unified --headless --frames 90 --out out/images/unified --res 960x540
 	cp out/images/unified/frame_00089.png docs/images/unified.png
-	$(BIN)/unified run granular --headless --frames 60 --out out/images/granular --res 960x540
-	cp out/images/granular/frame_00059.png docs/images/granular.png
 
 report: setup
 	$(BIN)/unified report
