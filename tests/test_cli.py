@@ -140,7 +140,8 @@ CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloo
             **{n: (_saturated, 0.005, 0) for n in ("rigid_pile", "rigid_stack",
                                                    "rigid_fluid")},
             **{n: (_saturated, 0.002, 0) for n in ("rope", "twisted_rod", "helix_spring",
-                                                   "rod_pile", "particle_dreams")},
+                                                   "rod_pile")},
+            "particle_dreams": (_saturated, 0.0005, 0),     # its first births only, by frame 5
             "unified": (_saturated, 0.01, 5)}
 
 
