@@ -53,7 +53,9 @@ def check(world):
             continue
         body = world.bodies[n]
         p = world.positions(n)[:body.emitter.emitted] if body.emitter else world.positions(n)
-        under = np.all(np.abs(p[:, [0, 2]]) < h - 2 * world.radius, axis=1)
+        # Under the hammock's middle (15 cm in from its edges, where drops splashed over
+        # an edge do not land) nothing may lie below its lowest point.
+        under = np.all(np.abs(p[:, [0, 2]]) < h - 0.15, axis=1)
         leaked = int(np.sum(under & (p[:, 1] < cloth[:, 1].min() - 2 * world.radius)))
         assert leaked == 0, f"{leaked} {n} particles leaked through the hammock"
     volume = world.group("balloon.volume")

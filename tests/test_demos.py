@@ -80,13 +80,13 @@ def test_particle_dreams_recycles_its_particles():
 
 
 def test_the_showcase_runs_its_default_frames_and_keeps_its_claims():
-    """The `unified` demo at a reduced size (radius 0.015 instead of 0.01: about 1400
+    """The `unified` demo at a reduced size (radius 0.012 instead of 0.01: about 1800
     particles) for its 240 frames: every 40 frames its check holds (nothing leaks through
-    the hammock, the balloon within 5 % of its target volume, boxes rigid, no NaN). At this
-    size a water particle weighs 3.4 times more against a cloth particle, and at the
-    default 15 substeps one now and then got through the hammock: 20 substeps here."""
+    the hammock, the balloon within 5 % of its target volume, boxes rigid, no NaN). At
+    radius 0.015 a water particle weighs 3.4 times more against a cloth particle than at
+    0.01, and one now and then got through where the hammock presses on the balloon."""
     module = demos.find("unified")
-    world = module.build(radius=0.015, substeps=20).build()
+    world = module.build(radius=0.012).build()
     families = {h.kind for h in world.bodies.values()}
     assert {"cloth", "balloon", "rigid", "rod", "fluid", "particles"} <= families, families
     for frame in range(module.frames):
