@@ -7,7 +7,6 @@ stiff and extreme cases of unified/stability.py. Discretisation errors in f64; t
 sweep runs in f32 in a child process. `--quick` runs everything at a reduced size (the
 test suite does) and writes to the folder given.
 """
-import json
 import subprocess
 import sys
 import time
