@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import unified as u
-from unified import quaternion
+from unified import demos, quaternion
 from conftest import run_python
 
 
@@ -86,12 +86,7 @@ def test_a_large_end_turn_buckles_the_arch_out_of_its_plane():
     assert arch(0.08) < 0.003
 
 
-def shape_error(x, rest):
-    """Largest distance of a particle from the rest shape moved rigidly onto x (Kabsch)."""
-    a, b = x - x.mean(axis=0), rest - rest.mean(axis=0)
-    U, _, Vt = np.linalg.svd(a.T @ b)
-    R = U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
-    return np.abs(a - b @ R.T).max()
+shape_error = demos.find("helix_spring").shape_error    # Kabsch-aligned distance
 
 
 def test_a_helix_keeps_its_helical_shape_through_a_bounce():

@@ -4,15 +4,8 @@ particle's position, velocity, mass and the time. Each is a small class with one
     force(self, x, v, m, t) -> ti.Vector  [N]
 
 whose parameters are plain Python numbers read inside it (Taichi bakes them in, so each
-field instance compiles its kernel once). A user's own field is written the same way:
-
-    @ti.data_oriented
-    class Swirl(u.ForceField):
-        def __init__(self, strength):
-            self.strength = strength
-        @ti.func
-        def force(self, x, v, m, t):
-            return m * self.strength * ti.Vector([-x[2], 0.0, x[0]])
+field instance compiles its kernel once). A user's own field is written the same way: see
+the Swirl in demos/custom_constraint.py (docs/EXTENDING.md).
 
 Damped springs are not a field (they act between pairs): Scene.add_springs.
 """

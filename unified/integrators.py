@@ -36,52 +36,36 @@ def _clear(a: ti.types.ndarray()):
 
 
 @ti.kernel
-def _field_forces(field: ti.template(), x: ti.types.ndarray(), v: ti.types.ndarray(),
-                  inv_mass: ti.types.ndarray(), f: ti.types.ndarray(), t: float):
-    for i in range(x.shape[0]):
-        if inv_mass[i] > 0:
-            f[i] += field.force(x[i], v[i], 1.0 / inv_mass[i], t)
-
-
-@ti.kernel
-def _spring_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), pairs: ti.types.ndarray(),
-                   spring: ti.types.ndarray(), f: ti.types.ndarray()):
-    # spring rows: stiffness k [N/m], damping c [N s/m], rest length L [m]
+def _spring_sum(x: ti.types.ndarray(), v: ti.types.ndarray(), pairs: ti.types.ndarray(),
+                spring: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                out: ti.types.ndarray(), acceleration: ti.i32):
+    """out = the springs' forces, or with `acceleration` M^-1 times them (one launch:
+    clear, accumulate, scale). Spring rows: stiffness k [N/m], damping c [N s/m], rest
+    length L [m]."""
+    for i in range(out.shape[0]):
+        out[i] = ti.Vector([0.0, 0.0, 0.0])
     for s in range(pairs.shape[0]):
         i, j = pairs[s, 0], pairs[s, 1]
         d = x[j] - x[i]
         l = d.norm()
         n = d / l if l > 1e-12 else ti.Vector([0.0, 0.0, 0.0])
         fi = (spring[s, 0] * (l - spring[s, 2]) + spring[s, 1] * (v[j] - v[i]).dot(n)) * n
-        f[i] += fi
-        f[j] -= fi
+        out[i] += fi
+        out[j] -= fi
+    if acceleration:
+        for i in range(out.shape[0]):
+            out[i] *= inv_mass[i]
 
 
 @ti.kernel
-def _spring_accel(x: ti.types.ndarray(), v: ti.types.ndarray(), pairs: ti.types.ndarray(),
-                  spring: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                  a: ti.types.ndarray()):
-    """a = M^-1 f_springs (one launch: clear, accumulate, scale)."""
-    for i in range(a.shape[0]):
-        a[i] = ti.Vector([0.0, 0.0, 0.0])
-    for s in range(pairs.shape[0]):
-        i, j = pairs[s, 0], pairs[s, 1]
-        d = x[j] - x[i]
-        l = d.norm()
-        n = d / l if l > 1e-12 else ti.Vector([0.0, 0.0, 0.0])
-        fi = (spring[s, 0] * (l - spring[s, 2]) + spring[s, 1] * (v[j] - v[i]).dot(n)) * n
-        a[i] += fi
-        a[j] -= fi
-    for i in range(a.shape[0]):
-        a[i] *= inv_mass[i]
-
-
-@ti.kernel
-def _field_accel(field: ti.template(), x: ti.types.ndarray(), v: ti.types.ndarray(),
-                 inv_mass: ti.types.ndarray(), a: ti.types.ndarray(), t: float):
+def _field_add(field: ti.template(), x: ti.types.ndarray(), v: ti.types.ndarray(),
+               inv_mass: ti.types.ndarray(), out: ti.types.ndarray(), t: float,
+               acceleration: ti.i32):
+    """out += the field's force on each free particle (times M^-1 with `acceleration`)."""
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
-            a[i] += field.force(x[i], v[i], 1.0 / inv_mass[i], t) * inv_mass[i]
+            f = field.force(x[i], v[i], 1.0 / inv_mass[i], t)
+            out[i] += f * inv_mass[i] if acceleration else f
 
 
 @ti.kernel
@@ -192,14 +176,15 @@ class ForceSolver:
         self.r, self.p, self.q, self.d = vec(), vec(), vec(), vec()
         self.time = 0.0
         self.cg_iterations = 0          # in the last step, for the report
+        self._step = getattr(self, "_" + integrator)
 
     # ---------------------------------------------------------------- forces
-    def forces(self, x, v, t, out):
-        ps = self.world.particles
-        _clear(out)
+    def forces(self, x, v, t, out, acceleration=False):
+        """out = f(x, v, t), or a = M^-1 f with `acceleration`."""
+        inv = self.world.particles.inv_mass
+        _spring_sum(x, v, self.pairs, self.spring, inv, out, int(acceleration))
         for field in self.fields:
-            _field_forces(field, x, v, ps.inv_mass, out, t)
-        _spring_forces(x, v, self.pairs, self.spring, out)
+            _field_add(field, x, v, inv, out, t, int(acceleration))
         return out
 
     def energy(self):
@@ -219,7 +204,7 @@ class ForceSolver:
         ps, groups = w.particles, w.active_groups()
         if groups:              # x_prev: where the substep started (friction needs it)
             _combine(ps.x_prev, ps.x, 0.0, ps.x, ps.inv_mass, 0)
-        getattr(self, "_" + self.integrator)(h)
+        self._step(h)
         self.time += h
         if groups:
             _combine(self.xs, ps.x, 0.0, ps.x, ps.inv_mass, 0)       # before the projections
@@ -234,12 +219,7 @@ class ForceSolver:
                 g.end_substep(w, h)
 
     def _accel(self, x, v, t, out):
-        """out = a(x, v, t) = M^-1 f."""
-        inv = self.world.particles.inv_mass
-        _spring_accel(x, v, self.pairs, self.spring, inv, out)
-        for field in self.fields:
-            _field_accel(field, x, v, inv, out, t)
-        return out
+        return self.forces(x, v, t, out, acceleration=True)
 
     def _forward_euler(self, h):
         ps = self.world.particles

@@ -16,14 +16,14 @@ import numpy as np
 
 from . import demos, plot, stability
 from .integrators import INTEGRATORS, ORDER
+from .scene import Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _orbit(name, steps, t_end, k=4.0, m=1.0, R=1.0):
-    import unified as u
     w = np.sqrt(k / m)
-    s = u.Scene(dt=t_end, substeps=steps, gravity=(0, 0, 0), integrator=name,
+    s = Scene(dt=t_end, substeps=steps, gravity=(0, 0, 0), integrator=name,
                 particle_collisions=False, check_nan=False)
     s.add_particles([[0, 0, 0], [R, 0, 0]], velocities=[[0, 0, 0], [0, R * w, 0]],
                     mass=[m, m], fixed=[0], name="p")
@@ -88,8 +88,7 @@ def orbit_section(quick, figures):
 def _spring_chain(name, steps, t_end, n=10, k=1e4, m=0.1):
     """A chain of n springs (k [N/m], particles of m [kg], 0.1 m apart) pinned at one end,
     released horizontal under gravity: a stiff oscillator swinging down."""
-    import unified as u
-    s = u.Scene(dt=t_end, substeps=steps, integrator=name, particle_collisions=False,
+    s = Scene(dt=t_end, substeps=steps, integrator=name, particle_collisions=False,
                 check_nan=False)
     s.add_particles([[0.1 * i, 1, 0] for i in range(n + 1)], mass=[m] * (n + 1), fixed=[0],
                     name="chain")
@@ -150,45 +149,37 @@ def chain_section(quick, figures):
     return lines
 
 
-def _chain_stable_step(name, quick):
-    """Largest h (bisection) whose chain energy stays under 10 times its start over 100
-    steps; '-' for forward Euler (it grows at every h)."""
+def _largest_stable_step(name, make_world, lo, hi, bisections, fmt, slack=0.0):
+    """Bisection (in log h) for the largest step whose energy stays under 10 times its start
+    (plus `slack` [J]) over one frame of `make_world(h)`; '-' for forward Euler (it grows
+    at every h), '> hi' when hi itself is stable."""
     if name == "forward_euler":
         return "-"
 
     def stable(h):
-        world = _spring_chain(name, 100, 100 * h)
+        world = make_world(h)
         e0 = world.solver_impl.energy()
         world.step(1)
         e = world.solver_impl.energy()
-        return bool(np.isfinite(e) and abs(e) < 10 * abs(e0) + 10)
-    lo, hi = 1e-4, 0.1
+        return bool(np.isfinite(e) and abs(e) < 10 * abs(e0) + slack)
     if stable(hi):
-        return "> 0.1"
-    for _ in range(6 if quick else 12):
+        return f"> {hi:g}"
+    for _ in range(bisections):
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return f"{lo:.2e}"
+    return format(lo, fmt)
+
+
+def _chain_stable_step(name, quick):
+    """The chain over 100 steps (its energy may start near zero: 10 J of slack)."""
+    return _largest_stable_step(name, lambda h: _spring_chain(name, 100, 100 * h), 1e-4, 0.1,
+                                6 if quick else 12, ".2e", slack=10.0)
 
 
 def stable_step(name, quick):
-    """Bisection for the largest h whose energy stays under 10 E0 over 200 steps."""
-    if name == "forward_euler":
-        return "-"
-
-    def stable(h):
-        world, _ = _orbit(name, 200, 200 * h)
-        e0 = world.solver_impl.energy()
-        world.step(1)
-        e = world.solver_impl.energy()
-        return np.isfinite(e) and e < 10 * e0
-    lo, hi = 0.01, 10.0
-    if stable(hi):
-        return "> 10"
-    for _ in range(6 if quick else 14):
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return f"{lo:.3f}"
+    """The orbit over 200 steps."""
+    return _largest_stable_step(name, lambda h: _orbit(name, 200, 200 * h)[0], 0.01, 10.0,
+                                6 if quick else 14, ".3f")
 
 
 def bead_section(quick):
@@ -250,8 +241,7 @@ def bead_section(quick):
 
 
 def _hanging_chain(solver, iterations, sor=1.0, links=40, reverse=False):
-    import unified as u
-    s = u.Scene(substeps=1, iterations=iterations, solver=solver, sor=sor, radius=0.02,
+    s = Scene(substeps=1, iterations=iterations, solver=solver, sor=sor, radius=0.02,
                 particle_collisions=False)
     h = s.add_chain((0, 2, 0), (1.6, 2, 0), links=links, name="chain")
     if reverse:     # the same constraints, listed from the free end up
@@ -308,10 +298,8 @@ def solver_section(quick, figures):
 def substeps_section(quick):
     """Substeps against iterations at equal cost (Macklin et al. 2019): a swinging pendulum
     chain's free-end position after 1 s against a converged reference."""
-    import unified as u
-
     def run(substeps, iterations):
-        s = u.Scene(substeps=substeps, iterations=iterations, radius=0.02,
+        s = Scene(substeps=substeps, iterations=iterations, radius=0.02,
                     particle_collisions=False)
         s.add_chain((0, 2, 0), (0.8, 2, 0), links=10, name="chain")
         world = s.build()

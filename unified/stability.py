@@ -10,16 +10,12 @@ import time
 
 import numpy as np
 
-
-def _u():
-    import unified as u
-    return u
+from .scene import Scene
 
 
 def rigid_chain(quick=False):
     """Compliance 0: a 30-link chain of rigid links swinging under gravity for 2 s."""
-    u = _u()
-    s = u.Scene(substeps=8, iterations=4, radius=0.02, particle_collisions=False)
+    s = Scene(substeps=8, iterations=4, radius=0.02, particle_collisions=False)
     s.add_chain((0, 2, 0), (1.2, 2, 0), links=30, compliance=0.0, name="chain")
     w = s.build()
     worst = 0.0
@@ -35,8 +31,7 @@ def rigid_chain(quick=False):
 
 def stiff_springs(quick=False):
     """Springs of 1e8 N/m: a 10-particle hanging chain, backward Euler at 1/60 s."""
-    u = _u()
-    s = u.Scene(dt=1 / 60, substeps=1, integrator="backward_euler",
+    s = Scene(dt=1 / 60, substeps=1, integrator="backward_euler",
                 particle_collisions=False)
     s.add_particles([[0.1 * i, 1, 0] for i in range(11)], mass=[0.1] * 11, fixed=[0],
                     name="chain")
@@ -57,8 +52,7 @@ def stiff_springs(quick=False):
 
 def mass_ratio(quick=False):
     """A chain whose bottom particle weighs 1000 times the others."""
-    u = _u()
-    s = u.Scene(substeps=8, iterations=4, radius=0.02, particle_collisions=False)
+    s = Scene(substeps=8, iterations=4, radius=0.02, particle_collisions=False)
     h = s.add_chain((0, 2, 0), (0.8, 2, 0), links=20, name="chain")
     w = s.build()
     inv = w.particles.inv_mass.to_numpy()
@@ -78,8 +72,7 @@ def mass_ratio(quick=False):
 
 def long_step(quick=False):
     """dt 1/24 s with one substep: a block of sand falling into a box."""
-    u = _u()
-    s = u.Scene(dt=1 / 24, substeps=1, iterations=2, radius=0.02)
+    s = Scene(dt=1 / 24, substeps=1, iterations=2, radius=0.02)
     s.add_particle_block((0.1, 0.3, 0.1), (0.5, 0.7, 0.5), jitter=0.1, name="sand")
     s.add_box_container((0, 0, 0), (0.6, 1.5, 0.6))
     w = s.build()
@@ -95,8 +88,7 @@ def long_step(quick=False):
 
 def floor_impact(quick=False):
     """Particles at 100 m/s into the floor."""
-    u = _u()
-    s = u.Scene(substeps=4, radius=0.02, particle_collisions=False)
+    s = Scene(substeps=4, radius=0.02, particle_collisions=False)
     s.add_particle_block((0, 0.5, 0), (0.2, 0.6, 0.2), velocity=(0, -100, 0), name="shot")
     s.add_plane()
     w = s.build()
@@ -112,8 +104,7 @@ def floor_impact(quick=False):
 
 def layer_impact(quick=False):
     """A particle at 100 m/s into a one-particle layer resting on the floor."""
-    u = _u()
-    s = u.Scene(substeps=4, iterations=4, radius=0.02)
+    s = Scene(substeps=4, iterations=4, radius=0.02)
     s.add_particle_block((0, 0.02, 0), (0.4, 0.06, 0.4), name="layer")
     shot = s.add_particles([[0.2, 1.0, 0.2]], velocities=[[0, -100, 0]], name="shot")
     s.add_plane()
@@ -133,8 +124,7 @@ def layer_impact(quick=False):
 
 def overlapping_spawn(quick=False):
     """A block spawned with particles at half their spacing (overlapping by r)."""
-    u = _u()
-    s = u.Scene(substeps=4, radius=0.02)
+    s = Scene(substeps=4, radius=0.02)
     s.add_particle_block((0, 0.02, 0), (0.3, 0.3, 0.3), spacing=0.02, name="packed")
     s.add_plane()
     w = s.build()
@@ -150,8 +140,7 @@ def overlapping_spawn(quick=False):
 
 
 def one_particle(quick=False):
-    u = _u()
-    s = u.Scene()
+    s = Scene()
     s.add_particles([[0, 1, 0]], name="one")
     s.add_plane()
     w = s.build()
@@ -164,8 +153,7 @@ def one_particle(quick=False):
 
 
 def no_dynamic_particles(quick=False):
-    u = _u()
-    s = u.Scene()
+    s = Scene()
     s.add_particles([[0, 1, 0], [1, 1, 0]], fixed=[0, 1], name="pins")
     w = s.build()
     w.step(10)
@@ -177,10 +165,9 @@ def no_dynamic_particles(quick=False):
 
 def million(quick=False):
     """A block of 10^6 particles (10^5 with quick) falling into a box: memory and time."""
-    u = _u()
     n_side = 46 if quick else 100
     r = 0.005
-    s = u.Scene(substeps=1, iterations=1, radius=r)
+    s = Scene(substeps=1, iterations=1, radius=r)
     side = 2 * r * n_side
     s.add_particle_block((0, 0.01, 0), (side, side + 0.01, side), spacing=2 * r, name="block")
     s.add_box_container((0, 0, 0), (side, 2 * side, side))
