@@ -8,6 +8,9 @@ one in nearly every other frame, others none. Each run is a fresh process captur
 balloon_burst demo at 320x240 and reading every frame back three times; a read-back counts
 as short of a mesh when its background (pixels of the clear colour) exceeds the run's
 median by more than 1 % of the image. Renderer draws each mesh twice (mesh_repeats = 2).
+The first read-back of each frame is Renderer.frame's, which reads a frame again when its
+background grew since the last one; the third column counts the frames it still returned
+short of a mesh.
 """
 import argparse
 import json
@@ -33,7 +36,8 @@ def background_share(img, background):
 
 
 def capture(frames, repeats):
-    """(read-backs short of a mesh, ms per frame) over one run of balloon_burst."""
+    """(read-backs short of a mesh, frames short of one after Renderer.frame's re-reads,
+    ms per frame) over one run of balloon_burst."""
     from unified import demos
     from unified.render import Renderer
     module = demos.find("balloon_burst")
@@ -41,17 +45,19 @@ def capture(frames, repeats):
     r = Renderer(world, (320, 240), module.camera)
     r.mesh_repeats = repeats
     r.warm_up()
-    shares, seconds = [], 0.0
+    shares, framed, seconds = [], [], 0.0
     for _ in range(frames):
         world.step()
         t = time.perf_counter()
-        shares.append(background_share(r.frame(), r.background))
+        framed.append(background_share(r.frame(), r.background))
         seconds += time.perf_counter() - t
+        shares.append(framed[-1])
         for _ in range(READS - 1):
             r.draw()
             shares.append(background_share(r.image(), r.background))
-    shares = np.array(shares)
-    return int((shares > np.median(shares) + 0.01).sum()), 1e3 * seconds / frames
+    limit = np.median(shares) + 0.01
+    return (int((np.array(shares) > limit).sum()), int((np.array(framed) > limit).sum()),
+            1e3 * seconds / frames)
 
 
 def main():
@@ -67,16 +73,19 @@ def main():
         return
     lines = [f"{machine()}; balloon_burst, 320x240, {args.runs} processes x {args.frames} "
              f"frames x {READS} read-backs", "",
-             "| each mesh drawn | read-backs short of a mesh, per process | ms per frame |",
-             "|---:|---|---:|"]
+             "| each mesh drawn | read-backs short of a mesh, per process "
+             f"| captured frames short of one, per process (of {args.frames}) | ms per frame |",
+             "|---:|---|---|---:|"]
     for repeats in (1, 2):
         results = [json.loads(subprocess.run(
             [sys.executable, __file__, "--frames", str(args.frames), "--one", str(repeats)],
             capture_output=True, text=True, check=True).stdout.strip().splitlines()[-1])
             for _ in range(args.runs)]
-        lost = ", ".join(str(n) for n, _ in results)
-        ms = np.mean([m for _, m in results])
-        lines.append(f"| {repeats}x | {lost} (of {READS * args.frames} each) | {ms:.0f} |")
+        lost = ", ".join(str(n) for n, _, _ in results)
+        kept = ", ".join(str(n) for _, n, _ in results)
+        ms = np.mean([m for _, _, m in results])
+        lines.append(f"| {repeats}x | {lost} (of {READS * args.frames} each) | {kept} | "
+                     f"{ms:.0f} |")
     table = "\n".join(lines)
     print(table)
     if args.write:

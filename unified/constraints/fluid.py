@@ -200,6 +200,7 @@ def _velocity_fields(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
                      normal: ti.types.ndarray(), v_new: ti.types.ndarray(),
                      serial: ti.template()):
     h2 = prm[P_H] * prm[P_H]
+    tension = prm[P_TENSION] > 0          # the surface normal only serves surface tension
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -216,7 +217,8 @@ def _velocity_fields(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
                     if r2 < h2:
                         g = _spiky(d, ti.sqrt(r2), prm)
                         om += (vi - v[j]).cross(g)
-                        nrm -= g / ti.max(rho[j], 0.1)
+                        if tension:
+                            nrm -= g / ti.max(rho[j], 0.1)
                         visc += (v[j] - vi) * _poly6(r2, prm)
             omega[i] = om
             normal[i] = prm[P_H] * nrm
