@@ -56,9 +56,11 @@ def orbit_section(quick, figures):
         hs = [0.3 * T / s for s in steps_list]
         err_series.append((hs, errors))
         time_series.append((walls, errors))
-    plot.loglog(err_series, figures / "orbit_error_vs_h.png")
-    plot.loglog(time_series, figures / "orbit_error_vs_time.png")
-    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(INTEGRATORS))
+    plot.loglog(err_series, figures / "orbit_error_vs_h.png", labels=INTEGRATORS,
+                xlabel="step h (s)", ylabel="position error at 0.3 T (m)")
+    plot.loglog(time_series, figures / "orbit_error_vs_time.png", labels=INTEGRATORS,
+                xlabel="wall time of the run (s)", ylabel="position error at 0.3 T (m)")
+    legend = plot.colour_names(INTEGRATORS)
     theory = {"symplectic_euler": "2/omega = 1", "verlet": "2/omega = 1",
               "rk4": "2.83/omega = 1.41", "forward_euler": "none (grows at any h)",
               "backward_euler": "unconditional", "newmark": "unconditional"}
@@ -137,9 +139,11 @@ def chain_section(quick, figures):
             f" | {order:.2f} | {1e3 * walls[-1] / steps_list[-1]:.2f} | {h_max} |")
         err_series.append(([t_end / s for s in steps_list], errs))
         time_series.append((walls, errs))
-    plot.loglog(err_series, figures / "chain_error_vs_h.png")
-    plot.loglog(time_series, figures / "chain_error_vs_time.png")
-    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(INTEGRATORS))
+    plot.loglog(err_series, figures / "chain_error_vs_h.png", labels=INTEGRATORS,
+                xlabel="step h (s)", ylabel="max distance from the reference (m)")
+    plot.loglog(time_series, figures / "chain_error_vs_time.png", labels=INTEGRATORS,
+                xlabel="wall time of the run (s)", ylabel="max distance from the reference (m)")
+    legend = plot.colour_names(INTEGRATORS)
     lines += ["", "![error against h](report/chain_error_vs_h.png)", "",
               f"Error against h ({legend}).", "",
               "![error against time](report/chain_error_vs_time.png)", "",
@@ -279,10 +283,12 @@ def solver_section(quick, figures):
                      f" | {1e3 * walls[-1]:.1f} |")
         err_series.append((its, [max(e, 1e-12) for e in errs]))
         time_series.append((walls, [max(e, 1e-12) for e in errs]))
-    plot.loglog(err_series, figures / "solvers_vs_iterations.png")
-    plot.loglog(time_series, figures / "solvers_vs_time.png")
     names = [f"jacobi omega {s}" if n == "jacobi" else n for n, s in configs]
-    legend = ", ".join(f"{plot.COLOR_NAMES[k]}: {n}" for k, n in enumerate(names))
+    plot.loglog(err_series, figures / "solvers_vs_iterations.png", labels=names,
+                xlabel="iterations", ylabel="max stretch")
+    plot.loglog(time_series, figures / "solvers_vs_time.png", labels=names,
+                xlabel="wall time of the step (s)", ylabel="max stretch")
+    legend = plot.colour_names(names)
     fwd = _hanging_chain("gauss-seidel", 4)[0]
     back = _hanging_chain("gauss-seidel", 4, reverse=True)[0]
     lines += ["", "![residual against iterations](report/solvers_vs_iterations.png)", "",
