@@ -1,6 +1,5 @@
 """Rigid pile: a few hundred boxes, balls, capsules and rings (a mesh from assets/) tumble
 into a box and pile up; every body is particles plus one shape-matching group."""
-from pathlib import Path
 
 import numpy as np
 
@@ -10,7 +9,7 @@ name = "rigid_pile"
 description = "a few hundred boxes, balls, capsules and rings tumbling into a pile"
 frames = 240
 camera = dict(position=(1.6, 1.3, 2.0), lookat=(0.0, 0.3, 0.0))
-RING = Path(__file__).resolve().parent.parent / "assets" / "torus.obj"
+RING = u.ASSET_DIR / "torus.obj"
 
 
 def build(bodies=200, radius=0.02, substeps=6, iterations=3, seed=1, **settings):

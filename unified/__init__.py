@@ -17,6 +17,7 @@ _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")   # keep stdout for ou
 from .constraints.base import Constraint, ScalarConstraint
 from .constraints.cloth import ramp
 from .constraints.distance import DistanceConstraints
+from .demos import ASSET_DIR
 from .fields import Attractor, Drag, ForceField, Gravity, Turbulence, Vortex, Wind
 from .geometry import TriangleMesh, icosphere, load_obj
 from .integrators import INTEGRATORS
@@ -31,4 +32,4 @@ __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
            "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
-           "Turbulence", "INTEGRATORS", "__version__"]
+           "Turbulence", "INTEGRATORS", "ASSET_DIR", "__version__"]

@@ -10,7 +10,16 @@ import sys
 import traceback
 from pathlib import Path
 
-DEMO_DIR = Path(__file__).resolve().parent.parent / "demos"
+def _demo_dir():
+    """demos/ of a clone (or an editable install); a plain install ships the same files as
+    unified/scenes (pyproject.toml maps them there, next to unified/assets)."""
+    here = Path(__file__).resolve().parent
+    clone = here.parent / "demos"
+    return clone if (clone / "granular.py").is_file() else here / "scenes"
+
+
+DEMO_DIR = _demo_dir()
+ASSET_DIR = DEMO_DIR.parent / "assets"      # the meshes: assets/ of a clone, or unified/assets
 
 
 class SceneFileError(Exception):
