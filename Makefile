@@ -12,7 +12,7 @@ setup: $(STAMP) vulkan
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q --upgrade pip 'setuptools>=77'
 	$(BIN)/pip install -q -e '.[test]'
 	touch $(STAMP)
 
