@@ -29,8 +29,12 @@ def test_headless_capture_end_to_end(tmp_path):
     import imageio_ffmpeg
     d = tmp_path / "cap"
     out = run_cli("run", "granular", "--headless", "--frames", 10, "--out", d,
-                  "--video", d / "v.mp4", "--stats", d / "s.jsonl", "--res", "320x240")
+                  "--video", d / "v.mp4", "--stats", d / "s.jsonl", "--res", "320x240",
+                  cwd=tmp_path)
     assert out.returncode == 0, out.stderr
+    # Only what was asked for: no ImGui layout file left behind, no Taichi warning.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cap"]
+    assert "Warning" not in out.stderr, out.stderr
     pngs = sorted(d.glob("frame_*.png"))
     assert [p.name for p in pngs] == [f"frame_{k:05d}.png" for k in range(10)]
     for p in pngs:

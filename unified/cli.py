@@ -259,6 +259,7 @@ def _capture(world, module, frames, args, writer):
                 bar.update(f + 1)
         finally:
             bar.close()
+            r.close()
             where = ", ".join(str(p) for p in (args.out, args.video) if p)
             print(f"wrote {sink.count} frames to {where}", file=sys.stderr)
 

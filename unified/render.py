@@ -6,7 +6,9 @@ two-sided surfaces (their particles only if asked for); static colliders are dra
 plane as a large quad, a box container as its edges, a sphere as one big sphere).
 """
 import math
+import os
 import time
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -76,11 +78,19 @@ class OrbitCamera:
         cam.fov(self.fov)
 
 
+# Taichi's own normal generation for meshes (taichi/ui/scene.py, gen_normals_kernel) loops
+# over a float bound and warns about the cast on every run; the cast is exact there.
+warnings.filterwarnings("ignore", message="Casting range_for boundary values",
+                        module="taichi")
+IMGUI_INI = "imgui.ini"     # GGUI's ImGui saves its window layout there, in the working dir
+
+
 class Renderer:
     def __init__(self, world, res=(1280, 720), camera=None, show_window=False,
                  title="unified", background=(0.93, 0.94, 0.96)):
         self.world = world
         self.res = tuple(int(v) for v in res)
+        self._stray_ini = None if os.path.exists(IMGUI_INI) else os.path.abspath(IMGUI_INI)
         try:
             self.window = ti.ui.Window(title, self.res, show_window=show_window, vsync=True)
         except Exception as e:  # Taichi raises RuntimeError with a Vulkan message
@@ -393,6 +403,16 @@ class Renderer:
         rgb = np.flip(np.transpose(buf[:, :, :3], (1, 0, 2)), axis=0)
         return np.ascontiguousarray(np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8))
 
+    def close(self):
+        """Destroy the window. ImGui then writes imgui.ini into the working directory;
+        remove it unless it was there before, so a run leaves only the files asked for."""
+        if self.window is None:
+            return
+        self.window.destroy()
+        self.window = None
+        if self._stray_ini and os.path.exists(self._stray_ini):
+            os.remove(self._stray_ini)
+
     def warm_up(self, passes=3):
         # The first read-backs of a new offscreen window can be stale: render a few first.
         for _ in range(passes):
@@ -412,42 +432,45 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
     win = r.window
     last, paused, shots, fps = None, False, 0, 0.0
     t_last = time.perf_counter()
-    while win.running and (max_frames is None or world.frame < max_frames):
-        for e in win.get_events(ti.ui.PRESS):
-            if e.key == ti.ui.SPACE:
-                paused = not paused
-            elif e.key in ("r", "R"):
-                world.reset()
-            elif e.key in ("s", "S"):
-                path = f"{world.name}_{shots:03d}.png"
-                r.save(path)
-                shots += 1
-                print(f"saved {path}")
-            elif e.key in ("=", "+"):
-                r.camera.zoom(0.9)
-            elif e.key == "-":
-                r.camera.zoom(1.1)
-            elif e.key == ti.ui.ESCAPE:
-                win.running = False
-        cursor = np.array(win.get_cursor_pos())
-        if last is not None:
-            d = cursor - last
-            if win.is_pressed(ti.ui.LMB):
-                r.camera.orbit(-3.0 * d[0], -3.0 * d[1])
-            elif win.is_pressed(ti.ui.RMB):
-                r.camera.zoom(math.exp(-2.0 * d[1]))
-        last = cursor
-        if not paused:
-            world.step()
-            if stats_writer:
-                stats_writer.write(world.stats())
-        now = time.perf_counter()
-        fps = 0.9 * fps + 0.1 / max(now - t_last, 1e-6)
-        t_last = now
-        r.draw()
-        gui = win.get_gui()
-        with gui.sub_window("unified", 0.01, 0.01, 0.28, 0.14):
-            gui.text(f"{fps:5.1f} frames/s{'   (paused)' if paused else ''}")
-            gui.text(f"{world.particles.count} particles")
-            gui.text(f"t = {world.time:.2f} s, frame {world.frame}")
-        win.show()
+    try:
+        while win.running and (max_frames is None or world.frame < max_frames):
+            for e in win.get_events(ti.ui.PRESS):
+                if e.key == ti.ui.SPACE:
+                    paused = not paused
+                elif e.key in ("r", "R"):
+                    world.reset()
+                elif e.key in ("s", "S"):
+                    path = f"{world.name}_{shots:03d}.png"
+                    r.save(path)
+                    shots += 1
+                    print(f"saved {path}")
+                elif e.key in ("=", "+"):
+                    r.camera.zoom(0.9)
+                elif e.key == "-":
+                    r.camera.zoom(1.1)
+                elif e.key == ti.ui.ESCAPE:
+                    win.running = False
+            cursor = np.array(win.get_cursor_pos())
+            if last is not None:
+                d = cursor - last
+                if win.is_pressed(ti.ui.LMB):
+                    r.camera.orbit(-3.0 * d[0], -3.0 * d[1])
+                elif win.is_pressed(ti.ui.RMB):
+                    r.camera.zoom(math.exp(-2.0 * d[1]))
+            last = cursor
+            if not paused:
+                world.step()
+                if stats_writer:
+                    stats_writer.write(world.stats())
+            now = time.perf_counter()
+            fps = 0.9 * fps + 0.1 / max(now - t_last, 1e-6)
+            t_last = now
+            r.draw()
+            gui = win.get_gui()
+            with gui.sub_window("unified", 0.01, 0.01, 0.28, 0.14):
+                gui.text(f"{fps:5.1f} frames/s{'   (paused)' if paused else ''}")
+                gui.text(f"{world.particles.count} particles")
+                gui.text(f"t = {world.time:.2f} s, frame {world.frame}")
+            win.show()
+    finally:
+        r.close()
