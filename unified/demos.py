@@ -10,6 +10,7 @@ import sys
 import traceback
 from pathlib import Path
 
+
 def _demo_dir():
     """demos/ of a clone (or an editable install); a plain install ships the same files as
     unified/scenes (pyproject.toml maps them there, next to unified/assets)."""
