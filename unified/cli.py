@@ -115,16 +115,14 @@ def _name_list(text):
 
 def cmd_sweep(args):
     from . import demos, sweep
-    from .integrators import INTEGRATORS
+    from .integrators import check_integrator
     import unified as u
     module = demos.find(args.scene, args.path)
     u.init(arch=args.arch, precision=args.precision)
     integrators = [None]
     if args.integrators:
-        bad = [n for n in args.integrators if n not in INTEGRATORS]
-        if bad:
-            raise UsageError(f"--integrators {','.join(bad)}: expected some of "
-                             f"{', '.join(INTEGRATORS)}")
+        for name in args.integrators:
+            check_integrator(name, "--integrators")
         if module.build().integrator is None:
             raise UsageError(f"--integrators: {module.name} is a position-based scene")
         integrators = args.integrators
@@ -197,10 +195,8 @@ def cmd_run(args):
     if args.iterations:
         scene.iterations = args.iterations
     if args.integrator:
-        from .integrators import INTEGRATORS
-        if args.integrator not in INTEGRATORS:
-            raise UsageError(f"--integrator {args.integrator}: expected one of "
-                             f"{', '.join(INTEGRATORS)}")
+        from .integrators import check_integrator
+        check_integrator(args.integrator, "--integrator")
         if scene.integrator is None:
             raise UsageError(f"--integrator: {module.name} is a position-based scene, not a "
                              f"force-driven one (it has no integrator to replace)")

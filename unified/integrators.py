@@ -29,6 +29,13 @@ ORDER = dict(forward_euler=1, symplectic_euler=1, verlet=2, rk4=4, backward_eule
              newmark=2)
 
 
+def check_integrator(name, what="integrator"):
+    """name if it is one of INTEGRATORS, else a ValueError naming it (as `what`)."""
+    if name not in INTEGRATORS:
+        raise ValueError(f"{what}={name!r}: expected one of {', '.join(INTEGRATORS)}")
+    return name
+
+
 @ti.kernel
 def _clear(a: ti.types.ndarray()):
     for i in range(a.shape[0]):
@@ -149,9 +156,7 @@ class ForceSolver:
 
     def __init__(self, world, integrator, fields, springs, newton_iterations=1,
                  cg_tolerance=None, cg_max_iterations=500):
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"integrator={integrator!r}: expected one of "
-                             f"{', '.join(INTEGRATORS)}")
+        check_integrator(integrator)
         self.world, self.integrator, self.fields = world, integrator, list(fields)
         self.newton_iterations = newton_iterations
         if cg_tolerance is None:            # relative residual; f32 cannot go much lower

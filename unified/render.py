@@ -98,8 +98,9 @@ class Renderer:
         self.show_window = show_window
         # With Mesa's software Vulkan one mesh draw of a frame is now and then missing from
         # it (the floor, or balloon_burst's balloon: on CI too), in some processes in nearly
-        # half the frames. Submitting every mesh twice has kept all of them (cause unknown;
-        # benchmarks/bench_capture.py counts the losses both ways).
+        # half the frames (cause unknown). Submitting every mesh twice cuts the losses, and
+        # frame() reads back again what still lost one (benchmarks/bench_capture.py counts
+        # both).
         self.mesh_repeats = 2
         self._background_seen, self.rereads = None, 0     # see frame()
         self.canvas = self.window.get_canvas()

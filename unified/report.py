@@ -21,6 +21,14 @@ from .scene import Scene
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _figures(folder, labels, ylabel, *panels):
+    """One log-log figure per (file name, series, x axis title) panel, all with the same
+    legend and y axis title; returns the legend as text for the captions."""
+    for name, series, xlabel in panels:
+        plot.loglog(series, folder / name, labels=labels, xlabel=xlabel, ylabel=ylabel)
+    return plot.colour_names(labels)
+
+
 def _orbit(name, steps, t_end, k=4.0, m=1.0, R=1.0):
     w = np.sqrt(k / m)
     s = Scene(dt=t_end, substeps=steps, gravity=(0, 0, 0), integrator=name,
@@ -56,11 +64,9 @@ def orbit_section(quick, figures):
         hs = [0.3 * T / s for s in steps_list]
         err_series.append((hs, errors))
         time_series.append((walls, errors))
-    plot.loglog(err_series, figures / "orbit_error_vs_h.png", labels=INTEGRATORS,
-                xlabel="step h (s)", ylabel="position error at 0.3 T (m)")
-    plot.loglog(time_series, figures / "orbit_error_vs_time.png", labels=INTEGRATORS,
-                xlabel="wall time of the run (s)", ylabel="position error at 0.3 T (m)")
-    legend = plot.colour_names(INTEGRATORS)
+    legend = _figures(figures, INTEGRATORS, "position error at 0.3 T (m)",
+                      ("orbit_error_vs_h.png", err_series, "step h (s)"),
+                      ("orbit_error_vs_time.png", time_series, "wall time of the run (s)"))
     theory = {"symplectic_euler": "2/omega = 1", "verlet": "2/omega = 1",
               "rk4": "2.83/omega = 1.41", "forward_euler": "none (grows at any h)",
               "backward_euler": "unconditional", "newmark": "unconditional"}
@@ -139,11 +145,9 @@ def chain_section(quick, figures):
             f" | {order:.2f} | {1e3 * walls[-1] / steps_list[-1]:.2f} | {h_max} |")
         err_series.append(([t_end / s for s in steps_list], errs))
         time_series.append((walls, errs))
-    plot.loglog(err_series, figures / "chain_error_vs_h.png", labels=INTEGRATORS,
-                xlabel="step h (s)", ylabel="max distance from the reference (m)")
-    plot.loglog(time_series, figures / "chain_error_vs_time.png", labels=INTEGRATORS,
-                xlabel="wall time of the run (s)", ylabel="max distance from the reference (m)")
-    legend = plot.colour_names(INTEGRATORS)
+    legend = _figures(figures, INTEGRATORS, "max distance from the reference (m)",
+                      ("chain_error_vs_h.png", err_series, "step h (s)"),
+                      ("chain_error_vs_time.png", time_series, "wall time of the run (s)"))
     lines += ["", "![error against h](report/chain_error_vs_h.png)", "",
               f"Error against h ({legend}).", "",
               "![error against time](report/chain_error_vs_time.png)", "",
@@ -284,11 +288,9 @@ def solver_section(quick, figures):
         err_series.append((its, [max(e, 1e-12) for e in errs]))
         time_series.append((walls, [max(e, 1e-12) for e in errs]))
     names = [f"jacobi omega {s}" if n == "jacobi" else n for n, s in configs]
-    plot.loglog(err_series, figures / "solvers_vs_iterations.png", labels=names,
-                xlabel="iterations", ylabel="max stretch")
-    plot.loglog(time_series, figures / "solvers_vs_time.png", labels=names,
-                xlabel="wall time of the step (s)", ylabel="max stretch")
-    legend = plot.colour_names(names)
+    legend = _figures(figures, names, "max stretch",
+                      ("solvers_vs_iterations.png", err_series, "iterations"),
+                      ("solvers_vs_time.png", time_series, "wall time of the step (s)"))
     fwd = _hanging_chain("gauss-seidel", 4)[0]
     back = _hanging_chain("gauss-seidel", 4, reverse=True)[0]
     lines += ["", "![residual against iterations](report/solvers_vs_iterations.png)", "",

@@ -11,7 +11,7 @@ from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.distance import DistanceConstraints
 from .fields import ForceField
 from .forces import Aerodynamics
-from .integrators import INTEGRATORS, Springs
+from .integrators import INTEGRATORS, Springs, check_integrator
 from .checks import count, positive, vec3
 from .particles import SELF_COLLIDE
 
@@ -140,9 +140,8 @@ class Scene:
         self.mass_scaling = positive(self.mass_scaling, "mass_scaling", allow_zero=True)
         self.max_depenetration_speed = positive(self.max_depenetration_speed,
                                                  "max_depenetration_speed")
-        if self.integrator is not None and self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator={self.integrator!r}: expected one of "
-                             f"{', '.join(INTEGRATORS)} (or None for the position-based loop)")
+        if self.integrator is not None:
+            check_integrator(self.integrator)
         self.newton_iterations = count(self.newton_iterations, "newton_iterations")
 
     # ---------------------------------------------------------------- particles
