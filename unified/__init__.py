@@ -21,6 +21,7 @@ from .demos import ASSET_DIR
 from .fields import Attractor, Drag, ForceField, Gravity, Turbulence, Vortex, Wind
 from .geometry import TriangleMesh, icosphere, load_obj
 from .integrators import INTEGRATORS
+from .launch import kernel
 from .rigid import Box, Capsule, Sphere
 from .rod import helix, straight_rod
 from .runtime import init
@@ -32,4 +33,4 @@ __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
            "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
-           "Turbulence", "INTEGRATORS", "ASSET_DIR", "__version__"]
+           "Turbulence", "INTEGRATORS", "ASSET_DIR", "kernel", "__version__"]

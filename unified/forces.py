@@ -6,11 +6,12 @@ import numpy as np
 import taichi as ti
 
 from . import runtime
+from .launch import kernel
 from .constraints.base import Constraint
 from .particles import vector_arg
 
 
-@ti.kernel
+@kernel
 def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                   tri: ti.types.ndarray(), wind_arg: ti.types.ndarray(), coef: ti.types.ndarray(),
                   h: float, serial: ti.template()):
@@ -77,6 +78,7 @@ class Aerodynamics(Constraint):
         self._wind = vector_arg(self._wind_value(0.0))
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
+        self.captured = not callable(self.wind)     # gusts change from substep to substep
 
     def reset(self, world):
         self.time = 0.0

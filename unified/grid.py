@@ -17,6 +17,7 @@ import numpy as np
 import taichi as ti
 
 from . import runtime
+from .launch import kernel
 from .particles import vector_arg
 
 SCAN_BLOCK = 1024          # cells per block of the two-level parallel prefix sum
@@ -34,7 +35,7 @@ def cell_id(c, dims):
     return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
 
 
-@ti.kernel
+@kernel
 def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell: ti.types.ndarray(),
            box: ti.types.ndarray(), inv_cell: float, dims_arg: ti.types.ndarray(),
            serial: ti.template()):
@@ -51,7 +52,7 @@ def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell:
         ti.atomic_add(cell_count[cid], 1)
 
 
-@ti.kernel
+@kernel
 def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n: ti.i32,
                 serial: ti.template()):
     if ti.static(serial):
@@ -63,7 +64,7 @@ def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n
         block_sum[b] = s
 
 
-@ti.kernel
+@kernel
 def _scan_blocks(block_sum: ti.types.ndarray()):
     ti.loop_config(serialize=True)
     for b in range(1):
@@ -74,7 +75,7 @@ def _scan_blocks(block_sum: ti.types.ndarray()):
             run += s
 
 
-@ti.kernel
+@kernel
 def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
                 cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(), n: ti.i32,
                 serial: ti.template()):
@@ -90,7 +91,7 @@ def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
             cell_start[n] = run
 
 
-@ti.kernel
+@kernel
 def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
              sorted_ids: ti.types.ndarray(), serial: ti.template()):
     if ti.static(serial):
@@ -100,14 +101,14 @@ def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
         sorted_ids[slot] = i
 
 
-@ti.kernel
+@kernel
 def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                     sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
                     nbr_count: ti.types.ndarray(), box: ti.types.ndarray(),
                     inv_cell: float, dims_arg: ti.types.ndarray(), radius: float,
-                    serial: ti.template()) -> ti.i32:
+                    overflow: ti.types.ndarray(), serial: ti.template()):
     origin, dims = box[0], dims_arg[0]
-    overflow = 0
+    overflow[0] = 0
     max_k = nbr.shape[1]
     r2 = radius * radius
     if ti.static(serial):
@@ -130,10 +131,9 @@ def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                             nbr[i, k] = j
                         k += 1
         if k > max_k:
-            overflow += 1
+            ti.atomic_add(overflow[0], 1)
             k = max_k
         nbr_count[i] = k
-    return overflow
 
 
 class NeighborGrid:
@@ -167,7 +167,8 @@ class NeighborGrid:
         self.sorted_ids = ti.ndarray(ti.i32, count)
         self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
         self.nbr_count = ti.ndarray(ti.i32, count)
-        self.overflow = 0
+        self._overflow = ti.ndarray(ti.i32, 1)
+        self._overflow.fill(0)
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
         self.serial = runtime.serial(count)
         self.serial_lists = runtime.serial(count, runtime.NEIGHBOR_PARALLEL_MIN)
@@ -182,9 +183,13 @@ class NeighborGrid:
         _scan_blocks(self.block_sum)
         _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n, cells)
         _scatter(self.particle_cell, self.cursor, self.sorted_ids, ser)
-        self.overflow = _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr,
-                                        self.nbr_count, origin, inv_cell, dims, self.radius,
-                                        self.serial_lists)
+        _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr, self.nbr_count, origin,
+                        inv_cell, dims, self.radius, self._overflow, self.serial_lists)
+
+    @property
+    def overflow(self):
+        """How many particles had more neighbours than max_neighbors at the last build."""
+        return int(self._overflow.to_numpy()[0])
 
     def neighbor_sets(self):
         """The neighbour lists as Python sets (for tests and debugging)."""

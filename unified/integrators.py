@@ -1,7 +1,9 @@
 """Time integrators for force-driven scenes (Scene(integrator=NAME)): particles moved by
 force fields (fields.py) and damped springs (Scene.add_springs), as in the lecture
-(../shared/seed-particle-systems.txt). One interface: ForceSolver.substep(h) advances the
-particles' x and v by h; each scheme is one method named in INTEGRATORS.
+(../shared/seed-particle-systems.txt). One interface: Integrator.predict(h) advances the
+particles' x and v by h; each scheme is one method named in INTEGRATORS. It is the prediction
+step of the one substep loop (solver.py): the grid, stabilization, every constraint group and
+the velocity update run after it as in any scene.
 
   forward_euler     x1 = x0 + h v0,            v1 = v0 + h a(x0, v0)             order 1
   symplectic_euler  v1 = v0 + h a(x0, v0),     x1 = x0 + h v1                    order 1
@@ -148,11 +150,13 @@ class Springs:
         return float(0.5 * (self.rows[:, 0] * (l - self.rows[:, 2]) ** 2).sum())
 
 
-class ForceSolver:
-    """Advances a force-driven world; see the module docstring. After the integrator, the
-    scene's constraint groups (colliders, contacts, ...) project once per iteration and the
-    velocity takes up their correction (v += dx / h), so force-driven particles can bounce
-    off walls."""
+class Integrator:
+    """The prediction of a force-driven world; see the module docstring. The solver's loop
+    runs the scene's groups (contacts, colliders, cloth, fluids, rigid bodies) after it and
+    adds their correction to the integrator's velocity (v += dx / h), so force-driven
+    particles bounce off walls and take part in everything else."""
+
+    captured = False        # forces depend on the time, and implicit schemes read back dots
 
     def __init__(self, world, integrator, fields, springs, newton_iterations=1,
                  cg_tolerance=None, cg_max_iterations=500):
@@ -162,7 +166,6 @@ class ForceSolver:
         if cg_tolerance is None:            # relative residual; f32 cannot go much lower
             cg_tolerance = 1e-10 if runtime.real() == ti.f64 else 1e-5
         self.cg_tolerance, self.cg_max_iterations = cg_tolerance, cg_max_iterations
-        self.timers = None
         n, real = world.particles.count, runtime.real()
         pairs = np.concatenate([s.pairs for s in springs]) if springs else np.zeros((0, 2))
         rows = np.concatenate([s.rows for s in springs]) if springs else np.zeros((0, 3))
@@ -204,24 +207,10 @@ class ForceSolver:
         return e
 
     # ---------------------------------------------------------------- the step
-    def substep(self, h):
-        w = self.world
-        ps, groups = w.particles, w.active_groups()
-        if groups:              # x_prev: where the substep started (friction needs it)
-            _combine(ps.x_prev, ps.x, 0.0, ps.x, ps.inv_mass, 0)
+    def predict(self, h):
+        """Advance x and v of every free particle by h under the forces alone."""
         self._step(h)
         self.time += h
-        if groups:
-            _combine(self.xs, ps.x, 0.0, ps.x, ps.inv_mass, 0)       # before the projections
-            for g in groups:
-                g.begin_substep(w, h)
-            for _ in range(w.iterations):
-                for g in groups:
-                    g.project(w, h)
-            _combine(self.dx, ps.x, -1.0, self.xs, ps.inv_mass, 0)   # dx = x - xs
-            _combine(ps.v, ps.v, 1.0 / h, self.dx, ps.inv_mass, 0)
-            for g in groups:
-                g.end_substep(w, h)
 
     def _accel(self, x, v, t, out):
         return self.forces(x, v, t, out, acceleration=True)

@@ -9,6 +9,7 @@ import numpy as np
 import taichi as ti
 
 from . import runtime
+from .launch import kernel
 
 GROUP_MASK = (1 << 24) - 1
 SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
@@ -45,10 +46,35 @@ def vector_arg(values, dtype=None):
     return arr
 
 
+@kernel
+def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.types.ndarray(),
+                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template(),
+                  serial: ti.template()):
+    # Averaged Jacobi (Macklin et al. 2014, sec. 4.2): x += omega * sum(dx) / n, then clear.
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if dn[i] > 0:
+            d = omega * dx[i] / dn[i]
+            x[i] += d
+            if ti.static(also_prev):
+                x_prev[i] += d
+            dx[i] = ti.Vector([0.0, 0.0, 0.0])
+            dn[i] = 0.0
+
+
+@kernel
+def copy_vectors(src: ti.types.ndarray(), dst: ti.types.ndarray()):
+    """dst = src for two (n, 3) arrays (a recordable copy; ndarray.copy_from is not)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
 class ParticleSet:
     def __init__(self, x, v, inv_mass, phase):
         real = runtime.real()
         self.count = n = len(x)
+        self.serial = runtime.serial(n)
         self.x = ti.Vector.ndarray(3, real, n)
         self.x_prev = ti.Vector.ndarray(3, real, n)
         self.v = ti.Vector.ndarray(3, real, n)
@@ -74,6 +100,14 @@ class ParticleSet:
         """Replace the initial positions of particles start.. (emitters park theirs at build)."""
         self._initial[0][start:start + len(x)] = x
         self.reset()
+
+    def apply_jacobi(self, omega, also_prev=False):
+        """Apply the corrections accumulated in dx / dn (Jacobi groups) with SOR factor omega,
+        also to x_prev when `also_prev` (stabilization: no velocity), and clear them."""
+        _apply_jacobi(self.x, self.x_prev, self.dx, self.dn, omega, also_prev, self.serial)
+
+    def copy_positions_to_prev(self):
+        copy_vectors(self.x, self.x_prev)
 
     def positions(self):
         return self.x.to_numpy()

@@ -21,7 +21,7 @@ import numpy as np
 from .checks import positive, vec3
 from .constraints.distance import DistanceConstraints
 from .constraints.rod import (P_C, P_COUNT, P_L, P_OM, S_C, S_COUNT, S_FIX, S_L, S_Q, S_QP,
-                              S_WI, CosseratRods)
+                              S_WI, CosseratRods, RodDrivers)
 from . import quaternion
 from .particles import ROD
 
@@ -179,7 +179,9 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
 
         def drive(t, q0=q0, axis=axis):
             return quaternion.multiply(quaternion.about(axis, float(twist_end(t))), q0)
-        group.drivers.append((s0 + len(seg_len) - 1, drive))
+        if scene._rod_drivers is None:
+            scene._rod_drivers = scene.add_constraint(RodDrivers(group))
+        scene._rod_drivers.drivers.append((s0 + len(seg_len) - 1, drive))
     handle.rod = group
     handle.constraints.append(group)
     return handle

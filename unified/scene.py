@@ -121,6 +121,7 @@ class Scene:
         self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
         self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
         self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
+        self._rod_drivers = None    # the RodDrivers group of the rods' turned ends
 
     def _validate_settings(self):
         self.dt = positive(self.dt, "dt")

@@ -1,21 +1,34 @@
-"""The substep loop. It holds no physics: it only calls the groups' interface (base.py).
+"""The substep loop, the only one. It holds no physics: it only calls the groups' interface
+(constraints/base.py) and, in force-driven scenes, the integrator's prediction.
 
 One frame = `substeps` substeps of h = dt / substeps; each substep:
-  1. v += h g (external forces)            2. x_prev = x; x += h v (predict)
-  3. rebuild the NeighborGrid if any group needs neighbours
-  4. every group's begin_substep, then `stabilization_iterations` x every group's stabilize,
+  1. predict: x_prev = x, then either v += h g; x += h v (position-based scenes) or the scene's
+     integrator advances x and v by its forces (integrators.py: Euler, Verlet, RK4, ...)
+  2. rebuild the NeighborGrid if any group needs neighbours
+  3. every group's begin_substep, then `stabilization_iterations` x every group's stabilize,
      then every group's after_stabilize
-  5. `iterations` x every group's project, in order
-  6. v = (x - x_prev) / h                  7. every group's end_substep
+  4. `iterations` x every group's project, in order
+  5. velocity: v = (x - x_prev) / h, or with an integrator v += (x - x_predicted) / h (its
+     own velocity plus what the projections moved)
+  6. every group's end_substep
+
+Compiled substeps (launch.py): the first substep of a given h records the launches of every
+step above whose work is a fixed sequence of kernels (the prediction, the grid, every group
+with `captured`) into compute graphs, cut only where a group must run eagerly; every later
+substep replays them, so a substep costs a handful of calls from Python however many groups
+and iterations it has. Replays launch the same kernels in the same order: results are
+bit-identical to the eager loop, which still runs when profiling (timers) or with
+`World.compiled = False`.
 """
 import time
 
 import taichi as ti
 
 from . import runtime
+from .launch import Recorder, kernel
 
 
-@ti.kernel
+@kernel
 def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
              inv_mass: ti.types.ndarray(), gravity: ti.types.ndarray(), h: float,
              damping: float, serial: ti.template()):
@@ -31,7 +44,7 @@ def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndar
             v[i] = ti.Vector([0.0, 0.0, 0.0])
 
 
-@ti.kernel
+@kernel
 def _update_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
                      inv_h: float, serial: ti.template()):
     if ti.static(serial):
@@ -40,59 +53,128 @@ def _update_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.ty
         v[i] = (x[i] - x_prev[i]) * inv_h
 
 
-@ti.kernel
-def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template(),
-                  serial: ti.template()):
-    # Averaged Jacobi (Macklin et al. 2014, sec. 4.2): x += omega * sum(dx) / n, then clear.
+@kernel
+def _predicted_step(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                    step: ti.types.ndarray(), serial: ti.template()):
+    """step = x - x_prev: the integrator's own displacement (stabilization moves x and
+    x_prev together, so x_prev + step stays the predicted position)."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
-        if dn[i] > 0:
-            d = omega * dx[i] / dn[i]
-            x[i] += d
-            if ti.static(also_prev):
-                x_prev[i] += d
-            dx[i] = ti.Vector([0.0, 0.0, 0.0])
-            dn[i] = 0.0
+        step[i] = x[i] - x_prev[i]
+
+
+@kernel
+def _correct_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                      step: ti.types.ndarray(), v: ti.types.ndarray(),
+                      inv_mass: ti.types.ndarray(), inv_h: float, serial: ti.template()):
+    """v += (x - predicted) / h: the integrator's velocity plus the groups' corrections."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        if inv_mass[i] > 0:
+            v[i] += (x[i] - x_prev[i] - step[i]) * inv_h
 
 
 class Solver:
-    def __init__(self, world):
+    """Runs substeps of a World. `integrator`: None (position-based prediction) or an
+    integrators.Integrator whose predict(h) moves the particles by their forces."""
+
+    def __init__(self, world, integrator=None):
         self.world = world
-        self.timers = None      # dict of phase -> seconds when profiling
+        self.integrator = integrator
+        self.timers = None      # dict of phase -> seconds when profiling (eager loop)
         self.serial = runtime.serial(world.particles.count)
+        self._plans = {}        # (h, loop shape) -> list of callables, one per segment
+        if integrator is not None:
+            self._step = ti.Vector.ndarray(3, runtime.real(), world.particles.count)
 
-    def apply_jacobi(self, also_prev=False):
-        ps = self.world.particles
-        _apply_jacobi(ps.x, ps.x_prev, ps.dx, ps.dn, self.world.sor, also_prev, self.serial)
+    def energy(self):
+        """Force-driven scenes: kinetic plus potential energy [J] (Integrator.energy)."""
+        if self.integrator is None:
+            raise AttributeError("energy() needs a force-driven scene (Scene(integrator=...))")
+        return self.integrator.energy()
 
-    def substep(self, h):
+    # ------------------------------------------------------------------ the steps
+    def _stages(self, h):
+        """The substep as (phase, captured, callable) in order (the module docstring)."""
         w = self.world
         ps, groups = w.particles, w.active_groups()
-        t = self._timer()
-        _predict(ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping, self.serial)
-        t = self._mark("integrate", t)
+        out = []
+        if self.integrator is None:
+            out.append(("integrate", True, lambda: _predict(
+                ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping,
+                self.serial)))
+        else:
+            def predict():
+                if groups:      # x_prev: where the substep started (friction needs it)
+                    ps.copy_positions_to_prev()
+                self.integrator.predict(h)
+                if groups:
+                    _predicted_step(ps.x, ps.x_prev, self._step, self.serial)
+            out.append(("integrate", self.integrator.captured, predict))
         if w.grid is not None:
-            w.grid.build(ps.x)
-            t = self._mark("grid", t)
+            out.append(("grid", True, lambda: w.grid.build(ps.x)))
         for g in groups:
-            g.begin_substep(w, h)
+            out.append(("begin", g.captured, lambda g=g: g.begin_substep(w, h)))
         for _ in range(w.stabilization_iterations):
             for g in groups:                # colliders come last: nothing is left in them
-                g.stabilize(w, h)
+                out.append(("begin", g.captured, lambda g=g: g.stabilize(w, h)))
         for g in groups:
-            g.after_stabilize(w, h)
-        t = self._mark("begin", t)
+            out.append(("begin", g.captured, lambda g=g: g.after_stabilize(w, h)))
         for _ in range(w.iterations):
             for g in groups:
-                g.project(w, h)
-                t = self._mark(g.name, t)
-        _update_velocity(ps.x, ps.x_prev, ps.v, 1.0 / h, self.serial)
-        t = self._mark("integrate", t)
+                out.append((g.name, g.captured, lambda g=g: g.project(w, h)))
+        if self.integrator is None:
+            out.append(("integrate", True, lambda: _update_velocity(
+                ps.x, ps.x_prev, ps.v, 1.0 / h, self.serial)))
+        elif groups:
+            out.append(("integrate", True, lambda: _correct_velocity(
+                ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, self.serial)))
         for g in groups:
-            g.end_substep(w, h)
-        self._mark("end", t)
+            out.append(("end", g.captured, lambda g=g: g.end_substep(w, h)))
+        return out
+
+    def substep(self, h):
+        if self.timers is not None or not self.world.compiled:
+            return self._eager(h)
+        w = self.world
+        key = (h, w.iterations, w.stabilization_iterations,
+               tuple(g.enabled for g in w.groups))
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = self._compile(self._stages(h))
+        for segment in plan:
+            segment()
+
+    @staticmethod
+    def _compile(stages):
+        """Runs of captured stages become one recorded graph each; the rest stay callables.
+        Recording runs every stage's Python once, in order, without launching anything."""
+        plan, run = [], []
+
+        def close():
+            if run:
+                recorder = Recorder()
+                with recorder:
+                    for fn in run:
+                        fn()
+                plan.append(recorder.compile())
+                run.clear()
+        for _, captured, fn in stages:
+            if captured:
+                run.append(fn)
+            else:
+                close()
+                plan.append(fn)
+        close()
+        return plan
+
+    def _eager(self, h):
+        t = self._timer()
+        for phase, _, fn in self._stages(h):
+            fn()
+            t = self._mark(phase, t)
 
     # Profiling (benchmarks only): sync and time each phase.
     def _timer(self):

@@ -10,7 +10,7 @@ from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
 from .particles import FLUID, GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
 from .fields import Gravity
-from .integrators import ForceSolver
+from .integrators import Integrator
 from .solver import Solver
 from .stats import SimulationError, frame_stats, residuals
 
@@ -52,13 +52,14 @@ class World:
             most = max([32] + [g.max_neighbors for g in self.groups if g.needs_neighbors])
             self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius, most)
         self.integrator = scene.integrator
-        if scene.integrator is None:
-            self.solver_impl = Solver(self)
-        else:                               # force-driven: gravity is one more field
+        predict = None
+        if scene.integrator is not None:    # force-driven: gravity is one more field
             fields = ([Gravity(self.gravity)] if np.any(self.gravity) else []) + \
                 list(scene.force_fields)
-            self.solver_impl = ForceSolver(self, scene.integrator, fields, scene.springs,
-                                           scene.newton_iterations)
+            predict = Integrator(self, scene.integrator, fields, scene.springs,
+                                 scene.newton_iterations)
+        self.solver_impl = Solver(self, predict)
+        self.compiled = True    # False: launch every kernel from Python (solver.py)
         self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
@@ -162,4 +163,4 @@ class World:
             g.reset(self)
         self.frame, self.time, self._last_stats = 0, 0.0, None
         if self.integrator is not None:
-            self.solver_impl.time = 0.0
+            self.solver_impl.integrator.time = 0.0

@@ -20,6 +20,7 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
 
 EPS = 1e-12
 
@@ -33,6 +34,11 @@ class Constraint:
     name = "constraint"
     enabled = True              # a disabled group is skipped by the solver
     solve_last = False          # True: after the colliders in each iteration (rigid bodies)
+    # True: every substep, this group's methods make the same sequence of launches of
+    # unified.kernel kernels with the same scalars, and read nothing back, so the solver
+    # records them once and replays them (solver.py, launch.py). False (the default, safe
+    # for any group): the methods run from Python every substep.
+    captured = False
 
     def attach(self, world):
         """Allocate this group's arrays, once, when the world is built."""
@@ -103,7 +109,7 @@ def _build_kernels(cls):
                 data[j, L] += dl
         return ids, dl, grad
 
-    @ti.kernel
+    @kernel
     def project_direct(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                        idx: ti.types.ndarray(), data: ti.types.ndarray(), start: ti.i32,
                        end: ti.i32, inv_h2: float, reset: ti.i32, serial: ti.template()):
@@ -115,7 +121,7 @@ def _build_kernels(cls):
                 for k in ti.static(range(arity)):
                     x[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
 
-    @ti.kernel
+    @kernel
     def project_jacobi(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                        idx: ti.types.ndarray(), data: ti.types.ndarray(),
                        dx: ti.types.ndarray(), dn: ti.types.ndarray(), inv_h2: float,
@@ -130,7 +136,7 @@ def _build_kernels(cls):
                         dx[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
                         dn[ids[k]] += 1.0
 
-    @ti.kernel
+    @kernel
     def errors(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
                out: ti.types.ndarray()):
         m, total, count = 0.0, 0.0, 0
@@ -143,7 +149,7 @@ def _build_kernels(cls):
                 count += 1
         out[0], out[1] = m, total / ti.max(count, 1)
 
-    @ti.kernel
+    @kernel
     def evaluate_all(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
                      c_out: ti.types.ndarray(), grad_out: ti.types.ndarray()):
         for j in range(idx.shape[0]):
@@ -152,14 +158,14 @@ def _build_kernels(cls):
             for k in ti.static(range(arity)):
                 grad_out[j, k] = grad[k, :]
 
-    @ti.kernel
+    @kernel
     def set_active(idx: ti.types.ndarray(), flags: ti.types.ndarray()):
         for j in range(idx.shape[0]):
             idx[j][arity] = flags[j]
 
     # Global mode: linearise all constraints at x, then solve
     # (J W J^T + alpha~) dlambda = -C - alpha~ lambda by conjugate gradients (matrix-free).
-    @ti.kernel
+    @kernel
     def linearise(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
                   jac: ti.types.ndarray(), rhs: ti.types.ndarray(), diag: ti.types.ndarray(),
                   inv_h2: float, reset: ti.i32):
@@ -177,12 +183,12 @@ def _build_kernels(cls):
             rhs[j] = -C - a * data[j, L]
             diag[j] = a
 
-    @ti.kernel
+    @kernel
     def add_lambda(data: ti.types.ndarray(), dlam: ti.types.ndarray()):
         for j in range(dlam.shape[0]):
             data[j, L] += dlam[j]
 
-    @ti.kernel
+    @kernel
     def scatter(inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(), jac: ti.types.ndarray(),
                 p: ti.types.ndarray(), u: ti.types.ndarray()):
         for j in range(idx.shape[0]):       # u = W J^T p
@@ -190,7 +196,7 @@ def _build_kernels(cls):
             for k in ti.static(range(arity)):
                 u[ids[k]] += inv_mass[ids[k]] * jac[j, k] * p[j]
 
-    @ti.kernel
+    @kernel
     def gather_dot(idx: ti.types.ndarray(), jac: ti.types.ndarray(), u: ti.types.ndarray(),
                    diag: ti.types.ndarray(), p: ti.types.ndarray(), out: ti.types.ndarray()) -> float:
         s = 0.0
@@ -208,19 +214,19 @@ def _build_kernels(cls):
                 scatter=scatter, gather_dot=gather_dot)
 
 
-@ti.kernel
+@kernel
 def _axpy(a: float, x: ti.types.ndarray(), y: ti.types.ndarray()):
     for j in range(x.shape[0]):
         y[j] += a * x[j]
 
 
-@ti.kernel
+@kernel
 def _xpay(x: ti.types.ndarray(), a: float, y: ti.types.ndarray()):
     for j in range(x.shape[0]):
         y[j] = x[j] + a * y[j]
 
 
-@ti.kernel
+@kernel
 def _dot(x: ti.types.ndarray(), y: ti.types.ndarray()) -> float:
     s = 0.0
     for j in range(x.shape[0]):
@@ -351,6 +357,10 @@ class ScalarConstraint(Constraint):
             self.dlam = ti.ndarray(real, m)
             self.u = ti.Vector.ndarray(3, real, n)
         self.kernels()
+        # Recordable unless CG (it reads dot products back) or a subclass runs its own code.
+        own = any(getattr(type(self), m) is not getattr(ScalarConstraint, m) for m in
+                  ("begin_substep", "stabilize", "after_stabilize", "project", "end_substep"))
+        self.captured = self.mode != "cg" and not own
 
     def begin_substep(self, world, h):
         self._reset = 1         # XPBD: multipliers restart each substep (at the first pass)
@@ -369,7 +379,7 @@ class ScalarConstraint(Constraint):
         elif self.mode == "jacobi":
             k["project_jacobi"](ps.x, ps.inv_mass, self.idx, self.data, ps.dx, ps.dn, inv_h2,
                                 reset, self.serial)
-            world.solver_impl.apply_jacobi()
+            world.particles.apply_jacobi(world.sor)
         else:
             self._project_cg(ps, k, inv_h2, reset)
 
@@ -442,7 +452,7 @@ class ScalarConstraint(Constraint):
         return {self.residual_key: float(worst), self.mean_key: float(mean)}
 
 
-@ti.kernel
+@kernel
 def _add_vectors(src: ti.types.ndarray(), dst: ti.types.ndarray()):
     for i in range(src.shape[0]):
         dst[i] += src[i]

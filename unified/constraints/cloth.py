@@ -9,6 +9,7 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
 from .base import Constraint, ScalarConstraint
 from .distance import distance_constraint
 
@@ -178,7 +179,7 @@ BENDING_MODELS = {"dihedral": DihedralBending, "isometric": IsometricBending}
 
 
 # ---------------------------------------------------------------------- volume
-@ti.kernel
+@kernel
 def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.types.ndarray(),
                  grad: ti.types.ndarray(), state: ti.types.ndarray(), start: ti.i32,
                  target: float, alpha_h: float, reset: ti.i32, apply: ti.i32,
@@ -247,6 +248,9 @@ class VolumeConstraint(Constraint):
         self.state.fill(0)
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
+        # A constant pressure makes the same launches every substep; a schedule (ramp) is
+        # evaluated in Python each substep.
+        self.captured = not callable(self.pressure)
 
     def reset(self, world):
         self.time, self.enabled = 0.0, True
@@ -286,7 +290,7 @@ def ramp(start, end, duration, delay=0.0):
 
 
 # ---------------------------------------------------------------------- tearing
-@ti.kernel
+@kernel
 def _tear(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
           threshold: float) -> ti.i32:
     torn = 0

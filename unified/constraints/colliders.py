@@ -14,6 +14,8 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
+from ..particles import copy_vectors
 from .base import Constraint
 
 PLANE, BOX, SPHERE = 0, 1, 2
@@ -58,7 +60,7 @@ def _shape(sh: ti.template(), c):
             ti.Vector([sh[c, 8], sh[c, 9], sh[c, 10]]))
 
 
-@ti.kernel
+@kernel
 def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              sh: ti.types.ndarray(), r: float, friction: ti.template(),
              move_ref: ti.template(), serial: ti.template()):
@@ -87,7 +89,7 @@ def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.type
                             x_ref[i] += corr
 
 
-@ti.kernel
+@kernel
 def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.ndarray(),
                inv_mass: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
                threshold: float, serial: ti.template()):
@@ -108,7 +110,7 @@ def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.nda
                                 v[i] += n * (-e * vn_pre - v[i].dot(n))
 
 
-@ti.kernel
+@kernel
 def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                      sh: ti.types.ndarray(), r: float, serial: ti.template()) -> float:
     worst = 0.0
@@ -127,6 +129,7 @@ class Colliders(Constraint):
     """All static colliders of a scene. `shapes` is a list of dicts made by the Scene."""
 
     name = "colliders"
+    captured = True
 
     def __init__(self, shapes, radius, gravity):
         self.shapes = shapes
@@ -146,7 +149,7 @@ class Colliders(Constraint):
 
     def begin_substep(self, world, h):
         if self.bouncy:
-            self.v_pre.copy_from(world.particles.v)
+            copy_vectors(world.particles.v, self.v_pre)
 
     def stabilize(self, world, h):
         # Push start positions out of the colliders, moving x with them, so a particle

@@ -16,6 +16,7 @@ particles spawned inside each other drift apart instead of exploding.
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
 from ..particles import FLUID, collides_ij, vector_arg
 from .base import Constraint
 from .rigid import GRAD, PHI, Q, quat_to_matrix
@@ -54,7 +55,7 @@ def _sdf_normal(i, j, d, dist, body: ti.template(), rigid: ti.template(),
     return n, sep
 
 
-@ti.kernel
+@kernel
 def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                   phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
@@ -118,7 +119,7 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
             dn[i] += cnt
 
 
-@ti.kernel
+@kernel
 def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
                  nbr_count: ti.types.ndarray(), rest: float, serial: ti.template()) -> float:
     m = 0.0
@@ -144,6 +145,7 @@ class ParticleContacts(Constraint):
 
     needs_neighbors = True
     name = "contacts"
+    captured = True
 
     def __init__(self, radius, friction=0.3, static_friction=None, mass_scaling=1.0,
                  max_depenetration_speed=0.1, up=(0.0, 1.0, 0.0), margin=0.1):
@@ -172,7 +174,7 @@ class ParticleContacts(Constraint):
         _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
                       g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale,
                       0.0, *self._rigid_args(), False, self.sdf, self.serial)
-        world.solver_impl.apply_jacobi(also_prev=True)
+        world.particles.apply_jacobi(world.sor, also_prev=True)
 
     def project(self, world, h):
         ps, g = world.particles, world.grid
@@ -181,7 +183,7 @@ class ParticleContacts(Constraint):
                       self.rest, self.mu_s, self.mu_k, self._up, self.k_scale,
                       self.max_depenetration_speed * h, *self._rigid_args(), True, self.sdf,
                       self.serial)
-        world.solver_impl.apply_jacobi()
+        world.particles.apply_jacobi(world.sor)
 
     def residual(self, world):
         ps, g = world.particles, world.grid

@@ -36,6 +36,7 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
 from ..particles import FLUID
 from .base import Constraint
 
@@ -131,7 +132,7 @@ def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(
     return rho, grad_i, sum2, count
 
 
-@ti.kernel
+@kernel
 def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
              rho: ti.types.ndarray(), lam: ti.types.ndarray(), serial: ti.template()):
@@ -145,7 +146,7 @@ def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.type
             lam[i] = -C / (sum2 + grad_i.norm_sqr() + prm[P_EPS])
 
 
-@ti.kernel
+@kernel
 def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
                  lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
@@ -192,7 +193,7 @@ def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.
                 dn[i] += 1.0
 
 
-@ti.kernel
+@kernel
 def _velocity_fields(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.types.ndarray(),
                      inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
                      nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
@@ -238,7 +239,7 @@ def _akinci_spline(r, h):
     return c
 
 
-@ti.kernel
+@kernel
 def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.types.ndarray(),
                      inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
                      nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
@@ -275,7 +276,7 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
             v[i] = v_new[i] + dt * a
 
 
-@ti.kernel
+@kernel
 def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
             out: ti.types.ndarray()):
@@ -292,7 +293,7 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
     out[0], out[1], out[2], out[3], out[4] = e_max, e_sum, n, nb_sum, nb_max
 
 
-@ti.kernel
+@kernel
 def _inspect(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
              i: ti.i32, grads: ti.types.ndarray(), out: ti.types.ndarray()):
@@ -329,6 +330,7 @@ class FluidDensity(Constraint):
 
     needs_neighbors = True
     name = "fluid"
+    captured = True
 
     def __init__(self, spacing, rest_density=1000.0, smoothing=2.0, relaxation=0.01,
                  solid_weight=1.0, artificial_pressure=(0.1, 4, 0.2), viscosity=0.02,
@@ -394,7 +396,7 @@ class FluidDensity(Constraint):
         args = self._args(world)
         _lambdas(*args, self.rho, self.lam, self.serial)
         _corrections(*args, self.lam, ps.dx, ps.dn, self.serial)
-        world.solver_impl.apply_jacobi()
+        world.particles.apply_jacobi(world.sor)
 
     def end_substep(self, world, h):
         if not self.velocity_pass:

@@ -31,6 +31,7 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
+from ..launch import kernel
 from .base import Constraint
 
 # Columns of the per-body array.
@@ -109,7 +110,7 @@ def _put(a: ti.template(), b, col, v: ti.template(), n: ti.template()):
         a[b, col + k] = v[k]
 
 
-@ti.kernel
+@kernel
 def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
                 rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
                 serial: ti.template()):
@@ -137,7 +138,7 @@ def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.ty
                 ti.atomic_add(acc[b, 15], m)
 
 
-@ti.kernel
+@kernel
 def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.ndarray(),
          h: float, damping: float, predict: ti.template(), polar_iterations: ti.template()):
     """Each body's centre and rotation from the accumulated sums (and clears them); with
@@ -170,7 +171,7 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
         _put(bodies, b, Q, q, 4)
 
 
-@ti.kernel
+@kernel
 def _goals(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), body: ti.types.ndarray(),
            rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), start: ti.template(),
            serial: ti.template()):
@@ -186,7 +187,7 @@ def _goals(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), body: ti.types.nda
                 x_prev[i] = _vec(bodies, b, C0) + quat_to_matrix(_quat(bodies, b, Q0)) @ r
 
 
-@ti.kernel
+@kernel
 def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float):
     for b in range(bodies.shape[0]):
         v = (_vec(bodies, b, C) - _vec(bodies, b, C0)) * inv_h
@@ -212,7 +213,7 @@ def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float):
         _put(bodies, b, W, w, 3)
 
 
-@ti.kernel
+@kernel
 def _deviation(x: ti.types.ndarray(), body: ti.types.ndarray(), rigid: ti.types.ndarray(),
                bodies: ti.types.ndarray()) -> float:
     worst = 0.0
@@ -224,7 +225,7 @@ def _deviation(x: ti.types.ndarray(), body: ti.types.ndarray(), rigid: ti.types.
     return worst
 
 
-@ti.kernel
+@kernel
 def _polar_batch(mats: ti.types.ndarray(), out: ti.types.ndarray()):
     for k in range(mats.shape[0]):
         A = ti.Matrix([[mats[k, r, c] for c in ti.static(range(3))] for r in ti.static(range(3))])
@@ -250,6 +251,7 @@ class ShapeMatching(Constraint):
     or the speed under which a body at rest for 30 substeps is frozen until pushed."""
 
     name = "rigid"
+    captured = True
     solve_last = True           # after the colliders: each step ends exactly rigid
 
     def __init__(self, sleep_speed=0.0, polar_iterations=4):

@@ -38,6 +38,7 @@ import numpy as np
 import taichi as ti
 
 from .. import quaternion, runtime
+from ..launch import kernel
 from .base import Constraint
 from .rigid import quat_mul, quat_to_matrix, rotation_quat
 
@@ -152,7 +153,7 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
         _turn(seg, sa, -(Ra @ (wa * g)) / lb)
 
 
-@ti.kernel
+@kernel
 def _predict(seg: ti.types.ndarray(), h: float, spin: float):
     for s in range(seg.shape[0]):
         q = _q(seg, s, S_Q)
@@ -162,7 +163,7 @@ def _predict(seg: ti.types.ndarray(), h: float, spin: float):
             _set(seg, s, S_Q, q / q.norm(), 4)
 
 
-@ti.kernel
+@kernel
 def _project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.types.ndarray(),
              seg: ti.types.ndarray(), pid: ti.types.ndarray(), pair: ti.types.ndarray(),
              inv_h2: float, reset: ti.i32, n_pairs: ti.i32, serial: ti.template()):
@@ -182,7 +183,7 @@ def _project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.types.
                 _bend_twist(seg, pid, pair, 2 * k + parity, inv_h2, reset)
 
 
-@ti.kernel
+@kernel
 def _angular_velocity(seg: ti.types.ndarray(), inv_h: float):
     for s in range(seg.shape[0]):
         dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QP)))
@@ -196,7 +197,7 @@ def _angular_velocity(seg: ti.types.ndarray(), inv_h: float):
         _set(seg, s, S_W, w, 3)
 
 
-@ti.kernel
+@kernel
 def _set_orientation(seg: ti.types.ndarray(), s: ti.i32, w: float, x: float, y: float,
                      z: float):
     seg[s, S_Q], seg[s, S_Q + 1], seg[s, S_Q + 2], seg[s, S_Q + 3] = w, x, y, z
@@ -207,12 +208,12 @@ class CosseratRods(Constraint):
     add_rod (segments, pairs, per-segment arrays as numpy) before the world is built."""
 
     name = "rods"
+    captured = True
 
     def __init__(self, rotary_inertia=False):
         self.rotary_inertia = rotary_inertia     # carry each segment's spin between substeps
         self.seg_ids, self.seg_rows, self.pair_ids, self.pair_rows = [], [], [], []
         self.rods = []          # per rod: dict(name, segments slice, pairs slice)
-        self.drivers = []       # (segment, function of time -> quaternion)
 
     def add_rod(self, name, particle_ids, rows, pair_rows):
         s0, p0 = len(self.seg_rows), len(self.pair_rows)
@@ -250,15 +251,9 @@ class CosseratRods(Constraint):
             self.pair.from_numpy(self._pair_initial.astype(npr))
         else:
             self.pair.fill(0)
-        self.time = 0.0
 
     def begin_substep(self, world, h):
-        self.time += h
         _predict(self.seg, h, 1.0 if self.rotary_inertia else 0.0)
-        for s, drive in self.drivers:
-            q = np.asarray(drive(self.time), dtype=float)
-            q = q / np.linalg.norm(q)
-            _set_orientation(self.seg, int(s), *q.tolist())
         self._first = True
 
     def project(self, world, h):
@@ -309,3 +304,28 @@ class CosseratRods(Constraint):
                     total_twist=sum(v["total_twist"] for v in per_rod.values()),
                     per_rod=per_rod)
 
+
+class RodDrivers(Constraint):
+    """Rod ends turned by a function of time (add_rod's twist_end): after the rods' own
+    prediction, each driven segment's orientation is set to drive(t). Its own group, run
+    from Python every substep (the time lives in Python), so the rods stay recorded."""
+
+    name = "rods.drivers"
+
+    def __init__(self, rods):
+        self.rods = rods
+        self.drivers = []       # (segment, function of time -> quaternion)
+        self.time = 0.0
+
+    def attach(self, world):
+        self.time = world.time
+
+    def reset(self, world):
+        self.time = 0.0
+
+    def begin_substep(self, world, h):
+        self.time += h
+        for s, drive in self.drivers:
+            q = np.asarray(drive(self.time), dtype=float)
+            q = q / np.linalg.norm(q)
+            _set_orientation(self.rods.seg, int(s), *q.tolist())

@@ -1,0 +1,105 @@
+"""The one substep loop and its compiled form (solver.py, launch.py): replayed substeps give
+bit-identical results to launching every kernel from Python, in every solver mode; the
+number of Python calls per substep does not grow with the number of groups; force-driven
+scenes (an integrator as the prediction) run with contacts, Jacobi groups, rigid bodies,
+cloth and fluid, and agree with the position-based loop where both apply."""
+import numpy as np
+import pytest
+
+import unified as u
+
+
+def mixed_scene(solver="gauss-seidel", integrator=None, fluid=True, chains=1):
+    """Particles, a chain, a cloth, a rigid box and (optionally) fluid over colliders."""
+    s = u.Scene(dt=1 / 60, substeps=3, iterations=2, radius=0.02, solver=solver,
+                integrator=integrator)
+    s.add_particle_block((0.1, 0.3, 0.1), (0.3, 0.45, 0.3), jitter=0.1, name="grains")
+    for k in range(chains):
+        s.add_chain((-0.5, 0.8, 0.1 * k), (-0.1, 0.8, 0.1 * k), name=f"chain{k}")
+    s.add_cloth(size=(0.3, 0.3), resolution=8, origin=(0.4, 0.6, -0.2), name="cloth")
+    s.add_rigid(u.Box((0.1, 0.08, 0.1)), position=(-0.3, 0.3, -0.3), name="box")
+    if fluid:
+        s.add_fluid_block((-0.2, 0.05, 0.2), (0.0, 0.2, 0.4), name="water")
+    s.add_box_container((-0.7, 0.0, -0.7), (0.7, 1.5, 0.7))
+    s.add_sphere_collider((0.55, 0.3, -0.05), 0.12)
+    return s
+
+
+def run(scene, compiled, frames=8):
+    world = scene.build()
+    world.compiled = compiled
+    world.step(frames)
+    return world
+
+
+@pytest.mark.parametrize("solver", ["gauss-seidel", "jacobi", "cg"])
+def test_replayed_substeps_are_bit_identical(solver):
+    """Eight frames of a scene with every kind of group: positions and velocities equal to
+    the last bit whether the substep is replayed from graphs or launched kernel by kernel."""
+    scene = mixed_scene(solver)
+    eager, replayed = run(scene, False), run(scene, True)
+    assert np.array_equal(eager.positions(), replayed.positions())
+    assert np.array_equal(eager.velocities(), replayed.velocities())
+    assert np.isfinite(replayed.positions()).all()
+    # the scene did move: the grains fell
+    assert replayed.positions("grains")[:, 1].min() < 0.29
+
+
+def test_python_calls_per_substep_do_not_grow_with_groups():
+    """One chain or ten: the substep is one recorded segment (one call from Python), and the
+    launches recorded into it grow with the groups."""
+    plans = []
+    for chains in (1, 10):
+        world = run(mixed_scene(chains=chains, fluid=False), True, frames=1)
+        (plan,) = world.solver_impl._plans.values()
+        plans.append(plan)
+    assert len(plans[0]) == len(plans[1]) == 1
+    assert plans[1][0].launches > plans[0][0].launches
+
+
+def test_eager_groups_cut_the_graph_and_keep_their_order():
+    """A group that must run from Python (a pressure ramp) runs between recorded segments,
+    and the result still equals the eager loop's."""
+    s = u.Scene(dt=1 / 60, substeps=2, radius=0.02)
+    s.add_balloon(center=(0, 0.4, 0), radius=0.15, subdivisions=2,
+                  pressure=u.ramp(1.0, 1.5, 0.2))
+    s.add_plane()
+    eager, replayed = run(s, False, 12), run(s, True, 12)
+    (plan,) = replayed.solver_impl._plans.values()
+    assert len(plan) >= 3                       # graph, the volume group, graph, ...
+    assert np.array_equal(eager.positions(), replayed.positions())
+
+
+@pytest.mark.parametrize("solver", ["gauss-seidel", "jacobi"])
+def test_force_driven_scene_with_every_group(solver):
+    """Scene(integrator=...) with particle contacts, Jacobi groups, rigid bodies, cloth and
+    fluid used to fail on the first step (the second loop had no grid, no Jacobi apply):
+    now it runs, and with symplectic Euler (the same prediction as the position-based loop)
+    it lands where the position-based loop does: the mean heights of the grains, the box and
+    the water within 1 cm after 40 frames."""
+    pbd = run(mixed_scene(solver), True, 40)
+    forced = run(mixed_scene(solver, integrator="symplectic_euler"), True, 40)
+    for name in ("grains", "box", "water", "cloth"):
+        a, b = pbd.positions(name)[:, 1].mean(), forced.positions(name)[:, 1].mean()
+        assert abs(a - b) < 0.01, (name, a, b)
+    assert forced.positions("grains")[:, 1].min() > 0.0       # the container held them
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "backward_euler"])
+def test_other_integrators_settle_on_the_floor(integrator):
+    """RK4 and backward Euler as the prediction: a box of grains and a rigid box fall onto
+    a plane and come to rest on it: no particle below the floor, and none moves more than
+    2 mm over the last 10 frames. (Their velocities at rest are not zero: each scheme's own
+    velocity plus the contact's correction leaves O(g h) in them, -g h / 2 for RK4.)"""
+    s = u.Scene(dt=1 / 60, substeps=4, radius=0.02, integrator=integrator)
+    s.add_particle_block((0.0, 0.1, 0.0), (0.16, 0.26, 0.16), name="grains")
+    s.add_rigid(u.Box((0.1, 0.1, 0.1)), position=(0.4, 0.2, 0.0), name="box")
+    s.add_plane()
+    world = s.build()
+    world.step(80)
+    before = world.positions()
+    world.step(10)
+    x = world.positions()
+    assert np.linalg.norm(x - before, axis=1).max() < 0.002
+    for name in ("grains", "box"):         # resting on the plane: lowest centres at r
+        assert world.positions(name)[:, 1].min() == pytest.approx(0.02, abs=0.002)
