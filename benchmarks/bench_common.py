@@ -44,3 +44,21 @@ def timed_runs(world, frames, warmup, each_frame=None):
             each_frame(world)
     timers, world.solver_impl.timers = world.solver_impl.timers, None
     return wall, timers
+
+
+def substep_overhead(frames=200):
+    """The fixed cost of a substep: a few particles in a box, contacts on, 4 substeps x 2
+    iterations. Returns (particles, ms compiled, ms eager)."""
+    import unified as u
+    scene = u.Scene(substeps=4, iterations=2)
+    scene.add_particle_block((0, 0.02, 0), (0.1, 0.1, 0.1))
+    scene.add_box_container((-0.2, 0, -0.2), (0.3, 1, 0.3))
+    world = scene.build()
+    out = []
+    for compiled, n in ((True, frames), (False, frames // 4)):
+        world.compiled = compiled
+        world.step(3)
+        t0 = time.perf_counter()
+        world.step(n)
+        out.append(1000 * (time.perf_counter() - t0) / (4 * n))
+    return world.particles.count, out[0], out[1]

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
-from bench_common import machine, timed_runs, write_table  # noqa: E402
+from bench_common import machine, substep_overhead, timed_runs, write_table  # noqa: E402
 from unified import demos  # noqa: E402
 
 
@@ -36,17 +36,6 @@ def measure(particles, frames, substeps=2, iterations=2, warmup=5):
                 fps=frames / wall, rate=world.particles.count * n_sub / wall)
 
 
-def overhead(frames=30):
-    scene = u.Scene(substeps=2, iterations=2)
-    scene.add_particle_block((0, 0.02, 0), (0.1, 0.1, 0.1))
-    scene.add_box_container((-0.2, 0, -0.2), (0.3, 1, 0.3))
-    world = scene.build()
-    world.step(3)
-    t0 = time.perf_counter()
-    world.step(frames)
-    return world.particles.count, 1000 * (time.perf_counter() - t0) / (2 * frames)
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="10000,50000,200000")
@@ -55,7 +44,7 @@ def main():
     args = ap.parse_args()
     u.init(arch="cpu")
     rows = [measure(int(n), args.frames) for n in args.sizes.split(",")]
-    n_small, small_ms = overhead()
+    n_small, small_ms, eager_ms = substep_overhead()
     lines = [
         f"{machine()}; granular demo, 2 substeps x 2 iterations, "
         f"frames {5}-{5 + args.frames} of the collapse",
@@ -69,8 +58,9 @@ def main():
             f"| {r['n']} | {r['substep_ms']:.1f} | {r['grid']:.1f} | {r['contacts']:.1f} | "
             f"{r['stabilization']:.1f} | {r['rest']:.1f} | {1e4 * r['grid'] / r['n']:.2f} | "
             f"{1e4 * r['contacts'] / r['n']:.2f} | {r['rate'] / 1e6:.2f} M | {r['fps']:.1f} |")
-    lines += ["", f"fixed overhead: {small_ms:.2f} ms per substep for a {n_small}-particle scene "
-              f"(Python and kernel launches, the same at every size)"]
+    lines += ["", f"fixed overhead: {small_ms:.3f} ms per substep for a {n_small}-particle scene "
+              f"at 4 x 2 ({eager_ms:.3f} ms with every kernel launched from Python; the same at "
+              f"every size)"]
     table = "\n".join(lines)
     print(table)
     if args.write:

@@ -1,0 +1,83 @@
+"""Every demo at its own defaults, simulation only (no rendering): ms per frame and frames
+per second with compiled substeps (the default) and with every kernel launched from Python,
+side by side in one process; and the fixed cost of a substep.
+
+    python benchmarks/bench_demos.py [--write] [--only NAME,NAME] [--seconds S]
+
+Each demo is built as `unified run NAME` builds it, stepped 3 frames (compiling, and past
+any start-up spike), then timed over at least 5 frames and about `--seconds` seconds.
+--write records the table in docs/PERFORMANCE.md between the DEMOS markers.
+"""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import unified as u  # noqa: E402
+from bench_common import machine, substep_overhead, write_table  # noqa: E402
+from unified import demos  # noqa: E402
+
+REAL_TIME = 30.0        # frames/s: the target for every demo (15 for the three big ones)
+BIG = ("dam_break", "fluid_drop", "granular")
+
+
+def ms_per_frame(world, seconds, warmup=3, least=5):
+    world.step(warmup)
+    frames, t0 = 0, time.perf_counter()
+    while frames < least or time.perf_counter() - t0 < seconds:
+        world.step()
+        frames += 1
+    return 1000.0 * (time.perf_counter() - t0) / frames
+
+
+def measure(name, seconds):
+    scene = demos.find(name).build()
+    world = scene.build()
+    compiled = ms_per_frame(world, seconds)
+    world.reset()
+    world.compiled = False
+    eager = ms_per_frame(world, seconds)
+    return dict(name=name, particles=world.particles.count,
+                setting=f"{world.substeps}x{world.iterations}", compiled=compiled, eager=eager)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
+    ap.add_argument("--only", default=None, help="comma-separated demo names")
+    ap.add_argument("--seconds", type=float, default=1.5)
+    args = ap.parse_args()
+    u.init(arch="cpu", seed=0)
+    names = args.only.split(",") if args.only else sorted(demos.available())
+    rows = []
+    for name in names:
+        r = measure(name, args.seconds)
+        rows.append(r)
+        print(f"{name}: {r['compiled']:.1f} ms/frame ({r['eager']:.1f} eager)", flush=True)
+    n, ms_c, ms_e = substep_overhead()
+    lines = [f"{machine()}; every demo at its defaults, rendering excluded", "",
+             "| demo | particles | substeps x it. | ms/frame | frames/s | target | "
+             "ms/frame, eager | speed-up |",
+             "|---|---:|---|---:|---:|---:|---:|---:|"]
+    met = 0
+    for r in rows:
+        fps = 1000.0 / r["compiled"]
+        target = 15.0 if r["name"] in BIG else REAL_TIME
+        met += fps >= target
+        lines.append(f"| {r['name']} | {r['particles']} | {r['setting']} | "
+                     f"{r['compiled']:.1f} | {fps:.0f} | {target:.0f}{'' if fps >= target else ' (missed)'} | "
+                     f"{r['eager']:.1f} | {r['eager'] / r['compiled']:.1f}x |")
+    lines += ["", f"{met} of {len(rows)} demos reach their target.",
+              f"fixed cost of a substep ({n} particles in a box, contacts on, 4 substeps x 2 "
+              f"iterations): {ms_c:.3f} ms compiled, {ms_e:.3f} ms eager"]
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        write_table("DEMOS", table)
+
+
+if __name__ == "__main__":
+    main()
