@@ -35,9 +35,9 @@ def cell_id(c, dims):
     return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
 
 
-@kernel
-def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell: ti.types.ndarray(),
-           box: ti.types.ndarray(), inv_cell: float, dims_arg: ti.types.ndarray(),
+@ti.func
+def _count(x: ti.template(), cell_count: ti.template(), particle_cell: ti.template(),
+           box: ti.template(), inv_cell, dims_arg: ti.template(),
            serial: ti.template()):
     origin, dims = box[0], dims_arg[0]
     if ti.static(serial):
@@ -52,8 +52,8 @@ def _count(x: ti.types.ndarray(), cell_count: ti.types.ndarray(), particle_cell:
         ti.atomic_add(cell_count[cid], 1)
 
 
-@kernel
-def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n: ti.i32,
+@ti.func
+def _block_sums(cell_count: ti.template(), block_sum: ti.template(), n,
                 serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -64,8 +64,8 @@ def _block_sums(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(), n
         block_sum[b] = s
 
 
-@kernel
-def _scan_blocks(block_sum: ti.types.ndarray()):
+@ti.func
+def _scan_blocks(block_sum: ti.template()):
     ti.loop_config(serialize=True)
     for b in range(1):
         run = 0
@@ -75,9 +75,9 @@ def _scan_blocks(block_sum: ti.types.ndarray()):
             run += s
 
 
-@kernel
-def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
-                cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(), n: ti.i32,
+@ti.func
+def _scan_cells(cell_count: ti.template(), block_sum: ti.template(),
+                cell_start: ti.template(), cursor: ti.template(), n,
                 serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -91,9 +91,9 @@ def _scan_cells(cell_count: ti.types.ndarray(), block_sum: ti.types.ndarray(),
             cell_start[n] = run
 
 
-@kernel
-def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
-             sorted_ids: ti.types.ndarray(), serial: ti.template()):
+@ti.func
+def _scatter(particle_cell: ti.template(), cursor: ti.template(),
+             sorted_ids: ti.template(), serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(particle_cell.shape[0]):
@@ -101,12 +101,12 @@ def _scatter(particle_cell: ti.types.ndarray(), cursor: ti.types.ndarray(),
         sorted_ids[slot] = i
 
 
-@kernel
-def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
-                    sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                    nbr_count: ti.types.ndarray(), box: ti.types.ndarray(),
-                    inv_cell: float, dims_arg: ti.types.ndarray(), radius: float,
-                    overflow: ti.types.ndarray(), serial: ti.template()):
+@ti.func
+def _neighbor_lists(x: ti.template(), cell_start: ti.template(),
+                    sorted_ids: ti.template(), nbr: ti.template(),
+                    nbr_count: ti.template(), box: ti.template(),
+                    inv_cell, dims_arg: ti.template(), radius,
+                    overflow: ti.template(), serial: ti.template()):
     origin, dims = box[0], dims_arg[0]
     overflow[0] = 0
     max_k = nbr.shape[1]
@@ -134,6 +134,26 @@ def _neighbor_lists(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
             ti.atomic_add(overflow[0], 1)
             k = max_k
         nbr_count[i] = k
+
+
+@kernel
+def _build(x: ti.types.ndarray(), cell_count: ti.types.ndarray(),
+           particle_cell: ti.types.ndarray(), block_sum: ti.types.ndarray(),
+           cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(),
+           sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
+           nbr_count: ti.types.ndarray(), box: ti.types.ndarray(), inv_cell: float,
+           dims_arg: ti.types.ndarray(), n: ti.i32, radius: float,
+           overflow: ti.types.ndarray(), serial: ti.template(), serial_cells: ti.template(),
+           serial_count: ti.template(), serial_lists: ti.template()):
+    """The whole build in one launch: each step is a top-level loop, and Taichi runs a
+    kernel's top-level loops one after the other, each in parallel unless serial."""
+    _count(x, cell_count, particle_cell, box, inv_cell, dims_arg, serial_count)
+    _block_sums(cell_count, block_sum, n, serial_cells)
+    _scan_blocks(block_sum)
+    _scan_cells(cell_count, block_sum, cell_start, cursor, n, serial_cells)
+    _scatter(particle_cell, cursor, sorted_ids, serial)
+    _neighbor_lists(x, cell_start, sorted_ids, nbr, nbr_count, box, inv_cell, dims_arg,
+                    radius, overflow, serial_lists)
 
 
 class NeighborGrid:
@@ -176,15 +196,10 @@ class NeighborGrid:
 
     def build(self, x):
         origin, inv_cell, dims = self._args
-        n = self.cell_count_total
-        ser, cells = self.serial, self.serial_cells
-        _count(x, self.cell_count, self.particle_cell, origin, inv_cell, dims, ser and cells)
-        _block_sums(self.cell_count, self.block_sum, n, cells)
-        _scan_blocks(self.block_sum)
-        _scan_cells(self.cell_count, self.block_sum, self.cell_start, self.cursor, n, cells)
-        _scatter(self.particle_cell, self.cursor, self.sorted_ids, ser)
-        _neighbor_lists(x, self.cell_start, self.sorted_ids, self.nbr, self.nbr_count, origin,
-                        inv_cell, dims, self.radius, self._overflow, self.serial_lists)
+        _build(x, self.cell_count, self.particle_cell, self.block_sum, self.cell_start,
+               self.cursor, self.sorted_ids, self.nbr, self.nbr_count, origin, inv_cell, dims,
+               self.cell_count_total, self.radius, self._overflow, self.serial,
+               self.serial_cells, self.serial and self.serial_cells, self.serial_lists)
 
     @property
     def overflow(self):

@@ -25,6 +25,7 @@ import time
 import taichi as ti
 
 from . import runtime
+from .constraints.base import Constraint
 from .launch import Recorder, kernel
 
 
@@ -76,6 +77,13 @@ def _correct_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
             v[i] += (x[i] - x_prev[i] - step[i]) * inv_h
 
 
+def _overriding(groups, method):
+    """The groups that do something in `method` (the base class's hooks do nothing: leaving
+    them out keeps a group that runs from Python from cutting the graph where it is idle)."""
+    base = getattr(Constraint, method)
+    return [g for g in groups if getattr(type(g), method) is not base]
+
+
 class Solver:
     """Runs substeps of a World. `integrator`: None (position-based prediction) or an
     integrators.Integrator whose predict(h) moves the particles by their forces."""
@@ -115,15 +123,15 @@ class Solver:
             out.append(("integrate", self.integrator.captured, predict))
         if w.grid is not None:
             out.append(("grid", True, lambda: w.grid.build(ps.x)))
-        for g in groups:
+        for g in _overriding(groups, "begin_substep"):
             out.append(("begin", g.captured, lambda g=g: g.begin_substep(w, h)))
         for _ in range(w.stabilization_iterations):
-            for g in groups:                # colliders come last: nothing is left in them
+            for g in _overriding(groups, "stabilize"):  # colliders come last: nothing is left
                 out.append(("begin", g.captured, lambda g=g: g.stabilize(w, h)))
-        for g in groups:
+        for g in _overriding(groups, "after_stabilize"):
             out.append(("begin", g.captured, lambda g=g: g.after_stabilize(w, h)))
         for _ in range(w.iterations):
-            for g in groups:
+            for g in _overriding(groups, "project"):
                 out.append((g.name, g.captured, lambda g=g: g.project(w, h)))
         if self.integrator is None:
             out.append(("integrate", True, lambda: _update_velocity(
@@ -131,7 +139,7 @@ class Solver:
         elif groups:
             out.append(("integrate", True, lambda: _correct_velocity(
                 ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, self.serial)))
-        for g in groups:
+        for g in _overriding(groups, "end_substep"):
             out.append(("end", g.captured, lambda g=g: g.end_substep(w, h)))
         return out
 

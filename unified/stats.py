@@ -10,8 +10,12 @@ class SimulationError(RuntimeError):
 
 @ti.kernel
 def _reduce(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-            out: ti.types.ndarray()):
+            overflow: ti.types.ndarray(), serial: ti.template()) -> ti.types.vector(5, ti.f64):
+    """(kinetic energy, max speed, NaN count, first bad particle, neighbour overflow), as a
+    return value: one launch and no read-back kernel per frame."""
     ke, vmax, bad, first = 0.0, 0.0, 0, x.shape[0]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         xi, vi = x[i], v[i]
         finite = True
@@ -26,7 +30,7 @@ def _reduce(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.nda
         else:
             bad += 1
             ti.atomic_min(first, i)
-    out[0], out[1], out[2], out[3] = ke, vmax, bad, first
+    return ti.Vector([ke, vmax, bad, first, overflow[0]], ti.f64)
 
 
 def residuals(world):
@@ -34,14 +38,14 @@ def residuals(world):
 
 
 def frame_stats(world, wall):
-    out = world._stats_buffer
-    ps = world.particles
-    _reduce(ps.x, ps.v, ps.inv_mass, out)
-    ke, vmax, bad, first = out.to_numpy().tolist()
+    ps, grid = world.particles, world.grid
+    overflow = grid._overflow if grid is not None else world._no_overflow
+    ke, vmax, bad, first, over = _reduce(ps.x, ps.v, ps.inv_mass, overflow, ps.serial)
     stats = dict(frame=world.frame, time=world.time, wall=wall, particles=ps.count,
-                 kinetic_energy=ke, max_speed=vmax, nan_count=int(bad), residuals=None)
-    if world.grid is not None:
-        stats["neighbor_overflow"] = int(world.grid.overflow)
+                 kinetic_energy=float(ke), max_speed=float(vmax), nan_count=int(bad),
+                 residuals=None)
+    if grid is not None:
+        stats["neighbor_overflow"] = int(over)
     return stats, int(first)
 
 

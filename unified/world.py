@@ -63,7 +63,8 @@ class World:
         self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
-        self._stats_buffer = ti.ndarray(runtime.real(), 4)
+        self._no_overflow = ti.ndarray(ti.i32, 1)      # stats' stand-in without a grid
+        self._no_overflow.fill(0)
         self._last_stats = None
 
     def _up(self):

@@ -140,9 +140,12 @@ def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.ty
 
 @kernel
 def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.ndarray(),
-         h: float, damping: float, predict: ti.template(), polar_iterations: ti.template()):
+         h: float, damping: float, predict: ti.template(), polar_iterations: ti.template(),
+         serial: ti.template()):
     """Each body's centre and rotation from the accumulated sums (and clears them); with
     `predict`, also keeps them as the substep's start and advances the body by h."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
         c = _vec(bodies, b, C) + _vec(acc, b, 0) / bodies[b, MASS]
         A = _mat(acc, b, 3)
@@ -188,7 +191,10 @@ def _goals(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), body: ti.types.nda
 
 
 @kernel
-def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float):
+def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float,
+                serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
         v = (_vec(bodies, b, C) - _vec(bodies, b, C0)) * inv_h
         dq = quat_mul(_quat(bodies, b, Q), _quat(bodies, b, Q0) * ti.Vector([1, -1, -1, -1]))
@@ -301,6 +307,9 @@ class ShapeMatching(Constraint):
         self.acc = ti.ndarray(real, (len(self.bodies_host), 16))
         self.acc.fill(0)
         self.serial = runtime.serial(n)
+        # Per body: a polar decomposition and a few matrix products; a parallel loop pays
+        # off only for thousands of bodies (bench_launch.py: waking the pool costs ~60 us).
+        self.serial_bodies = runtime.serial(self.count, 2_000)
         self.reset(world)
 
     @property
@@ -314,7 +323,7 @@ class ShapeMatching(Constraint):
         ps = world.particles
         _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc, self.serial)
         _fit(self.bodies, self.acc, world.gravity_vec, h, world.damping, predict,
-             self.polar_iterations)
+             self.polar_iterations, self.serial_bodies)
 
     def after_stabilize(self, world, h):
         ps = world.particles
@@ -327,7 +336,7 @@ class ShapeMatching(Constraint):
         _goals(ps.x, ps.x_prev, self.body, self.rigid, self.bodies, False, self.serial)
 
     def end_substep(self, world, h):
-        _velocities(self.bodies, 1.0 / h, self.sleep_speed)
+        _velocities(self.bodies, 1.0 / h, self.sleep_speed, self.serial_bodies)
 
     def residual(self, world):
         ps = world.particles
