@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 DEMO ?= granular
 FRAMES ?= 240
 
-.PHONY: setup demo test bench images report vulkan clean
+.PHONY: setup demo test bench peers images report vulkan clean
 
 setup: $(STAMP) vulkan
 
@@ -49,6 +49,13 @@ bench: setup
 	$(BIN)/python benchmarks/bench_rods.py --write
 	$(BIN)/python benchmarks/bench_launch.py --write
 	$(BIN)/python benchmarks/bench_capture.py --write
+	$(BIN)/python benchmarks/bench_demos.py --write
+	$(BIN)/python benchmarks/bench_peers.py --write
+
+# The peers' venvs for bench_peers.py (../shared/peers/README.md): optional, outside git.
+peers:
+	$(PY) -m venv .peers/.venv-pypbd && .peers/.venv-pypbd/bin/pip install -q pyPBD==2.2.2 numpy
+	$(PY) -m venv .peers/.venv-warpsim && .peers/.venv-warpsim/bin/pip install -q warp-lang==1.9.1 numpy
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

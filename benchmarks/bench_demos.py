@@ -5,10 +5,13 @@ side by side in one process; and the fixed cost of a substep.
     python benchmarks/bench_demos.py [--write] [--only NAME,NAME] [--seconds S]
 
 Each demo is built as `unified run NAME` builds it, stepped 3 frames (compiling, and past
-any start-up spike), then timed over at least 5 frames and about `--seconds` seconds.
+any start-up spike), then timed over at least 5 frames and about `--seconds` seconds. Its
+start-up (build + first frame after u.init) is timed in a fresh process.
 --write records the table in docs/PERFORMANCE.md between the DEMOS markers.
 """
 import argparse
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -33,6 +36,27 @@ def ms_per_frame(world, seconds, warmup=3, least=5):
     return 1000.0 * (time.perf_counter() - t0) / frames
 
 
+STARTUP = """
+import json, sys, time
+import unified as u
+from unified import demos
+u.init(arch="cpu", seed=0)
+t0 = time.perf_counter()
+world = demos.find(sys.argv[1]).build().build()
+world.step(1)
+print(json.dumps({"start": time.perf_counter() - t0}))
+"""
+
+
+def startup(name):
+    """Seconds from u.init to the end of the first frame in a fresh process, as `unified run`
+    pays them (Taichi's offline cache warm: the timed runs in this process filled it)."""
+    out = subprocess.run([sys.executable, "-c", STARTUP, name], capture_output=True,
+                         text=True, cwd=ROOT, timeout=600)
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+    return json.loads(lines[-1])["start"] if lines else float("nan")
+
+
 def measure(name, seconds):
     scene = demos.find(name).build()
     world = scene.build()
@@ -41,7 +65,8 @@ def measure(name, seconds):
     world.compiled = False
     eager = ms_per_frame(world, seconds)
     return dict(name=name, particles=world.particles.count,
-                setting=f"{world.substeps}x{world.iterations}", compiled=compiled, eager=eager)
+                setting=f"{world.substeps}x{world.iterations}", compiled=compiled, eager=eager,
+                start=startup(name))
 
 
 def main():
@@ -60,8 +85,8 @@ def main():
     n, ms_c, ms_e = substep_overhead()
     lines = [f"{machine()}; every demo at its defaults, rendering excluded", "",
              "| demo | particles | substeps x it. | ms/frame | frames/s | target | "
-             "ms/frame, eager | speed-up |",
-             "|---|---:|---|---:|---:|---:|---:|---:|"]
+             "ms/frame, eager | speed-up | build + first frame s |",
+             "|---|---:|---|---:|---:|---:|---:|---:|---:|"]
     met = 0
     for r in rows:
         fps = 1000.0 / r["compiled"]
@@ -69,8 +94,10 @@ def main():
         met += fps >= target
         lines.append(f"| {r['name']} | {r['particles']} | {r['setting']} | "
                      f"{r['compiled']:.1f} | {fps:.0f} | {target:.0f}{'' if fps >= target else ' (missed)'} | "
-                     f"{r['eager']:.1f} | {r['eager'] / r['compiled']:.1f}x |")
-    lines += ["", f"{met} of {len(rows)} demos reach their target.",
+                     f"{r['eager']:.1f} | {r['eager'] / r['compiled']:.1f}x | {r['start']:.1f} |")
+    slow = [r["name"] for r in rows if not r["start"] <= 3.0]
+    lines += ["", f"{met} of {len(rows)} demos reach their target; build + first frame over 3 s "
+              f"(offline cache warm): {', '.join(slow) or 'none'}.",
               f"fixed cost of a substep ({n} particles in a box, contacts on, 4 substeps x 2 "
               f"iterations): {ms_c:.3f} ms compiled, {ms_e:.3f} ms eager"]
     table = "\n".join(lines)

@@ -8,19 +8,18 @@ import taichi as ti
 from . import runtime
 from .launch import kernel
 from .constraints.base import Constraint
-from .particles import vector_arg
 
 
 @kernel
 def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                  tri: ti.types.ndarray(), wind_arg: ti.types.ndarray(), coef: ti.types.ndarray(),
-                  h: float, serial: ti.template()):
+                  tri: ti.types.ndarray(), wx: float, wy: float, wz: float,
+                  coef: ti.types.ndarray(), h: float, serial: ti.template()):
     # Per triangle, with u = v_triangle - wind, unit normal n, area A (coef = 0.5 rho C_d A,
     # 0.5 rho C_l A per unit area):
     #   drag F_d = -0.5 rho C_d A |u| (u.n) n         (pressure drag, normal to the surface)
     #   lift F_l = -0.5 rho C_l A |u| (u.n) (n - (n.u^) u^)   (across the flow)
     # a third of F goes to each corner.
-    wind = wind_arg[0]
+    wind = ti.Vector([wx, wy, wz])      # scalars: a gust costs no upload per substep
     cd, cl = coef[0], coef[1]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -75,7 +74,7 @@ class Aerodynamics(Constraint):
         self.coef = ti.ndarray(runtime.real(), 2)
         self.coef.from_numpy(np.array([self.air_density * self.drag,
                                        self.air_density * self.lift], dtype=runtime.np_real()))
-        self._wind = vector_arg(self._wind_value(0.0))
+        self._wind = self._wind_value(0.0).tolist()
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
         self.captured = not callable(self.wind)     # gusts change from substep to substep
@@ -86,6 +85,6 @@ class Aerodynamics(Constraint):
     def begin_substep(self, world, h):
         self.time += h
         if callable(self.wind):
-            self._wind.from_numpy(self._wind_value(self.time)[None].astype(runtime.np_real()))
+            self._wind = self._wind_value(self.time).tolist()
         ps = world.particles
-        _aerodynamics(ps.x, ps.v, ps.inv_mass, self.tri, self._wind, self.coef, h, self.serial)
+        _aerodynamics(ps.x, ps.v, ps.inv_mass, self.tri, *self._wind, self.coef, h, self.serial)

@@ -154,7 +154,9 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
 
 
 @kernel
-def _predict(seg: ti.types.ndarray(), h: float, spin: float):
+def _predict(seg: ti.types.ndarray(), h: float, spin: float, serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for s in range(seg.shape[0]):
         q = _q(seg, s, S_Q)
         _set(seg, s, S_QP, q, 4)
@@ -184,7 +186,9 @@ def _project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.types.
 
 
 @kernel
-def _angular_velocity(seg: ti.types.ndarray(), inv_h: float):
+def _angular_velocity(seg: ti.types.ndarray(), inv_h: float, serial: ti.template()):
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
     for s in range(seg.shape[0]):
         dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QP)))
         if dq[0] < 0:
@@ -253,7 +257,7 @@ class CosseratRods(Constraint):
             self.pair.fill(0)
 
     def begin_substep(self, world, h):
-        _predict(self.seg, h, 1.0 if self.rotary_inertia else 0.0)
+        _predict(self.seg, h, 1.0 if self.rotary_inertia else 0.0, self.serial)
         self._first = True
 
     def project(self, world, h):
@@ -263,7 +267,7 @@ class CosseratRods(Constraint):
         self._first = False
 
     def end_substep(self, world, h):
-        _angular_velocity(self.seg, 1.0 / h)
+        _angular_velocity(self.seg, 1.0 / h, self.serial)
 
     # ------------------------------------------------------------------ measures (host)
     def orientations(self):
