@@ -137,6 +137,17 @@ def _neighbor_lists(x: ti.template(), cell_start: ti.template(),
 
 
 @kernel
+def neighbor_lists_only(x: ti.types.ndarray(), cell_start: ti.types.ndarray(),
+                        sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                        nbr_count: ti.types.ndarray(), box: ti.types.ndarray(), inv_cell: float,
+                        dims_arg: ti.types.ndarray(), radius: float,
+                        overflow: ti.types.ndarray(), serial: ti.template()):
+    """The list pass of the build alone, on cells already sorted (benchmarks time it)."""
+    _neighbor_lists(x, cell_start, sorted_ids, nbr, nbr_count, box, inv_cell, dims_arg,
+                    radius, overflow, serial)
+
+
+@kernel
 def _build(x: ti.types.ndarray(), cell_count: ti.types.ndarray(),
            particle_cell: ti.types.ndarray(), block_sum: ti.types.ndarray(),
            cell_start: ti.types.ndarray(), cursor: ti.types.ndarray(),
