@@ -5,6 +5,7 @@ scenes (an integrator as the prediction) run with contacts, Jacobi groups, rigid
 cloth and fluid, and agree with the position-based loop where both apply."""
 import numpy as np
 import pytest
+import taichi as ti
 
 import unified as u
 
@@ -103,3 +104,66 @@ def test_other_integrators_settle_on_the_floor(integrator):
     assert np.linalg.norm(x - before, axis=1).max() < 0.002
     for name in ("grains", "box"):         # resting on the plane: lowest centres at r
         assert world.positions(name)[:, 1].min() == pytest.approx(0.02, abs=0.002)
+
+
+
+@u.kernel
+def _keep_above(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), height: float):
+    for i in range(x.shape[0]):
+        if inv_mass[i] > 0 and x[i][1] < height:
+            x[i][1] = height
+
+
+class KeepAbove(u.Constraint):
+    """A user group as docs/EXTENDING.md describes a captured one: u.kernel, fixed scalars."""
+
+    captured = True
+
+    def __init__(self, height):
+        self.height, self.name = height, "keep_above"
+
+    def project(self, world, h):
+        ps = world.particles
+        _keep_above(ps.x, ps.inv_mass, self.height)
+
+
+@ti.kernel
+def _lowest(x: ti.types.ndarray()) -> float:
+    m = 1e9
+    for i in range(x.shape[0]):
+        ti.atomic_min(m, x[i][1])
+    return m
+
+
+class ReadsBack(KeepAbove):
+    """Wrongly claims to be captured: its kernel returns a value to Python."""
+
+    def project(self, world, h):
+        self.lowest = _lowest(world.particles.x)
+
+
+def test_a_user_group_written_with_u_kernel_is_recorded():
+    """A group from outside unified/ with captured = True joins the recorded segment (one
+    segment in all) and gives the eager loop's result; the grains stop at its height."""
+    s = u.Scene(dt=1 / 60, substeps=2, radius=0.02)
+    s.add_particle_block((0.0, 0.3, 0.0), (0.12, 0.42, 0.12))
+    s.add_constraint(KeepAbove(0.25))
+    eager, replayed = run(s, False, 30), run(s, True, 30)
+    (plan,) = replayed.solver_impl._plans.values()
+    assert len(plan) == 1
+    assert np.array_equal(eager.positions(), replayed.positions())
+    assert replayed.positions()[:, 1].min() == pytest.approx(0.25, abs=1e-6)
+
+
+def test_a_captured_group_that_reads_back_is_refused_clearly():
+    """A plain ti.kernel launched while recording would run once and be missing from every
+    replay: it raises CaptureError naming the group, its method and the kernel."""
+    s = u.Scene(dt=1 / 60, substeps=2, radius=0.02, particle_collisions=False)
+    s.add_particles([[0.0, 1.0, 0.0]])
+    s.add_constraint(ReadsBack(0.0))
+    world = s.build()
+    with pytest.raises(u.launch.CaptureError, match="keep_above.project: _lowest"):
+        world.step(1)
+    world.compiled = False
+    world.step(1)                               # eagerly it runs
+    assert world.group("keep_above").lowest < 1.0

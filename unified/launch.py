@@ -20,7 +20,7 @@ import numbers
 
 import taichi as ti
 from taichi.graph import _graph
-from taichi.lang import impl
+from taichi.lang import impl, kernel_impl
 from taichi.lang.matrix import MatrixNdarray, VectorNdarray
 from taichi.lang._ndarray import Ndarray
 from taichi.lang.util import cook_dtype
@@ -46,6 +46,13 @@ def kernel(fn):
 
     launch.taichi_kernel = compiled
     return launch
+
+
+def _refuse(kernel, *args, **kw):
+    raise CaptureError(f"{kernel.func.__name__} was launched while recording, but only "
+                       f"unified.kernel launches can be recorded (a plain ti.kernel, "
+                       f"ndarray.fill, to_numpy or from_numpy cannot); set captured = False "
+                       f"on its group")
 
 
 def _ndarray_arg(arr, name):
@@ -75,11 +82,16 @@ class Recorder:
         if _active is not None:
             raise CaptureError("recorders do not nest")
         _active = self
+        # Any other launch while recording (a plain ti.kernel, ndarray.fill, to_numpy) would
+        # run once now and be missing from every replay: refuse it.
+        self._call = kernel_impl.Kernel.__call__
+        kernel_impl.Kernel.__call__ = _refuse
         return self
 
     def __exit__(self, *exc):
         global _active
         _active = None
+        kernel_impl.Kernel.__call__ = self._call
 
     def dispatch(self, compiled, args):
         primal = compiled._primal

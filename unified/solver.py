@@ -26,7 +26,7 @@ import taichi as ti
 
 from . import runtime
 from .constraints.base import Constraint
-from .launch import Recorder, kernel
+from .launch import CaptureError, Recorder, kernel
 
 
 @kernel
@@ -105,12 +105,18 @@ class Solver:
 
     # ------------------------------------------------------------------ the steps
     def _stages(self, h):
-        """The substep as (phase, captured, callable) in order (the module docstring)."""
+        """The substep as (phase, what, captured, callable) in order (the module docstring);
+        phase names the profiling timer, what the error message."""
         w = self.world
         ps, groups = w.particles, w.active_groups()
         out = []
+
+        def hook(phase, g, method):
+            fn = getattr(g, method)
+            out.append((phase, f"{g.name}.{method}", g.captured, lambda: fn(w, h)))
+
         if self.integrator is None:
-            out.append(("integrate", True, lambda: _predict(
+            out.append(("integrate", "predict", True, lambda: _predict(
                 ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping,
                 self.serial)))
         else:
@@ -120,27 +126,27 @@ class Solver:
                 self.integrator.predict(h)
                 if groups:
                     _predicted_step(ps.x, ps.x_prev, self._step, self.serial)
-            out.append(("integrate", self.integrator.captured, predict))
+            out.append(("integrate", "predict", self.integrator.captured, predict))
         if w.grid is not None:
-            out.append(("grid", True, lambda: w.grid.build(ps.x)))
+            out.append(("grid", "grid", True, lambda: w.grid.build(ps.x)))
         for g in _overriding(groups, "begin_substep"):
-            out.append(("begin", g.captured, lambda g=g: g.begin_substep(w, h)))
+            hook("begin", g, "begin_substep")
         for _ in range(w.stabilization_iterations):
             for g in _overriding(groups, "stabilize"):  # colliders come last: nothing is left
-                out.append(("begin", g.captured, lambda g=g: g.stabilize(w, h)))
+                hook("begin", g, "stabilize")
         for g in _overriding(groups, "after_stabilize"):
-            out.append(("begin", g.captured, lambda g=g: g.after_stabilize(w, h)))
+            hook("begin", g, "after_stabilize")
         for _ in range(w.iterations):
             for g in _overriding(groups, "project"):
-                out.append((g.name, g.captured, lambda g=g: g.project(w, h)))
+                hook(g.name, g, "project")
         if self.integrator is None:
-            out.append(("integrate", True, lambda: _update_velocity(
+            out.append(("integrate", "velocity", True, lambda: _update_velocity(
                 ps.x, ps.x_prev, ps.v, 1.0 / h, self.serial)))
         elif groups:
-            out.append(("integrate", True, lambda: _correct_velocity(
+            out.append(("integrate", "velocity", True, lambda: _correct_velocity(
                 ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, self.serial)))
         for g in _overriding(groups, "end_substep"):
-            out.append(("end", g.captured, lambda g=g: g.end_substep(w, h)))
+            hook("end", g, "end_substep")
         return out
 
     def substep(self, h):
@@ -165,13 +171,16 @@ class Solver:
             if run:
                 recorder = Recorder()
                 with recorder:
-                    for fn in run:
-                        fn()
+                    for what, fn in run:
+                        try:
+                            fn()
+                        except CaptureError as e:
+                            raise CaptureError(f"{what}: {e}") from None
                 plan.append(recorder.compile())
                 run.clear()
-        for _, captured, fn in stages:
+        for _, what, captured, fn in stages:
             if captured:
-                run.append(fn)
+                run.append((what, fn))
             else:
                 close()
                 plan.append(fn)
@@ -180,7 +189,7 @@ class Solver:
 
     def _eager(self, h):
         t = self._timer()
-        for phase, _, fn in self._stages(h):
+        for phase, _, _, fn in self._stages(h):
             fn()
             t = self._mark(phase, t)
 
