@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import unified as u  # noqa: E402
-from bench_common import machine, write_table  # noqa: E402
+from bench_common import machine, publish  # noqa: E402
 
 READS = 3
 
@@ -86,10 +86,7 @@ def main():
         ms = np.mean([m for _, _, m in results])
         lines.append(f"| {repeats}x | {lost} (of {READS * args.frames} each) | {kept} | "
                      f"{ms:.0f} |")
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("CAPTURE", table)
+    publish(lines, "CAPTURE", args.write)
 
 
 if __name__ == "__main__":

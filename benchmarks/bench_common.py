@@ -18,6 +18,14 @@ def write_table(marker, table):
     print(f"updated {DOC}")
 
 
+def publish(lines, marker, write):
+    """Print the table made of `lines`; with `write`, also put it between its markers."""
+    table = "\n".join(lines)
+    print(table)
+    if write:
+        write_table(marker, table)
+
+
 def machine(precision="f32"):
     import os
     import platform

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
-from bench_common import machine, substep_overhead, write_table  # noqa: E402
+from bench_common import machine, publish, substep_overhead  # noqa: E402
 from unified import demos  # noqa: E402
 
 REAL_TIME = 30.0        # frames/s: the target for every demo (15 for the three big ones)
@@ -100,10 +100,7 @@ def main():
               f"(offline cache warm): {', '.join(slow) or 'none'}.",
               f"fixed cost of a substep ({n} particles in a box, contacts on, 4 substeps x 2 "
               f"iterations): {ms_c:.3f} ms compiled, {ms_e:.3f} ms eager"]
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("DEMOS", table)
+    publish(lines, "DEMOS", args.write)
 
 
 if __name__ == "__main__":

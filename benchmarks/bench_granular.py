@@ -9,14 +9,13 @@ launch overhead per substep, which must not grow with the particle count.
 """
 import argparse
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
-from bench_common import machine, substep_overhead, timed_runs, write_table  # noqa: E402
+from bench_common import machine, publish, substep_overhead, timed_runs  # noqa: E402
 from unified import demos  # noqa: E402
 
 
@@ -61,10 +60,7 @@ def main():
     lines += ["", f"fixed overhead: {small_ms:.3f} ms per substep for a {n_small}-particle scene "
               f"at 4 x 2 ({eager_ms:.3f} ms with every kernel launched from Python; the same at "
               f"every size)"]
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("BENCH", table)
+    publish(lines, "BENCH", args.write)
 
 
 if __name__ == "__main__":

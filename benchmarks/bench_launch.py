@@ -21,7 +21,7 @@ import taichi as ti  # noqa: E402
 
 import unified as u  # noqa: E402
 from unified.launch import Recorder, kernel  # noqa: E402
-from bench_common import machine, write_table  # noqa: E402
+from bench_common import machine, publish  # noqa: E402
 
 
 @ti.kernel
@@ -116,10 +116,7 @@ def main():
     lines += ["", f"each further ndarray argument: about {extra:.0f} us per launch", "",
               "| mechanism (64 items, serial) | us |", "|---|---:|"]
     lines += [f"| {what} | {us:.0f} |" for what, us in mechanisms()]
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("LAUNCH", table)
+    publish(lines, "LAUNCH", args.write)
 
 
 if __name__ == "__main__":

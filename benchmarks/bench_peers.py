@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bench_common import machine, write_table  # noqa: E402
+from bench_common import machine, publish  # noqa: E402
 
 PEERS = ROOT.parent / "shared" / "peers"
 
@@ -101,10 +101,7 @@ def main():
                          f"{check} |")
     if missing:
         lines += ["", f"skipped (no venv): {', '.join(missing)}"]
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("PEERS", table)
+    publish(lines, "PEERS", args.write)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
 from unified import demos  # noqa: E402
-from bench_common import machine, timed_runs, write_table  # noqa: E402
+from bench_common import machine, publish, timed_runs  # noqa: E402
 
 
 def measure(bodies, frames):
@@ -50,10 +50,7 @@ def main():
         lines.append(f"| {r['bodies']} | {r['particles']} | {r['ms']:.0f} | {r['contacts']:.0f} "
                      f"| {r['rigid']:.0f} | {r['grid']:.0f} | {r['other']:.0f} | "
                      f"{r['per_particle']:.2f} |")
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("RIGID", table)
+    publish(lines, "RIGID", args.write)
 
 
 if __name__ == "__main__":

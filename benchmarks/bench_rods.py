@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import unified as u  # noqa: E402
-from bench_common import machine, timed_runs, write_table  # noqa: E402
+from bench_common import machine, publish, timed_runs  # noqa: E402
 
 CANTILEVER = [(20, 1), (20, 10), (100, 1), (400, 1)]
 STABILITY = [(10, 1), (20, 1), (20, 2), (40, 1)]
@@ -105,10 +105,7 @@ def main():
     lines += ["", f"{machine()}; rod_pile, 12 substeps x 2 iterations, 5 frames after 3", "",
               "| rods | particles | ms/frame | us per particle-frame |", "|---:|---:|---:|---:|"]
     lines += [f"| {n} | {p} | {ms:.0f} | {1e3 * ms / p:.1f} |" for n, p, ms in run_part("speed")]
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        write_table("RODS", table)
+    publish(lines, "RODS", args.write)
 
 
 if __name__ == "__main__":

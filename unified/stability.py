@@ -106,7 +106,7 @@ def layer_impact(quick=False):
     """A particle at 100 m/s into a one-particle layer resting on the floor."""
     s = Scene(substeps=4, iterations=4, radius=0.02)
     s.add_particle_block((0, 0.02, 0), (0.4, 0.06, 0.4), name="layer")
-    shot = s.add_particles([[0.2, 1.0, 0.2]], velocities=[[0, -100, 0]], name="shot")
+    s.add_particles([[0.2, 1.0, 0.2]], velocities=[[0, -100, 0]], name="shot")
     s.add_plane()
     w = s.build()
     for _ in range(5):

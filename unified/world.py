@@ -4,7 +4,6 @@ import time
 import numpy as np
 import taichi as ti
 
-from . import runtime
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid

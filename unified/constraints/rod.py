@@ -231,7 +231,7 @@ class CosseratRods(Constraint):
         return rod
 
     def attach(self, world):
-        real, npr = runtime.real(), runtime.np_real()
+        real = runtime.real()
         self._seg_initial = np.asarray(self.seg_rows, dtype=float)
         self.sid = ti.ndarray(ti.i32, (len(self.seg_ids), 2))
         self.sid.from_numpy(np.asarray(self.seg_ids, dtype=np.int32))
