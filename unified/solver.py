@@ -21,6 +21,7 @@ bit-identical to the eager loop, which still runs when profiling (timers) or wit
 `World.compiled = False`.
 """
 import time
+import warnings
 
 import taichi as ti
 
@@ -157,7 +158,15 @@ class Solver:
                tuple(g.enabled for g in w.groups))
         plan = self._plans.get(key)
         if plan is None:
-            plan = self._plans[key] = self._compile(self._stages(h))
+            try:
+                plan = self._plans[key] = self._compile(self._stages(h))
+            except CaptureError:
+                raise
+            except Exception as e:      # a backend without compute graphs: launch eagerly
+                warnings.warn(f"compiled substeps are not available here ({e}); every kernel "
+                              f"is launched from Python instead", RuntimeWarning)
+                w.compiled = False
+                return self._eager(h)
         for segment in plan:
             segment()
 
