@@ -8,6 +8,7 @@ closed TriangleMesh (for example load_obj(path)). The body is the particle latti
 is spread equally over the particles, its inertia is theirs (each a small cube of side 2r),
 and its surface for the signed distances and for drawing is the shape's own.
 """
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +100,9 @@ class MeshShape:
         if mesh.volume() <= 1e-12:
             raise ValueError(f"{what}: the mesh encloses zero volume")
         self._mesh = mesh
+        # Same vertices and triangles, same voxels: bodies of one mesh share them.
+        self.key = hashlib.sha1(np.ascontiguousarray(mesh.vertices, float).tobytes() +
+                                np.ascontiguousarray(mesh.triangles).tobytes()).hexdigest()
 
     def lattice(self, d):
         lo, hi = self._mesh.vertices.min(0), self._mesh.vertices.max(0)
@@ -128,6 +132,21 @@ def as_shape(shape):
     raise ValueError(f"shape={shape!r}: expected Box, Sphere, Capsule or a closed TriangleMesh")
 
 
+_MESH_VOXELS = {}       # (mesh key, spacing) -> (lattice, phi, grad): a mesh is voxelised once
+
+
+def _voxels(shape, d):
+    """The shape's lattice at spacing d and the signed distance (and its gradient) there."""
+    key = (shape.key, d) if isinstance(shape, MeshShape) else None
+    if key in _MESH_VOXELS:
+        return _MESH_VOXELS[key]
+    local = shape.lattice(d)
+    phi, grad = shape.sdf(local) if len(local) else (np.zeros(0), np.zeros((0, 3)))
+    if key is not None:
+        _MESH_VOXELS[key] = (local, phi, grad)
+    return local, phi, grad
+
+
 def rigid_group(scene):
     if scene._rigid is None:
         scene._rigid = scene.add_constraint(ShapeMatching())
@@ -142,7 +161,7 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
     v = np.zeros(3) if velocity is None else vec3(velocity, "velocity")
     w = np.zeros(3) if angular_velocity is None else vec3(angular_velocity, "angular_velocity")
     d = 2 * scene.radius
-    local = shape.lattice(d)
+    local, phi, grad = _voxels(shape, d)
     if len(local) == 0:
         raise ValueError(f"{name or 'rigid'}: the shape {shape} is smaller than one particle "
                          f"(spacing 2r = {d}); make it larger or the scene's radius smaller")
@@ -155,7 +174,6 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
     masses = np.full(len(local), mass / len(local))
     com = local.mean(axis=0)
     rest = local - com
-    phi, grad = shape.sdf(local)
     R = quaternion_matrix(q)
     x = position + rest @ R.T
     handle = scene.add_particles(x, velocities=v + np.cross(w, x - position), mass=masses,
