@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -19,9 +21,13 @@ from bench_common import machine, publish, substep_overhead, timed_runs  # noqa:
 from unified import demos  # noqa: E402
 
 
-def measure(particles, frames, substeps=2, iterations=2, warmup=5):
+def measure(particles, frames, substeps=2, iterations=2, warmup=5, shuffle=False):
     scene = demos.find("granular").build(particles=particles, substeps=substeps,
                                          iterations=iterations)
+    if shuffle:     # the same grains stored in a random order: what memory locality is worth
+        perm = np.random.default_rng(0).permutation(scene.count)
+        for attr in ("_x", "_v", "_inv_mass", "_phase"):
+            setattr(scene, attr, [np.concatenate(getattr(scene, attr))[perm]])
     world = scene.build()
     wall, timers = timed_runs(world, frames, warmup)
     n_sub = frames * substeps
@@ -57,9 +63,15 @@ def main():
             f"| {r['n']} | {r['substep_ms']:.1f} | {r['grid']:.1f} | {r['contacts']:.1f} | "
             f"{r['stabilization']:.1f} | {r['rest']:.1f} | {1e4 * r['grid'] / r['n']:.2f} | "
             f"{1e4 * r['contacts'] / r['n']:.2f} | {r['rate'] / 1e6:.2f} M | {r['fps']:.1f} |")
+    big = int(args.sizes.split(",")[-1])
+    shuffled = measure(big, args.frames, shuffle=True)
     lines += ["", f"fixed overhead: {small_ms:.3f} ms per substep for a {n_small}-particle scene "
               f"at 4 x 2 ({eager_ms:.3f} ms with every kernel launched from Python; the same at "
-              f"every size)"]
+              f"every size)",
+              f"locality: the {shuffled['n']} grains stored in a random order take "
+              f"{shuffled['substep_ms']:.1f} ms per substep (contacts {shuffled['contacts']:.1f}, "
+              f"stabilization {shuffled['stabilization']:.1f}) against "
+              f"{rows[-1]['substep_ms']:.1f} in the order they were made"]
     publish(lines, "BENCH", args.write)
 
 

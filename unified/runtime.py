@@ -88,8 +88,8 @@ PARALLEL_MIN = 50_000
 NEIGHBOR_PARALLEL_MIN = 4_000
 
 
-def serial(n, limit=PARALLEL_MIN):
+def serial(n, limit=None):
     """Whether a loop over n items should run serially on this runtime (a kernel template
-    flag, so each kernel compiles at most twice)."""
+    flag, so each kernel compiles at most twice); limit: PARALLEL_MIN unless given."""
     ensure_init()
-    return _state["arch"] == "cpu" and n < limit
+    return _state["arch"] == "cpu" and n < (PARALLEL_MIN if limit is None else limit)
