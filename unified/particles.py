@@ -46,11 +46,11 @@ def vector_arg(values, dtype=None):
     return arr
 
 
-@kernel
-def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template(),
-                  serial: ti.template()):
-    # Averaged Jacobi (Macklin et al. 2014, sec. 4.2): x += omega * sum(dx) / n, then clear.
+@ti.func
+def jacobi_apply(x: ti.template(), x_prev: ti.template(), dx: ti.template(), dn: ti.template(),
+                 omega, also_prev: ti.template(), serial: ti.template()):
+    """Averaged Jacobi (Macklin et al. 2014, sec. 4.2): x += omega * sum(dx) / n, then clear
+    (a top-level loop, so a group's kernel can end with it: one launch less per pass)."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -61,6 +61,13 @@ def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.type
                 x_prev[i] += d
             dx[i] = ti.Vector([0.0, 0.0, 0.0])
             dn[i] = 0.0
+
+
+@kernel
+def _apply_jacobi(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), dx: ti.types.ndarray(),
+                  dn: ti.types.ndarray(), omega: float, also_prev: ti.template(),
+                  serial: ti.template()):
+    jacobi_apply(x, x_prev, dx, dn, omega, also_prev, serial)
 
 
 @kernel

@@ -21,6 +21,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
+from ..particles import jacobi_apply
 
 EPS = 1e-12
 
@@ -125,7 +126,8 @@ def _build_kernels(cls):
     def project_jacobi(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                        idx: ti.types.ndarray(), data: ti.types.ndarray(),
                        dx: ti.types.ndarray(), dn: ti.types.ndarray(), inv_h2: float,
-                       reset: ti.i32, serial: ti.template()):
+                       reset: ti.i32, omega: float, serial: ti.template(),
+                       serial_apply: ti.template()):
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
@@ -135,6 +137,7 @@ def _build_kernels(cls):
                     if inv_mass[ids[k]] > 0:
                         dx[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
                         dn[ids[k]] += 1.0
+        jacobi_apply(x, x, dx, dn, omega, False, serial_apply)      # one launch per pass
 
     @kernel
     def errors(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
@@ -378,8 +381,7 @@ class ScalarConstraint(Constraint):
                                     offs[c + 1], inv_h2, reset, self.serial_sweep)
         elif self.mode == "jacobi":
             k["project_jacobi"](ps.x, ps.inv_mass, self.idx, self.data, ps.dx, ps.dn, inv_h2,
-                                reset, self.serial)
-            world.particles.apply_jacobi(world.sor)
+                                reset, world.sor, self.serial, ps.serial)
         else:
             self._project_cg(ps, k, inv_h2, reset)
 

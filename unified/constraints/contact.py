@@ -17,7 +17,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID, collides_ij, vector_arg
+from ..particles import FLUID, collides_ij, jacobi_apply
 from .base import Constraint
 from .rigid import GRAD, PHI, Q, quat_to_matrix
 
@@ -55,15 +55,13 @@ def _sdf_normal(i, j, d, dist, body: ti.template(), rigid: ti.template(),
     return n, sep
 
 
-@kernel
-def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                  phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                  nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
-                  mu_k: float, up_arg: ti.types.ndarray(), k_scale: float, dep_step: float,
-                  body: ti.types.ndarray(), rigid: ti.types.ndarray(),
-                  bodies: ti.types.ndarray(), friction: ti.template(), sdf: ti.template(),
+@ti.func
+def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(),
+                  phase: ti.template(), order: ti.template(), nbr: ti.template(),
+                  nbr_count: ti.template(), dx: ti.template(), dn: ti.template(), rest, mu_s,
+                  mu_k, up, k_scale, dep_step, body: ti.template(), rigid: ti.template(),
+                  bodies: ti.template(), friction: ti.template(), sdf: ti.template(),
                   serial: ti.template()):
-    up = up_arg[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(x.shape[0]):
@@ -119,6 +117,42 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti
             dn[i] += cnt
 
 
+# Two kernels over one loop: launch arguments cost about a microsecond each even when
+# replayed (bench_launch.py), so scenes without rigid bodies do not pass their arrays. Each
+# ends with the Jacobi apply (particles.jacobi_apply), one launch per pass instead of two:
+# the corrections go to x, and with `also_other` to x_other as well (stabilization moves the
+# start positions and x together).
+@kernel
+def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
+                  x_other: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                  phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                  nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
+                  rest: float, mu_s: float, mu_k: float, ux: float, uy: float, uz: float,
+                  k_scale: float, dep_step: float, omega: float, friction: ti.template(),
+                  also_other: ti.template(), serial: ti.template(),
+                  serial_apply: ti.template()):
+    _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, x, x, x, friction, False, serial)
+    jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
+
+
+@kernel
+def _contact_pass_sdf(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
+                      x_other: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                      phase: ti.types.ndarray(), order: ti.types.ndarray(),
+                      nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
+                      dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
+                      mu_k: float, ux: float, uy: float, uz: float, k_scale: float,
+                      dep_step: float, omega: float, body: ti.types.ndarray(),
+                      rigid: ti.types.ndarray(), bodies: ti.types.ndarray(),
+                      friction: ti.template(), also_other: ti.template(),
+                      serial: ti.template(), serial_apply: ti.template()):
+    _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, body, rigid, bodies, friction,
+                  True, serial)
+    jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
+
+
 @kernel
 def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
                  nbr_count: ti.types.ndarray(), rest: float, serial: ti.template()) -> float:
@@ -155,35 +189,34 @@ class ParticleContacts(Constraint):
         self.mu_s = float(friction if static_friction is None else static_friction)
         self.k_scale = float(mass_scaling) / self.rest
         self.max_depenetration_speed = float(max_depenetration_speed)
-        self.up = up
+        self.up = tuple(float(c) for c in up)
 
     def attach(self, world):
-        self._up = vector_arg(self.up)
         rigid = next((g for g in world.groups if g.name == "rigid"), None)
         self.sdf = rigid is not None and rigid.count > 1
-        if self.sdf:
-            self._rigid_args = lambda: (rigid.body, rigid.rigid, rigid.bodies)
-        else:
-            dummy = (ti.ndarray(ti.i32, 1), ti.ndarray(runtime.real(), (1, 1)),
-                     ti.ndarray(runtime.real(), (1, 1)))
-            self._rigid_args = lambda: dummy
+        self._rigid = rigid
         self.serial = runtime.serial(world.particles.count, runtime.NEIGHBOR_PARALLEL_MIN)
 
-    def stabilize(self, world, h):
+    def _pass(self, world, x, x_ref, x_other, mu_s, mu_k, dep_step, friction, also_other):
         ps, g = world.particles, world.grid
-        _contact_pass(ps.x_prev, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr,
-                      g.nbr_count, ps.dx, ps.dn, self.rest, 0.0, 0.0, self._up, self.k_scale,
-                      0.0, *self._rigid_args(), False, self.sdf, self.serial)
-        world.particles.apply_jacobi(world.sor, also_prev=True)
+        args = (x, x_ref, x_other, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
+                ps.dx, ps.dn, self.rest, mu_s, mu_k, *self.up, self.k_scale, dep_step,
+                world.sor)
+        flags = (friction, also_other, self.serial, ps.serial)
+        if self.sdf:
+            r = self._rigid
+            _contact_pass_sdf(*args, r.body, r.rigid, r.bodies, *flags)
+        else:
+            _contact_pass(*args, *flags)
+
+    def stabilize(self, world, h):
+        ps = world.particles
+        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0, 0.0, False, True)
 
     def project(self, world, h):
-        ps, g = world.particles, world.grid
-        _contact_pass(ps.x, ps.x_prev, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
-                      ps.dx, ps.dn,
-                      self.rest, self.mu_s, self.mu_k, self._up, self.k_scale,
-                      self.max_depenetration_speed * h, *self._rigid_args(), True, self.sdf,
-                      self.serial)
-        world.particles.apply_jacobi(world.sor)
+        ps = world.particles
+        self._pass(world, ps.x, ps.x_prev, ps.x_prev, self.mu_s, self.mu_k,
+                   self.max_depenetration_speed * h, True, False)
 
     def residual(self, world):
         ps, g = world.particles, world.grid

@@ -37,7 +37,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID
+from ..particles import FLUID, jacobi_apply
 from .base import Constraint
 
 # Layout of the packed parameter array (one launch argument instead of a dozen).
@@ -132,10 +132,10 @@ def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(
     return rho, grad_i, sum2, count
 
 
-@kernel
-def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-             rho: ti.types.ndarray(), lam: ti.types.ndarray(), serial: ti.template()):
+@ti.func
+def _lambda_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
+                 nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
+                 rho: ti.template(), lam: ti.template(), serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -146,11 +146,11 @@ def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.type
             lam[i] = -C / (sum2 + grad_i.norm_sqr() + prm[P_EPS])
 
 
-@kernel
-def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                 nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-                 lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
-                 serial: ti.template()):
+@ti.func
+def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
+                     nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
+                     lam: ti.template(), dx: ti.template(), dn: ti.template(),
+                     serial: ti.template()):
     h2 = prm[P_H] * prm[P_H]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -191,6 +191,35 @@ def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.
             if fluid_i or touched:
                 dx[i] += acc
                 dn[i] += 1.0
+
+
+@kernel
+def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+             rho: ti.types.ndarray(), lam: ti.types.ndarray(), serial: ti.template()):
+    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, rho, lam, serial)
+
+
+@kernel
+def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                 nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                 lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
+                 serial: ti.template()):
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, serial)
+
+
+@kernel
+def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
+                  inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                  nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                  rho: ti.types.ndarray(), lam: ti.types.ndarray(), dx: ti.types.ndarray(),
+                  dn: ti.types.ndarray(), omega: float, serial: ti.template(),
+                  serial_apply: ti.template()):
+    """One density iteration in one launch: every lambda, then every correction, then the
+    Jacobi apply (a kernel's top-level loops run one after the other)."""
+    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, rho, lam, serial)
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, serial)
+    jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
 
 
 @kernel
@@ -394,9 +423,8 @@ class FluidDensity(Constraint):
     def project(self, world, h):
         ps = world.particles
         args = self._args(world)
-        _lambdas(*args, self.rho, self.lam, self.serial)
-        _corrections(*args, self.lam, ps.dx, ps.dn, self.serial)
-        world.particles.apply_jacobi(world.sor)
+        _density_pass(*args, self.rho, self.lam, ps.dx, ps.dn, world.sor, self.serial,
+                      ps.serial)
 
     def end_substep(self, world, h):
         if not self.velocity_pass:
