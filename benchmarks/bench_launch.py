@@ -49,6 +49,13 @@ def _six(a: ti.types.ndarray(), b: ti.types.ndarray(), c: ti.types.ndarray(),
         a[i] += h * (b[i] + c[i] + d[i] + e[i] + f[i])
 
 
+@kernel
+def _two(a: ti.types.ndarray(), b: ti.types.ndarray(), h: float):
+    ti.loop_config(serialize=True)
+    for i in range(a.shape[0]):
+        a[i] += h * b[i]
+
+
 @ti.kernel
 def _six_fields(a: ti.template(), b: ti.template(), c: ti.template(), d: ti.template(),
                 e: ti.template(), f: ti.template(), h: float):
@@ -82,12 +89,19 @@ def mechanisms(n=64):
         for _ in range(10):
             _six(*arrays, 0.1)
     replay = recorder.compile()
+    two = Recorder()            # the same ten launches with two ndarray arguments
+    with two:
+        for _ in range(10):
+            _two(arrays[0], arrays[1], 0.1)
+    replay_two = two.compile()
     return [("one launch, six ndarray arguments", per_launch(_six, (*arrays, 0.1))),
             ("one launch, six fields as template arguments",
              per_launch(_six_fields, (*fields, 0.1))),
             ("one launch, six fields read as globals", per_launch(globals_one, (0.1,))),
             ("ten loops in one field kernel", per_launch(globals_ten, (0.1,))),
-            ("ten ndarray launches recorded in one graph, replayed", per_launch(replay, ()))]
+            ("ten ndarray launches recorded in one graph, replayed", per_launch(replay, ())),
+            ("the same ten with two ndarray arguments instead of six",
+             per_launch(replay_two, ()))]
 
 
 def per_launch(kernel, args, repeats=500):

@@ -117,7 +117,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
             dn[i] += cnt
 
 
-# Two kernels over one loop: launch arguments cost about a microsecond each even when
+# Two kernels over one loop: launch arguments cost a microsecond or more each even when
 # replayed (bench_launch.py), so scenes without rigid bodies do not pass their arrays. Each
 # ends with the Jacobi apply (particles.jacobi_apply), one launch per pass instead of two:
 # the corrections go to x, and with `also_other` to x_other as well (stabilization moves the
