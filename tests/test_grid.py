@@ -49,3 +49,20 @@ def test_points_outside_the_domain_are_clamped_not_lost(spread):
     x[:200] = x[0] + rng.normal(0, 0.02, (200, 3))     # a cluster far outside [0, 1]^3
     grid = check_sets(x, 0.05)
     assert grid.nbr_count.to_numpy()[:200].min() > 10
+
+
+def test_same_scene_same_result_above_the_parallel_threshold():
+    """60k grains (past runtime.PARALLEL_MIN, where the grid's loops run on both cores): the
+    same scene stepped twice gives the same positions to the bit. The order of particles
+    within a cell used to come from a parallel atomic increment, so neighbour lists (and the
+    float sums over them) came out in a different order each run."""
+    from unified import demos, runtime
+    scene = demos.find("granular").build(particles=60_000, substeps=2, iterations=2)
+    runs = []
+    for _ in range(2):
+        world = scene.build()
+        assert world.particles.count > runtime.PARALLEL_MIN
+        world.step(30)
+        runs.append(world.positions())
+    assert np.array_equal(runs[0], runs[1]), \
+        f"{int((runs[0] != runs[1]).any(axis=1).sum())} particles differ"

@@ -154,15 +154,16 @@ def _build(x: ti.types.ndarray(), cell_count: ti.types.ndarray(),
            sorted_ids: ti.types.ndarray(), nbr: ti.types.ndarray(),
            nbr_count: ti.types.ndarray(), box: ti.types.ndarray(), inv_cell: float,
            dims_arg: ti.types.ndarray(), n: ti.i32, radius: float,
-           overflow: ti.types.ndarray(), serial: ti.template(), serial_cells: ti.template(),
-           serial_count: ti.template(), serial_lists: ti.template()):
+           overflow: ti.types.ndarray(), serial_scatter: ti.template(),
+           serial_cells: ti.template(), serial_count: ti.template(),
+           serial_lists: ti.template()):
     """The whole build in one launch: each step is a top-level loop, and Taichi runs a
     kernel's top-level loops one after the other, each in parallel unless serial."""
     _count(x, cell_count, particle_cell, box, inv_cell, dims_arg, serial_count)
     _block_sums(cell_count, block_sum, n, serial_cells)
     _scan_blocks(block_sum)
     _scan_cells(cell_count, block_sum, cell_start, cursor, n, serial_cells)
-    _scatter(particle_cell, cursor, sorted_ids, serial)
+    _scatter(particle_cell, cursor, sorted_ids, serial_scatter)
     _neighbor_lists(x, cell_start, sorted_ids, nbr, nbr_count, box, inv_cell, dims_arg,
                     radius, overflow, serial_lists)
 
@@ -202,6 +203,11 @@ class NeighborGrid:
         self._overflow.fill(0)
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
         self.serial = runtime.serial(count)
+        # The scatter decides the order of particles within a cell, and so the order of every
+        # neighbour list and of the float sums over it: in parallel it changes from run to
+        # run. On the CPU it is always serial (particle ids ascending within each cell; a
+        # cheap loop, bench_granular.py), so a seed gives the same result at any size.
+        self.serial_scatter = runtime.serial(count, limit=math.inf)
         self.serial_lists = runtime.serial(count, runtime.NEIGHBOR_PARALLEL_MIN)
         self.serial_cells = runtime.serial(n_cells, 4 * runtime.PARALLEL_MIN)
 
@@ -209,7 +215,7 @@ class NeighborGrid:
         origin, inv_cell, dims = self._args
         _build(x, self.cell_count, self.particle_cell, self.block_sum, self.cell_start,
                self.cursor, self.sorted_ids, self.nbr, self.nbr_count, origin, inv_cell, dims,
-               self.cell_count_total, self.radius, self._overflow, self.serial,
+               self.cell_count_total, self.radius, self._overflow, self.serial_scatter,
                self.serial_cells, self.serial and self.serial_cells, self.serial_lists)
 
     @property
