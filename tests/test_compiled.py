@@ -167,3 +167,30 @@ def test_a_captured_group_that_reads_back_is_refused_clearly():
     world.compiled = False
     world.step(1)                               # eagerly it runs
     assert world.group("keep_above").lowest < 1.0
+
+
+def test_changed_settings_are_recorded_again():
+    """Damping changed between steps takes effect in the replayed loop as in the eager one
+    (the world's settings are part of what is recorded); a group's attribute changed by
+    hand takes effect after world.recompile()."""
+    def scene():
+        s = u.Scene(dt=1 / 60, substeps=2, radius=0.02)
+        s.add_particle_block((0.0, 0.3, 0.0), (0.12, 0.42, 0.12), name="grains")
+        s.add_constraint(KeepAbove(0.25))
+        return s
+    results = []
+    for compiled in (False, True):
+        world = scene().build()
+        world.compiled = compiled
+        world.step(5)
+        world.damping = 5.0                     # no recompile: the world's own setting
+        world.step(5)
+        damped = world.positions()
+        world.group("keep_above").height = 0.28
+        if compiled:
+            world.recompile()
+        world.step(5)
+        results.append((damped, world.positions()))
+    for eager, replayed in zip(*results):
+        assert np.array_equal(eager, replayed)
+    assert results[1][1][:, 1].min() == pytest.approx(0.28, abs=1e-6)

@@ -154,7 +154,7 @@ class Solver:
         if self.timers is not None or not self.world.compiled:
             return self._eager(h)
         w = self.world
-        key = (h, w.iterations, w.stabilization_iterations,
+        key = (h, w.iterations, w.stabilization_iterations, w.damping, w.sor,
                tuple(g.enabled for g in w.groups))
         plan = self._plans.get(key)
         if plan is None:
@@ -169,6 +169,10 @@ class Solver:
                 return self._eager(h)
         for segment in plan:
             segment()
+
+    def forget(self):
+        """Drop the recorded substeps; the next substep records them anew."""
+        self._plans.clear()
 
     @staticmethod
     def _compile(stages):

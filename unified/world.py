@@ -112,6 +112,13 @@ class World:
                     f"more substeps, more compliance, or check the inputs")
         return self.stats()
 
+    def recompile(self):
+        """Record the substeps again at the next step. Replays pass the scalars a group had
+        when its launches were recorded; the world's own settings (substeps, iterations,
+        damping, sor, enabled groups) are checked every step, but after changing a group's
+        attribute by hand (a friction, a compliance) call this."""
+        self.solver_impl.forget()
+
     def group_of(self, index):
         """The name of the particle group (handle) that particle `index` belongs to."""
         for h in self.bodies.values():
