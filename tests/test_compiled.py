@@ -183,13 +183,13 @@ def test_changed_settings_are_recorded_again():
         world = scene().build()
         world.compiled = compiled
         world.step(5)
-        world.damping = 5.0                     # no recompile: the world's own setting
+        world.damping = 1.0                     # no recompile: the world's own setting
         world.step(5)
         damped = world.positions()
         world.group("keep_above").height = 0.28
         if compiled:
             world.recompile()
-        world.step(5)
+        world.step(40)
         results.append((damped, world.positions()))
     for eager, replayed in zip(*results):
         assert np.array_equal(eager, replayed)
