@@ -111,9 +111,10 @@ def test_broken_user_scene_exits_2_naming_the_file(tmp_path, source, line):
 
 def test_interrupted_capture_leaves_a_playable_video(tmp_path):
     import imageio_ffmpeg
-    video, frames_dir = tmp_path / "v.mp4", tmp_path / "f"
+    video, frames_dir, stats = tmp_path / "v.mp4", tmp_path / "f", tmp_path / "s.jsonl"
     proc = subprocess.Popen([sys.executable, "-m", "unified", "run", "chain", "--frames", "500",
-                             "--video", video, "--out", frames_dir, "--res", "160x120"],
+                             "--video", video, "--out", frames_dir, "--res", "160x120",
+                             "--stats", stats],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
     while time.time() < deadline and len(list(frames_dir.glob("*.png"))) < 4:
@@ -125,6 +126,11 @@ def test_interrupted_capture_leaves_a_playable_video(tmp_path):
     assert written >= 4
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
     assert frames >= written - 1          # at most the frame in flight is missing
+    # The stats are written after their frame, so they never run ahead of the capture, and
+    # the closing line (printed once the video is closed) names it and counts the frames.
+    lines = len(stats.read_text().splitlines())
+    assert written - 1 <= lines <= written
+    assert f"wrote {written} frames to {frames_dir}, {video}" in err
 
 
 def _saturated(img):

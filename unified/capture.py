@@ -26,6 +26,8 @@ def check_output(out_dir=None, video=None):
             raise ValueError(f"--out {out_dir}: folder is not writable")
     if video is not None:
         v = Path(video)
+        if v.is_dir():
+            raise ValueError(f"--video {video}: is a folder; give a file name (.mp4 or .gif)")
         if v.suffix.lower() not in VIDEO_EXTS:
             raise ValueError(f"--video {video}: the file must end in .mp4 or .gif")
         parent = v.parent if str(v.parent) else Path(".")

@@ -119,11 +119,12 @@ def cmd_sweep(args):
     import unified as u
     module = demos.find(args.scene, args.path)
     u.init(arch=args.arch, precision=args.precision)
+    demos.build_scene(module)           # a scene that cannot build fails here, in one line
     integrators = [None]
     if args.integrators:
         for name in args.integrators:
             check_integrator(name, "--integrators")
-        if module.build().integrator is None:
+        if demos.build_scene(module).integrator is None:
             raise UsageError(f"--integrators: {module.name} is a position-based scene")
         integrators = args.integrators
     if args.csv:
@@ -176,20 +177,25 @@ def cmd_run(args):
     module = demos.find(args.scene, args.path)
     if headless and not args.no_render and not (args.out or args.video):
         args.video = f"{module.name}.mp4"
+    if args.frames == 0 and (args.out or args.video):
+        raise UsageError("--frames 0: nothing to capture; give 1 or more frames (or "
+                         "--no-render to only build the scene)")
     if args.video and args.video.lower().endswith(".mp4") and (args.res[0] % 2 or args.res[1] % 2):
         raise UsageError(f"--res {args.res[0]}x{args.res[1]}: MP4 needs an even width and height")
     try:
         check_output(args.out, args.video)
-        if args.stats:
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if args.stats:
+        if Path(args.stats).is_dir():
+            raise UsageError(f"--stats {args.stats}: is a folder; give a file name (.jsonl)")
+        try:
             Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
             open(args.stats, "a").close()
-    except (ValueError, OSError) as e:
-        raise UsageError(str(e)) from None
+        except OSError as e:
+            raise UsageError(f"--stats {args.stats}: cannot write ({e.strerror})") from None
     u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-    try:
-        scene = module.build()
-    except Exception as e:
-        raise demos.SceneFileError(f"{module.path}: build() failed: {type(e).__name__}: {e}")
+    scene = demos.build_scene(module)
     if args.substeps:
         scene.substeps = args.substeps
     if args.iterations:
@@ -223,7 +229,13 @@ def cmd_run(args):
     print(f"{module.name}: {world.frame} frames, {s['particles']} particles, "
           f"t = {world.time:.2f} s, max speed {s['max_speed']:.3g} m/s")
     if args.check and hasattr(module, "check"):
-        module.check(world)
+        try:
+            module.check(world)
+        except AssertionError:
+            raise
+        except Exception as e:      # a check that breaks is a failed check, said in one line
+            raise AssertionError(f"{module.path}: check() raised {type(e).__name__}: "
+                                 f"{e}") from None
         print(f"{module.name}: check passed")
     return 0
 
@@ -245,19 +257,22 @@ def _capture(world, module, frames, args, writer):
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
     r.warm_up()
     bar = ProgressBar(frames)
-    with FrameSink(args.out, args.video, args.fps) as sink:
-        try:
-            for f in range(frames):
-                world.step()
-                if writer:
-                    writer.write(world.stats())
-                sink.write(r.frame())
-                bar.update(f + 1)
-        finally:
-            bar.close()
-            r.close()
-            where = ", ".join(str(p) for p in (args.out, args.video) if p)
-            print(f"wrote {sink.count} frames to {where}", file=sys.stderr)
+    sink = FrameSink(args.out, args.video, args.fps)
+    try:
+        with sink:
+            try:
+                for f in range(frames):
+                    world.step()
+                    sink.write(r.frame())
+                    if writer:          # after the frame: the stats never run ahead of it
+                        writer.write(world.stats())
+                    bar.update(f + 1)
+            finally:
+                bar.close()
+                r.close()
+    finally:                            # said once the writer has closed the file
+        where = ", ".join(str(p) for p in (args.out, args.video) if p)
+        print(f"wrote {sink.count} frames to {where}", file=sys.stderr)
 
 
 def _terminate(signum, frame):

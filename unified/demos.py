@@ -10,6 +10,8 @@ import sys
 import traceback
 from pathlib import Path
 
+import numpy as np
+
 
 def _demo_dir():
     """demos/ of a clone (or an editable install); a plain install ships the same files as
@@ -54,7 +56,54 @@ def load(path):
                                  .split("\n")[0])
     module.frames = getattr(module, "frames", 120)
     module.path = path
+    _check_settings(module)
     return module
+
+
+def _check_settings(module):
+    """frames and camera of a scene file, checked at load: one line naming the file."""
+    frames = module.frames
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise SceneFileError(f"{module.path}: frames = {frames!r}: expected an integer >= 1")
+    camera = getattr(module, "camera", None)
+    if camera is None:
+        return
+    if not isinstance(camera, dict):
+        raise SceneFileError(f"{module.path}: camera = {camera!r}: expected a dict of "
+                             f"position, lookat, up, fov")
+    unknown = set(camera) - {"position", "lookat", "up", "fov"}
+    missing = {"position", "lookat"} - set(camera)
+    if unknown or missing:
+        what = f"unknown {sorted(unknown)}" if unknown else f"missing {sorted(missing)}"
+        raise SceneFileError(f"{module.path}: camera: {what} (keys: position, lookat, up, "
+                             f"fov)")
+    for key in ("position", "lookat", "up"):
+        if key in camera:
+            try:
+                v = np.asarray(camera[key], dtype=float)
+            except (TypeError, ValueError):
+                v = np.zeros(0)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise SceneFileError(f"{module.path}: camera {key}={camera[key]!r}: expected "
+                                     f"three finite numbers")
+    fov = camera.get("fov", 45.0)
+    if isinstance(fov, bool) or not isinstance(fov, (int, float)) or not 0 < fov < 180:
+        raise SceneFileError(f"{module.path}: camera fov={fov!r}: expected degrees in (0, 180)")
+
+
+def build_scene(module, **settings):
+    """module.build(**settings), checked: an exception or anything but a Scene becomes a
+    SceneFileError naming the file."""
+    from .scene import Scene
+    try:
+        scene = module.build(**settings)
+    except Exception as e:
+        raise SceneFileError(f"{module.path}: build() failed: {type(e).__name__}: {e}") from None
+    if not isinstance(scene, Scene):
+        got = "None" if scene is None else type(scene).__name__
+        raise SceneFileError(f"{module.path}: build() returned {got}, expected a unified "
+                             f"Scene")
+    return scene
 
 
 def available(folder=None):

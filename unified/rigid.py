@@ -19,9 +19,28 @@ from .quaternion import from_rotation, to_matrix as quaternion_matrix
 from .constraints.rigid import ShapeMatching
 
 
+def _positive(value, what):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}={value!r}: expected a number > 0") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{what}={value!r}: expected a finite number > 0")
+    return v
+
+
 @dataclass
 class Box:
     size: tuple = (1.0, 1.0, 1.0)
+
+    def __post_init__(self):
+        size = np.asarray(self.size, dtype=float).reshape(-1)
+        if size.shape != (3,) or not np.all(np.isfinite(size) & (size > 0)):
+            raise ValueError(f"Box: size={self.size!r}: expected three finite lengths > 0 [m]")
+        self.size = tuple(size.tolist())
+
+    def extent(self):
+        return np.asarray(self.size, dtype=float)
 
     def lattice(self, d):
         e = np.asarray(self.size, dtype=float)
@@ -49,6 +68,12 @@ class Box:
 class Sphere:
     radius: float = 0.5
 
+    def __post_init__(self):
+        self.radius = _positive(self.radius, "Sphere: radius")
+
+    def extent(self):
+        return np.full(3, 2 * self.radius)
+
     def lattice(self, d):
         k = int(np.floor(self.radius / d)) + 1
         ax = np.arange(-k, k + 1) * d
@@ -68,6 +93,16 @@ class Sphere:
 class Capsule:
     radius: float = 0.25
     length: float = 1.0          # of the cylinder between the two hemispheres, along x
+
+    def __post_init__(self):
+        self.radius = _positive(self.radius, "Capsule: radius")
+        length = float(self.length)
+        if not (np.isfinite(length) and length >= 0):
+            raise ValueError(f"Capsule: length={self.length!r}: expected a finite number >= 0")
+        self.length = length
+
+    def extent(self):
+        return np.array([self.length + 2 * self.radius, 2 * self.radius, 2 * self.radius])
 
     def _axis_point(self, p):
         t = np.clip(p[:, 0], -self.length / 2, self.length / 2)
@@ -104,6 +139,9 @@ class MeshShape:
         self.key = hashlib.sha1(np.ascontiguousarray(mesh.vertices, float).tobytes() +
                                 np.ascontiguousarray(mesh.triangles).tobytes()).hexdigest()
 
+    def extent(self):
+        return self._mesh.vertices.max(0) - self._mesh.vertices.min(0)
+
     def lattice(self, d):
         lo, hi = self._mesh.vertices.min(0), self._mesh.vertices.max(0)
         axes = [np.arange(lo[k] + d / 2, hi[k], d) for k in range(3)]
@@ -132,6 +170,7 @@ def as_shape(shape):
     raise ValueError(f"shape={shape!r}: expected Box, Sphere, Capsule or a closed TriangleMesh")
 
 
+MAX_BODY_PARTICLES = 10_000_000     # a body this size is a mistake, not a memory error
 _MESH_VOXELS = {}       # (mesh key, spacing) -> (lattice, phi, grad): a mesh is voxelised once
 
 
@@ -161,6 +200,12 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
     v = np.zeros(3) if velocity is None else vec3(velocity, "velocity")
     w = np.zeros(3) if angular_velocity is None else vec3(angular_velocity, "angular_velocity")
     d = 2 * scene.radius
+    estimate = float(np.prod(np.floor(shape.extent() / d) + 1))
+    if estimate > MAX_BODY_PARTICLES:
+        raise ValueError(f"{name or 'rigid'}: the shape {shape} would need about "
+                         f"{estimate:.3g} particles at spacing 2r = {d} m (at most "
+                         f"{MAX_BODY_PARTICLES:.0e} per body); make it smaller or the scene's "
+                         f"radius larger")
     local, phi, grad = _voxels(shape, d)
     if len(local) == 0:
         raise ValueError(f"{name or 'rigid'}: the shape {shape} is smaller than one particle "

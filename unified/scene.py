@@ -169,7 +169,11 @@ class Scene:
             raise ValueError(f"velocities: expected finite values of shape {x.shape} or (3,)")
         if mass is None:
             mass = positive(density, "density") * (2 * self.radius) ** 3
-        m = np.broadcast_to(np.asarray(mass, dtype=float), (n,)).copy()
+        m = np.asarray(mass, dtype=float)
+        if m.ndim > 1 or m.size not in (1, n):
+            raise ValueError(f"mass: expected a number or one per particle ({n} particles), "
+                             f"got shape {m.shape}")
+        m = np.broadcast_to(m.reshape(-1) if m.ndim else m, (n,)).copy()
         if not np.all(np.isfinite(m)) or np.any(m <= 0):
             raise ValueError(f"mass: must be finite and > 0 (got {m[~(np.isfinite(m) & (m > 0))][0]})")
         inv_mass = 1.0 / m

@@ -1,5 +1,6 @@
 """Per-frame diagnostics: energy, speed, NaN count and each group's residual."""
 import json
+import math
 
 import taichi as ti
 
@@ -41,12 +42,34 @@ def frame_stats(world, wall):
     ps, grid = world.particles, world.grid
     overflow = grid._overflow if grid is not None else world._no_overflow
     ke, vmax, bad, first, over = _reduce(ps.x, ps.v, ps.inv_mass, overflow, ps.serial)
+    if bad:         # with NaN particles there is no true energy or top speed: say so
+        ke = vmax = float("nan")
     stats = dict(frame=world.frame, time=world.time, wall=wall, particles=ps.count,
                  kinetic_energy=float(ke), max_speed=float(vmax), nan_count=int(bad),
                  residuals=None)
     if grid is not None:
         stats["neighbor_overflow"] = int(over)
     return stats, int(first)
+
+
+def json_safe(stats):
+    """The stats with every NaN or infinite number as None (null: strict JSON, which has no
+    NaN), and how many were replaced under "null_count" when any were."""
+    count = [0]
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, float) and not math.isfinite(v):
+            count[0] += 1
+            return None
+        return v
+    out = clean(stats)
+    if count[0]:
+        out["null_count"] = count[0]
+    return out
 
 
 class StatsWriter:
@@ -56,7 +79,7 @@ class StatsWriter:
         self.file = open(path, "w")
 
     def write(self, stats):
-        self.file.write(json.dumps(stats) + "\n")
+        self.file.write(json.dumps(json_safe(stats), allow_nan=False) + "\n")
         self.file.flush()
 
     def close(self):

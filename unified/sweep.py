@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from .demos import build_scene
+
 
 def headline_error(world):
     """The largest headline residual over the groups: each group's first "max_..." number
@@ -28,7 +30,7 @@ def headline_error(world):
 
 def measure(module, frames, substeps, iterations, integrator=None):
     """One run of the scene file `module` at these settings: (ms per frame, error)."""
-    scene = module.build()
+    scene = build_scene(module)
     scene.substeps, scene.iterations = substeps, iterations
     if integrator is not None:
         scene.integrator = integrator
