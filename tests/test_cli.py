@@ -1,9 +1,11 @@
 """The command line end to end, in subprocesses (a fresh Taichi runtime each)."""
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,7 +111,11 @@ def test_broken_user_scene_exits_2_naming_the_file(tmp_path, source, line):
         assert f"{f}:{line}" in out.stderr
 
 
-def test_interrupted_capture_leaves_a_playable_video(tmp_path):
+@pytest.mark.parametrize("after", [1, 4, 9])
+def test_interrupted_capture_leaves_a_playable_video(tmp_path, after):
+    """Ctrl-C at several moments of a capture: a playable MP4 whose frames are exactly the
+    PNGs written and the stats file's lines (an interrupt inside a frame's write is held
+    until the frame and its stats line are complete)."""
     import imageio_ffmpeg
     video, frames_dir, stats = tmp_path / "v.mp4", tmp_path / "f", tmp_path / "s.jsonl"
     proc = subprocess.Popen([sys.executable, "-m", "unified", "run", "chain", "--frames", "500",
@@ -117,20 +123,38 @@ def test_interrupted_capture_leaves_a_playable_video(tmp_path):
                              "--stats", stats],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
-    while time.time() < deadline and len(list(frames_dir.glob("*.png"))) < 4:
-        time.sleep(0.2)
+    while time.time() < deadline and len(list(frames_dir.glob("*.png"))) < after:
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     written = len(list(frames_dir.glob("*.png")))
-    assert written >= 4
+    assert written >= after
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
-    assert frames >= written - 1          # at most the frame in flight is missing
-    # The stats are written after their frame, so they never run ahead of the capture, and
-    # the closing line (printed once the video is closed) names it and counts the frames.
-    lines = len(stats.read_text().splitlines())
-    assert written - 1 <= lines <= written
+    assert frames == written
+    assert len(stats.read_text().splitlines()) == written
+    # said once the video is closed, naming it
     assert f"wrote {written} frames to {frames_dir}, {video}" in err
+
+
+def test_capture_killed_outright_keeps_a_playable_video(tmp_path):
+    """SIGKILL to Python and its ffmpeg at once after 45 frames: the MP4 still opens and holds
+    the frames of its flushed fragments (a keyframe every half second; before, nothing was
+    on disk until frame 250 and the file was 28 bytes)."""
+    import imageio_ffmpeg
+    video, frames_dir = tmp_path / "v.mp4", tmp_path / "f"
+    proc = subprocess.Popen([sys.executable, "-m", "unified", "run", "chain", "--frames", "500",
+                             "--video", video, "--out", frames_dir, "--res", "160x120"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(list(frames_dir.glob("*.png"))) < 45:
+        time.sleep(0.02)
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+    for pid in [proc.pid] + [int(c) for c in children]:
+        os.kill(pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames >= 15
 
 
 def _saturated(img):

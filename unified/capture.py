@@ -4,8 +4,11 @@ MP4 is written as fragmented MP4 (moov atom first, one fragment per keyframe), s
 cut short, even by a kill, leaves a playable file of the frames done; on Ctrl-C or an
 exception the writer is closed normally. GIF frames are kept and written on close.
 """
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -39,6 +42,26 @@ def check_output(out_dir=None, video=None):
             raise ValueError(f"--video {video}: not writable")
 
 
+@contextlib.contextmanager
+def deferred_interrupts():
+    """Ctrl-C (SIGINT) and SIGTERM that arrive inside the block take effect at its end, as
+    KeyboardInterrupt: a frame is never half piped to ffmpeg (an interrupt there made
+    imageio kill ffmpeg and leave an unplayable file), and the stats line goes with it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got = []
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.signal(sig, lambda sig, frame: got.append(sig)) for sig in signals}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if got:
+        raise KeyboardInterrupt
+
+
 class FrameSink:
     """Writes each frame to out_dir/frame_00000.png ... and/or a video file."""
 
@@ -51,10 +74,14 @@ class FrameSink:
             self._gif = []
         elif video:
             import imageio.v2 as iio2
+            # A keyframe every half second, each starting a fragment, and every packet flushed
+            # to the disk: a capture killed outright (ffmpeg too) keeps all but its last
+            # second or so (the encoder's lookahead) playable.
             self._writer = iio2.get_writer(
                 video, fps=fps, codec="libx264", quality=7, macro_block_size=2,
                 pixelformat="yuv420p",
-                output_params=["-movflags", "frag_keyframe+empty_moov+default_base_moof"],
+                output_params=["-movflags", "frag_keyframe+empty_moov+default_base_moof",
+                               "-g", str(max(1, fps // 2)), "-flush_packets", "1"],
                 ffmpeg_log_level="error")
 
     def write(self, image):

@@ -252,7 +252,7 @@ def _simulate(world, frames, writer):
 
 
 def _capture(world, module, frames, args, writer):
-    from .capture import FrameSink, ProgressBar
+    from .capture import FrameSink, ProgressBar, deferred_interrupts
     from .render import Renderer
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
     r.warm_up()
@@ -263,9 +263,11 @@ def _capture(world, module, frames, args, writer):
             try:
                 for f in range(frames):
                     world.step()
-                    sink.write(r.frame())
-                    if writer:          # after the frame: the stats never run ahead of it
-                        writer.write(world.stats())
+                    image = r.frame()
+                    with deferred_interrupts():     # a frame and its stats line, or neither
+                        sink.write(image)
+                        if writer:
+                            writer.write(world.stats())
                     bar.update(f + 1)
             finally:
                 bar.close()
