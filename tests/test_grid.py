@@ -66,3 +66,41 @@ def test_same_scene_same_result_above_the_parallel_threshold():
         runs.append(world.positions())
     assert np.array_equal(runs[0], runs[1]), \
         f"{int((runs[0] != runs[1]).any(axis=1).sum())} particles differ"
+
+
+def test_over_dense_spawn_gets_lists_long_enough_and_stays_in_its_box():
+    """A block spawned at 0.5 r spacing (64 times the density it can hold): the count pass
+    at build sizes the neighbour lists for it, so no frame cuts one short and the particles
+    stay in their box. With lists fixed at 32 slots, up to 7940 of these 8000 particles had
+    theirs cut short, without a word."""
+    import unified as u
+    r, n = 0.01, 20
+    s = u.Scene(radius=r, substeps=4, iterations=2)
+    s.add_particle_block((0.4, r, 0.4), (0.4 + n * 0.5 * r, r + n * 0.5 * r, 0.4 + n * 0.5 * r),
+                         spacing=0.5 * r)
+    s.add_box_container((0, 0, 0), (1, 0.5, 1))
+    world = s.build()
+    assert world.grid.max_neighbors > 32
+    cut = [world.step()["neighbor_overflow"] for _ in range(60)]
+    assert max(cut) == 0
+    x = world.positions()
+    assert ((x > 0) & (x < [1, 0.5, 1])).all(), f"{int((x[:, 1] >= 0.5).sum())} left the box"
+
+
+def test_lists_cut_short_grow_with_a_warning():
+    """Particles crowded after the build (moved into a tenth of their block's width): that
+    frame's lists are cut short and it says so in a RuntimeWarning; the lists grow, the
+    stats report the new slots, and the next frame cuts none."""
+    import unified as u
+    s = u.Scene(radius=0.01, substeps=1, iterations=1, gravity=(0, 0, 0))
+    s.add_particle_block((0.4, 0.4, 0.4), (0.5, 0.5, 0.5))
+    s.add_box_container((0, 0, 0), (1, 1, 1))
+    world = s.build()
+    slots = world.grid.max_neighbors
+    x = world.positions()
+    world.particles.x.from_numpy(0.45 + 0.1 * (x - 0.45))
+    with pytest.warns(RuntimeWarning, match="cut short"):
+        first = world.step()
+    assert first["neighbor_overflow"] > 0
+    second = world.step()
+    assert second["neighbor_overflow"] == 0 and second["neighbor_slots"] > slots

@@ -22,6 +22,7 @@ from .particles import vector_arg
 
 SCAN_BLOCK = 1024          # cells per block of the two-level parallel prefix sum
 MAX_CELLS = 1 << 24        # cap on memory: past it the cells grow (still exact)
+MAX_SLOTS = 1024           # neighbour slots per particle at most (4 KiB each)
 
 
 @ti.func
@@ -109,6 +110,7 @@ def _neighbor_lists(x: ti.template(), cell_start: ti.template(),
                     overflow: ti.template(), serial: ti.template()):
     origin, dims = box[0], dims_arg[0]
     overflow[0] = 0
+    overflow[1] = 0
     max_k = nbr.shape[1]
     r2 = radius * radius
     if ti.static(serial):
@@ -132,6 +134,7 @@ def _neighbor_lists(x: ti.template(), cell_start: ti.template(),
                         k += 1
         if k > max_k:
             ti.atomic_add(overflow[0], 1)
+            ti.atomic_max(overflow[1], k)       # the longest list it would have needed
             k = max_k
         nbr_count[i] = k
 
@@ -199,7 +202,7 @@ class NeighborGrid:
         self.sorted_ids = ti.ndarray(ti.i32, count)
         self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
         self.nbr_count = ti.ndarray(ti.i32, count)
-        self._overflow = ti.ndarray(ti.i32, 1)
+        self._overflow = ti.ndarray(ti.i32, 2)      # particles cut short, longest list needed
         self._overflow.fill(0)
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
         self.serial = runtime.serial(count)
@@ -222,6 +225,20 @@ class NeighborGrid:
     def overflow(self):
         """How many particles had more neighbours than max_neighbors at the last build."""
         return int(self._overflow.to_numpy()[0])
+
+    def needed(self):
+        """The longest neighbour list the last build would have needed (0: none was cut)."""
+        return int(self._overflow.to_numpy()[1])
+
+    def grow(self, slots):
+        """Room for `slots` neighbours per particle (capped at MAX_SLOTS); True if it grew.
+        The lists are new arrays: recorded substeps must be recorded again."""
+        slots = min(int(slots), MAX_SLOTS)
+        if slots <= self.max_neighbors:
+            return False
+        self.max_neighbors = slots
+        self.nbr = ti.ndarray(ti.i32, (self.count, slots))
+        return True
 
     def neighbor_sets(self):
         """The neighbour lists as Python sets (for tests and debugging)."""

@@ -47,8 +47,9 @@ def frame_stats(world, wall):
     stats = dict(frame=world.frame, time=world.time, wall=wall, particles=ps.count,
                  kinetic_energy=float(ke), max_speed=float(vmax), nan_count=int(bad),
                  residuals=None)
-    if grid is not None:
+    if grid is not None:        # particles whose list was cut short, and the slots each has
         stats["neighbor_overflow"] = int(over)
+        stats["neighbor_slots"] = grid.max_neighbors
     return stats, int(first)
 
 

@@ -1,5 +1,6 @@
 """World: a built scene. Step it, read positions and stats, look up bodies by name."""
 import time
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -62,8 +63,11 @@ class World:
         self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
-        self._no_overflow = ti.ndarray(ti.i32, 1)      # stats' stand-in without a grid
+        self._no_overflow = ti.ndarray(ti.i32, 2)      # stats' stand-in without a grid
         self._no_overflow.fill(0)
+        if self.grid is not None:       # a count pass: lists long enough for the start
+            self.grid.build(self.particles.x)
+            self._grow_neighbors(warn=False)
         self._last_stats = None
 
     def _up(self):
@@ -105,12 +109,26 @@ class World:
             self.time += self.dt
             stats, first_bad = frame_stats(self, wall)
             self._last_stats = stats
+            if stats.get("neighbor_overflow"):
+                self._grow_neighbors()
             if stats["nan_count"] and self.check_nan:
                 raise SimulationError(
                     f"frame {self.frame}: {stats['nan_count']} particle(s) became NaN or Inf, "
                     f"first in group {self.group_of(first_bad)!r} (particle {first_bad}); try "
                     f"more substeps, more compliance, or check the inputs")
         return self.stats()
+
+    def _grow_neighbors(self, warn=True):
+        """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for
+        the next substeps, said once: they never overflow silently."""
+        needed = self.grid.needed()
+        if needed and self.grid.grow(needed + needed // 4 + 4):
+            self.recompile()
+            if warn:
+                warnings.warn(f"frame {self.frame}: the neighbour lists of "
+                              f"{self._last_stats['neighbor_overflow']} particle(s) were cut "
+                              f"short; they now hold {self.grid.max_neighbors} neighbours",
+                              RuntimeWarning, stacklevel=3)
 
     def recompile(self):
         """Record the substeps again at the next step. Replays pass the scalars a group had
