@@ -167,3 +167,25 @@ def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():
     x = world.positions()
     assert np.linalg.norm(x[ghost.start] - x[ghost.start + 1]) == pytest.approx(0.01, abs=1e-6)
     assert np.linalg.norm(x[solid.start] - x[solid.start + 1]) > 0.04 - 1e-4
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.05])
+def test_fast_particle_does_not_tunnel_through_a_sphere_collider(offset):
+    """100 m/s at a 10 cm sphere collider, 0.42 m per substep (four times its diameter): it
+    used to pass straight through; swept against the sphere, it never comes closer than its
+    radius: head-on it stops at the surface, off the centre line it is deflected round it."""
+    s = u.Scene(substeps=4, iterations=2, radius=0.01, gravity=(0, 0, 0),
+                particle_collisions=False)
+    s.add_particles([[-1.0, offset, 0.0]], velocities=[[100.0, 0.0, 0.0]], name="shot")
+    s.add_sphere_collider((0.0, 0.0, 0.0), 0.1)
+    world = s.build()
+    closest = np.inf
+    for _ in range(10):
+        world.step()
+        closest = min(closest, float(np.linalg.norm(world.positions("shot")[0])))
+    assert closest > 0.1 + 0.01 - 1e-3
+    x = world.positions("shot")[0]
+    if offset == 0.0:
+        assert x[0] < 0.0                   # head-on: stopped on the side it came from
+    else:
+        assert x[1] > offset + 0.02         # off-centre: deflected around it, not through

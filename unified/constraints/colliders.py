@@ -22,19 +22,37 @@ PLANE, BOX, SPHERE = 0, 1, 2
 
 
 @ti.func
-def _contacts_of(kind, a, b, s, xi, x0, r):
-    """Up to three (normal, penetration) pairs of one collider for one particle."""
+def _contacts_of(kind, a, b, s, xi, x0, r, sweep: ti.template()):
+    """Up to three (normal, penetration) pairs of one collider for one particle. With
+    `sweep`, x0 is where the particle started the substep, and a sphere it crossed
+    (passing through, or beyond its centre) stops it at the tangent plane where it entered:
+    continuous collision, so a fast particle cannot tunnel (planes are half-spaces and the
+    box keeps inside what started inside, so they cannot be tunnelled)."""
     normals = ti.Matrix.zero(float, 3, 3)
     pens = ti.Vector([0.0, 0.0, 0.0])
     if kind == PLANE:
         pens[0] = r - (xi - a).dot(b)
         normals[0, :] = b
     elif kind == SPHERE:
+        R = s + r
         d = xi - a
         dist = d.norm()
         if dist > 1e-12:
-            pens[0] = s + r - dist
+            pens[0] = R - dist
             normals[0, :] = d / dist
+        if ti.static(sweep):
+            d0 = x0 - a
+            if d0.norm_sqr() >= R * R and (pens[0] <= 0 or d.dot(d0) < 0):
+                u = xi - x0
+                uu = u.norm_sqr()
+                bq = u.dot(d0)
+                disc = bq * bq - uu * (d0.norm_sqr() - R * R)
+                if uu > 1e-20 and disc >= 0:
+                    t = (-bq - ti.sqrt(disc)) / uu        # first time on the sphere
+                    if 0 <= t <= 1:
+                        n = (d0 + t * u).normalized()
+                        pens[0] = R - d.dot(n)
+                        normals[0, :] = n
     else:   # box container, a = lower, b = upper, s = 1 for an open top
         top = b[1] + r if s == 0 else 1e30
         inside = (x0[0] > a[0] - r and x0[0] < b[0] + r and x0[2] > a[2] - r and
@@ -70,7 +88,7 @@ def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.type
         if inv_mass[i] > 0:
             for c in range(sh.shape[0]):
                 kind, a, b, s, mat = _shape(sh, c)
-                normals, pens = _contacts_of(kind, a, b, s, x[i], x_ref[i], r)
+                normals, pens = _contacts_of(kind, a, b, s, x[i], x_ref[i], r, friction)
                 for m in ti.static(range(3)):
                     pen = pens[m]
                     if pen > 0:
@@ -101,7 +119,7 @@ def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.nda
                 kind, a, b, s, mat = _shape(sh, c)
                 e = mat[2]
                 if e > 0:
-                    normals, pens = _contacts_of(kind, a, b, s, x[i], x[i], r)
+                    normals, pens = _contacts_of(kind, a, b, s, x[i], x[i], r, False)
                     for m in ti.static(range(3)):
                         if pens[m] > -1e-3 * r:
                             n = normals[m, :]
@@ -120,7 +138,7 @@ def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
         if inv_mass[i] > 0:
             for c in range(sh.shape[0]):
                 kind, a, b, s, mat = _shape(sh, c)
-                _, pens = _contacts_of(kind, a, b, s, x[i], x[i], r)
+                _, pens = _contacts_of(kind, a, b, s, x[i], x[i], r, False)
                 ti.atomic_max(worst, pens.max())
     return worst
 
