@@ -89,8 +89,8 @@ def test_over_dense_spawn_gets_lists_long_enough_and_stays_in_its_box():
 
 def test_lists_cut_short_grow_with_a_warning():
     """Particles crowded after the build (moved into a tenth of their block's width): that
-    frame's lists are cut short and it says so in a RuntimeWarning; the lists grow, the
-    stats report the new slots, and the next frame cuts none."""
+    frame's stats report the lists cut short and the slots they have grown to, and the next
+    frame cuts none."""
     import unified as u
     s = u.Scene(radius=0.01, substeps=1, iterations=1, gravity=(0, 0, 0))
     s.add_particle_block((0.4, 0.4, 0.4), (0.5, 0.5, 0.5))
@@ -99,8 +99,7 @@ def test_lists_cut_short_grow_with_a_warning():
     slots = world.grid.max_neighbors
     x = world.positions()
     world.particles.x.from_numpy(0.45 + 0.1 * (x - 0.45))
-    with pytest.warns(RuntimeWarning, match="cut short"):
-        first = world.step()
-    assert first["neighbor_overflow"] > 0
+    first = world.step()
+    assert first["neighbor_overflow"] > 0 and first["neighbor_slots"] > slots
     second = world.step()
-    assert second["neighbor_overflow"] == 0 and second["neighbor_slots"] > slots
+    assert second["neighbor_overflow"] == 0

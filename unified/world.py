@@ -1,6 +1,5 @@
 """World: a built scene. Step it, read positions and stats, look up bodies by name."""
 import time
-import warnings
 
 import numpy as np
 import taichi as ti
@@ -67,7 +66,7 @@ class World:
         self._no_overflow.fill(0)
         if self.grid is not None:       # a count pass: lists long enough for the start
             self.grid.build(self.particles.x)
-            self._grow_neighbors(warn=False)
+            self._grow_neighbors()
         self._last_stats = None
 
     def _up(self):
@@ -118,17 +117,15 @@ class World:
                     f"more substeps, more compliance, or check the inputs")
         return self.stats()
 
-    def _grow_neighbors(self, warn=True):
+    def _grow_neighbors(self):
         """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for
-        the next substeps, said once: they never overflow silently."""
+        the next substeps: they never overflow unseen. The frame's stats say how many were
+        cut (neighbor_overflow) and the new size (neighbor_slots)."""
         needed = self.grid.needed()
         if needed and self.grid.grow(needed + needed // 4 + 4):
             self.recompile()
-            if warn:
-                warnings.warn(f"frame {self.frame}: the neighbour lists of "
-                              f"{self._last_stats['neighbor_overflow']} particle(s) were cut "
-                              f"short; they now hold {self.grid.max_neighbors} neighbours",
-                              RuntimeWarning, stacklevel=3)
+            if getattr(self, "_last_stats", None) is not None:    # (none yet at build)
+                self._last_stats["neighbor_slots"] = self.grid.max_neighbors
 
     def recompile(self):
         """Record the substeps again at the next step. Replays pass the scalars a group had
