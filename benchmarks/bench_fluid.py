@@ -75,7 +75,7 @@ def kernel_table(n=20000, repeats=20):
     pairs = float(grid.nbr_count.to_numpy().mean())
     rows = [("neighbour lists", timed(lambda: G.neighbor_lists_only(
                 ps.x, grid.cell_start, grid.sorted_ids, grid.nbr, grid.nbr_count, o, ic, dm,
-                grid.radius, grid._overflow, grid.serial_lists)), candidates),
+                grid.radius, grid.cut_counts, grid.serial_lists)), candidates),
             ("whole grid build", timed(lambda: grid.build(ps.x)), candidates),
             ("lambda pass", timed(lambda: F._lambdas(*args, g.rho, g.lam, g.serial)), pairs),
             ("correction pass", timed(lambda: F._corrections(*args, g.lam, ps.dx, ps.dn,

@@ -202,8 +202,8 @@ class NeighborGrid:
         self.sorted_ids = ti.ndarray(ti.i32, count)
         self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
         self.nbr_count = ti.ndarray(ti.i32, count)
-        self._overflow = ti.ndarray(ti.i32, 2)      # particles cut short, longest list needed
-        self._overflow.fill(0)
+        self.cut_counts = ti.ndarray(ti.i32, 2)      # particles cut short, longest list needed (read by the stats)
+        self.cut_counts.fill(0)
         self._args = (vector_arg(self.origin), 1.0 / cell, vector_arg(self.dims, ti.i32))
         self.serial = runtime.serial(count)
         # The scatter decides the order of particles within a cell, and so the order of every
@@ -218,17 +218,17 @@ class NeighborGrid:
         origin, inv_cell, dims = self._args
         _build(x, self.cell_count, self.particle_cell, self.block_sum, self.cell_start,
                self.cursor, self.sorted_ids, self.nbr, self.nbr_count, origin, inv_cell, dims,
-               self.cell_count_total, self.radius, self._overflow, self.serial_scatter,
+               self.cell_count_total, self.radius, self.cut_counts, self.serial_scatter,
                self.serial_cells, self.serial and self.serial_cells, self.serial_lists)
 
     @property
     def overflow(self):
         """How many particles had more neighbours than max_neighbors at the last build."""
-        return int(self._overflow.to_numpy()[0])
+        return int(self.cut_counts.to_numpy()[0])
 
     def needed(self):
         """The longest neighbour list the last build would have needed (0: none was cut)."""
-        return int(self._overflow.to_numpy()[1])
+        return int(self.cut_counts.to_numpy()[1])
 
     def grow(self, slots):
         """Room for `slots` neighbours per particle (capped at MAX_SLOTS); True if it grew.

@@ -93,7 +93,6 @@ class Solver:
         self.world = world
         self.integrator = integrator
         self.timers = None      # dict of phase -> seconds when profiling (eager loop)
-        self.serial = runtime.serial(world.particles.count)
         self._plans = {}        # (h, loop shape) -> list of callables, one per segment
         if integrator is not None:
             self._step = ti.Vector.ndarray(3, runtime.real(), world.particles.count)
@@ -119,14 +118,14 @@ class Solver:
         if self.integrator is None:
             out.append(("integrate", "predict", True, lambda: _predict(
                 ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping,
-                self.serial)))
+                ps.serial)))
         else:
             def predict():
                 if groups:      # x_prev: where the substep started (friction needs it)
                     ps.copy_positions_to_prev()
                 self.integrator.predict(h)
                 if groups:
-                    _predicted_step(ps.x, ps.x_prev, self._step, self.serial)
+                    _predicted_step(ps.x, ps.x_prev, self._step, ps.serial)
             out.append(("integrate", "predict", self.integrator.captured, predict))
         if w.grid is not None:
             out.append(("grid", "grid", True, lambda: w.grid.build(ps.x)))
@@ -142,10 +141,10 @@ class Solver:
                 hook(g.name, g, "project")
         if self.integrator is None:
             out.append(("integrate", "velocity", True, lambda: _update_velocity(
-                ps.x, ps.x_prev, ps.v, 1.0 / h, self.serial)))
+                ps.x, ps.x_prev, ps.v, 1.0 / h, ps.serial)))
         elif groups:
             out.append(("integrate", "velocity", True, lambda: _correct_velocity(
-                ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, self.serial)))
+                ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, ps.serial)))
         for g in _overriding(groups, "end_substep"):
             hook("end", g, "end_substep")
         return out

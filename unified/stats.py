@@ -40,7 +40,7 @@ def residuals(world):
 
 def frame_stats(world, wall):
     ps, grid = world.particles, world.grid
-    overflow = grid._overflow if grid is not None else world._no_overflow
+    overflow = grid.cut_counts if grid is not None else world._no_cut_counts
     ke, vmax, bad, first, over = _reduce(ps.x, ps.v, ps.inv_mass, overflow, ps.serial)
     if bad:         # with NaN particles there is no true energy or top speed: say so
         ke = vmax = float("nan")

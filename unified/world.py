@@ -62,8 +62,8 @@ class World:
         self.frame, self.time = 0, 0.0
         for g in self.groups:
             g.attach(self)
-        self._no_overflow = ti.ndarray(ti.i32, 2)      # stats' stand-in without a grid
-        self._no_overflow.fill(0)
+        self._no_cut_counts = ti.ndarray(ti.i32, 2)      # stats' stand-in without a grid
+        self._no_cut_counts.fill(0)
         if self.grid is not None:       # a count pass: lists long enough for the start
             self.grid.build(self.particles.x)
             self._grow_neighbors()
