@@ -37,6 +37,43 @@ def test_free_fall_matches_the_symplectic_euler_solution(precision, tol):
     assert np.allclose(got[[0, 2]], exact[[0, 2]], atol=max(tol, 1e-6))
 
 
+@pytest.mark.parametrize("y0", [1.5, 10.0])
+def test_free_fall_in_f32_is_exact_at_small_steps(y0):
+    """f32 (this session's runtime): 1 s of free fall at 1 to 256 substeps per 1/60 s frame
+    against the symplectic Euler recurrence in f64. Before the predicted step was kept, the
+    velocity (x - x_prev) / h lost the motion to the round-off of x: a particle at 1.5 m did
+    not fall at all at 256 substeps, one at 10 m fell 28% too far at 64."""
+    for substeps in (1, 4, 16, 64, 256):
+        scene = u.Scene(dt=1 / 60, substeps=substeps, iterations=1)
+        scene.add_particles([[0.0, y0, 0.0]], velocities=[[0.5, 0.0, 0.0]])
+        world = scene.build()
+        world.step(60)
+        h = 1 / 60 / substeps
+        k = np.arange(1, 60 * substeps + 1)
+        fall = G * h * h * k.sum()          # v_k = -k h g, x_k = x_0 + h sum v
+        got = world.positions()[0]
+        assert abs((y0 - got[1]) - fall) < 1e-3 * fall, (substeps, y0 - got[1], fall)
+        assert abs(got[0] - 0.5 * 60 * substeps * h) < 1e-3 * 0.5
+
+
+def test_free_spinning_body_in_f32_keeps_its_motion_at_small_steps():
+    """A spinning rigid sphere 10 m up: its fall, its drift and its spin after 1 s at 4 to 256
+    substeps. Refitting the body to the round-off of its own goals every substep used to
+    spin it up from 3 to 4.8 rad/s at 256 substeps."""
+    for substeps in (4, 64, 256):
+        scene = u.Scene(dt=1 / 60, substeps=substeps, iterations=1, particle_collisions=False)
+        scene.add_rigid(u.Sphere(0.06), (0.0, 10.0, 0.0), velocity=(0.5, 0.0, 0.0),
+                        angular_velocity=(0.0, 3.0, 0.0), name="ball")
+        world = scene.build()
+        world.step(60)
+        body = world.rigid_transforms()["ball"]
+        h = 1 / 60 / substeps
+        fall = G * h * h * np.arange(1, 60 * substeps + 1).sum()
+        assert abs((10.0 - body["position"][1]) - fall) < 1e-3 * fall, substeps
+        assert abs(body["position"][0] - 0.5) < 1e-3 * 0.5, substeps
+        assert np.allclose(body["angular_velocity"], [0.0, 3.0, 0.0], atol=3e-3), substeps
+
+
 @pytest.mark.parametrize("solver", ["gauss-seidel", "jacobi"])
 def test_small_pendulum_period(solver):
     length, theta0 = 0.5, math.radians(5)

@@ -18,7 +18,8 @@ from .constraints.colliders import BOX, PLANE, SPHERE
 
 @ti.kernel
 def _release(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-             inv_mass: ti.types.ndarray(), disc: ti.types.ndarray(), start: ti.i32,
+             step: ti.types.ndarray(), inv_mass: ti.types.ndarray(), disc: ti.types.ndarray(),
+             start: ti.i32,
              sx: float, sy: float, sz: float, vx: float, vy: float, vz: float, w: float,
              h: float):
     ti.loop_config(serialize=True)
@@ -27,6 +28,7 @@ def _release(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndar
         vel = ti.Vector([vx, vy, vz])
         x[i] = disc[k] + ti.Vector([sx, sy, sz])
         x_prev[i] = x[i] - h * vel
+        step[i] = x[i] - x_prev[i]     # released as if predicted: v stays vel
         v[i] = vel
         inv_mass[i] = w
 
@@ -111,7 +113,7 @@ class FluidEmitter(Constraint):
                 break
             shift = self.direction * self.speed * (self.t - t_emit)
             vel = self.direction * self.speed
-            _release(ps.x, ps.x_prev, ps.v, ps.inv_mass, self.disc,
+            _release(ps.x, ps.x_prev, ps.v, ps.step, ps.inv_mass, self.disc,
                      self.start + self.released * nd, *shift.tolist(), *vel.tolist(),
                      self.inv_mass, h)
             self.released += 1

@@ -2,8 +2,12 @@
 
 Arrays are Taichi ndarrays rather than fields: kernels that take ndarrays compile once per
 process and are shared by every World (fields would recompile each kernel per World).
-Shapes: x, x_prev, v, dx are (n, 3) [m, m, m/s, m]; inv_mass (n,) [1/kg], 0 = pinned;
-phase (n,) int32 = group id | flags; dn (n,) the Jacobi correction counts.
+Shapes: x, x_prev, v, dx, step are (n, 3) [m, m, m/s, m, m]; inv_mass (n,) [1/kg], 0 =
+pinned; phase (n,) int32 = group id | flags; dn (n,) the Jacobi correction counts.
+step is the substep's predicted displacement as stored (x - x_prev after the prediction): the
+velocity update v += (x - x_prev - step) / h then adds only what the corrections moved, so a
+particle no group touches keeps its velocity exactly in f32 (v = (x - x_prev) / h in absolute
+coordinates loses the motion to the round-off of x when h is small or |x| large).
 """
 import numpy as np
 import taichi as ti
@@ -86,6 +90,7 @@ class ParticleSet:
         self.x_prev = ti.Vector.ndarray(3, real, n)
         self.v = ti.Vector.ndarray(3, real, n)
         self.dx = ti.Vector.ndarray(3, real, n)
+        self.step = ti.Vector.ndarray(3, real, n)
         self.dn = ti.ndarray(real, n)
         self.inv_mass = ti.ndarray(real, n)
         self.phase = ti.ndarray(ti.i32, n)
@@ -101,6 +106,7 @@ class ParticleSet:
         self.x_prev.from_numpy(x)
         self.v.from_numpy(v)
         self.dx.fill(0)
+        self.step.fill(0)
         self.dn.fill(0)
 
     def set_initial(self, start, x):

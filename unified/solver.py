@@ -8,8 +8,10 @@ One frame = `substeps` substeps of h = dt / substeps; each substep:
   3. every group's begin_substep, then `stabilization_iterations` x every group's stabilize,
      then every group's after_stabilize
   4. `iterations` x every group's project, in order
-  5. velocity: v = (x - x_prev) / h, or with an integrator v += (x - x_predicted) / h (its
-     own velocity plus what the projections moved)
+  5. velocity: v += (x - x_prev - step) / h, step the predicted displacement as stored: the
+     predicted velocity plus what the projections moved. Equal to (x - x_prev) / h, but a
+     particle nothing corrected keeps its velocity exactly in f32 at any h and |x|
+     (particles.py)
   6. every group's end_substep
 
 Compiled substeps (launch.py): the first substep of a given h records the launches of every
@@ -32,8 +34,8 @@ from .launch import CaptureError, Recorder, kernel
 
 @kernel
 def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-             inv_mass: ti.types.ndarray(), gravity: ti.types.ndarray(), h: float,
-             damping: float, serial: ti.template()):
+             step: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             gravity: ti.types.ndarray(), h: float, damping: float, serial: ti.template()):
     g = gravity[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -44,15 +46,7 @@ def _predict(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndar
             x[i] += h * v[i]
         else:
             v[i] = ti.Vector([0.0, 0.0, 0.0])
-
-
-@kernel
-def _update_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-                     inv_h: float, serial: ti.template()):
-    if ti.static(serial):
-        ti.loop_config(serialize=True)
-    for i in range(x.shape[0]):
-        v[i] = (x[i] - x_prev[i]) * inv_h
+        step[i] = x[i] - x_prev[i]      # as stored: exactly what the prediction moved
 
 
 @kernel
@@ -68,14 +62,13 @@ def _predicted_step(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
 
 @kernel
 def _correct_velocity(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
-                      step: ti.types.ndarray(), v: ti.types.ndarray(),
-                      inv_mass: ti.types.ndarray(), inv_h: float, serial: ti.template()):
-    """v += (x - predicted) / h: the integrator's velocity plus the groups' corrections."""
+                      step: ti.types.ndarray(), v: ti.types.ndarray(), inv_h: float,
+                      serial: ti.template()):
+    """v += (x - x_prev - step) / h: the predicted velocity plus the groups' corrections."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
-        if inv_mass[i] > 0:
-            v[i] += (x[i] - x_prev[i] - step[i]) * inv_h
+        v[i] += (x[i] - x_prev[i] - step[i]) * inv_h
 
 
 def _overriding(groups, method):
@@ -94,8 +87,6 @@ class Solver:
         self.integrator = integrator
         self.timers = None      # dict of phase -> seconds when profiling (eager loop)
         self._plans = {}        # (h, loop shape) -> list of callables, one per segment
-        if integrator is not None:
-            self._step = ti.Vector.ndarray(3, runtime.real(), world.particles.count)
 
     def energy(self):
         """Force-driven scenes: kinetic plus potential energy [J] (Integrator.energy)."""
@@ -117,7 +108,7 @@ class Solver:
 
         if self.integrator is None:
             out.append(("integrate", "predict", True, lambda: _predict(
-                ps.x, ps.x_prev, ps.v, ps.inv_mass, w.gravity_vec, h, w.damping,
+                ps.x, ps.x_prev, ps.v, ps.step, ps.inv_mass, w.gravity_vec, h, w.damping,
                 ps.serial)))
         else:
             def predict():
@@ -125,7 +116,7 @@ class Solver:
                     ps.copy_positions_to_prev()
                 self.integrator.predict(h)
                 if groups:
-                    _predicted_step(ps.x, ps.x_prev, self._step, ps.serial)
+                    _predicted_step(ps.x, ps.x_prev, ps.step, ps.serial)
             out.append(("integrate", "predict", self.integrator.captured, predict))
         if w.grid is not None:
             out.append(("grid", "grid", True, lambda: w.grid.build(ps.x)))
@@ -139,12 +130,9 @@ class Solver:
         for _ in range(w.iterations):
             for g in _overriding(groups, "project"):
                 hook(g.name, g, "project")
-        if self.integrator is None:
-            out.append(("integrate", "velocity", True, lambda: _update_velocity(
-                ps.x, ps.x_prev, ps.v, 1.0 / h, ps.serial)))
-        elif groups:
+        if self.integrator is None or groups:
             out.append(("integrate", "velocity", True, lambda: _correct_velocity(
-                ps.x, ps.x_prev, self._step, ps.v, ps.inv_mass, 1.0 / h, ps.serial)))
+                ps.x, ps.x_prev, ps.step, ps.v, 1.0 / h, ps.serial)))
         for g in _overriding(groups, "end_substep"):
             hook("end", g, "end_substep")
         return out

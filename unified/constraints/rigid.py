@@ -19,9 +19,10 @@ q += h/2 (0, omega) q; particles are set to their goals. Positions solved by the
 are fitted back each iteration: the rotation from all particles, the translation from the mean
 correction of the particles another group moved since the last fit (the plain mean over all
 particles would dilute a contact by the body's particle count, so stacks would sink into each
-other and need hundreds of iterations). At the end of the substep v = (c - c0) / h and omega comes
-from q q0^-1, so a free body keeps its angular velocity exactly (no loss from the linear
-particle prediction). The group runs after the colliders, last in each iteration, so a step
+other and need hundreds of iterations). At the end of the substep v += (c - c_pred) / h and
+omega += 2 log(q q_pred^-1) / h: the predicted velocities plus what the corrections moved, so a
+free body keeps its velocity and angular velocity exactly, in f32 too (no loss from the
+linear particle prediction, none from the round-off of c and q). The group runs after the colliders, last in each iteration, so a step
 ends with every body exactly rigid.
 
 Particles of one body never collide with each other (each body is its own phase group);
@@ -35,8 +36,11 @@ from ..launch import kernel
 from .base import Constraint
 
 # Columns of the per-body array.
-C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, NCOL = (0, 3, 7, 10, 13, 14, 23, 32, 35, 39,
-                                                         40, 41)
+# STEP and QP: the predicted displacement and orientation as stored, so that the velocities
+# at the substep's end add only what the corrections moved (exact in f32 for a free body).
+C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, NCOL = (
+    0, 3, 7, 10, 13, 14, 23, 32, 35, 39, 40, 41, 44, 48)
+ROUNDING = 8       # a particle moved less than this many ulps of |x| counts as unmoved
 # Columns of the per-particle array: rest offset, signed distance, its gradient (body frame).
 R0, PHI, GRAD, PCOL = 0, 3, 4, 7
 
@@ -66,6 +70,11 @@ def rotation_quat(v):
         s = ti.sin(0.5 * angle) / angle
         q = ti.Vector([ti.cos(0.5 * angle), s * v[0], s * v[1], s * v[2]])
     return q
+
+
+@ti.func
+def unit(q):
+    return q / q.norm()
 
 
 @ti.func
@@ -113,11 +122,13 @@ def _put(a: ti.template(), b, col, v: ti.template(), n: ti.template()):
 @kernel
 def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
                 rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
-                serial: ti.template()):
+                noise: float, serial: ti.template()):
     """Per body, against its current pose (c, R): sum m d with d = x - (c + R r) (the
     corrections other groups made since the last fit), sum m (x - c) r^T, and sum m d and the
     mass over the particles actually moved. Deviations rather than absolute positions keep
-    a body at rest exactly at rest in f32 (sums of m x drift with rounding)."""
+    a body at rest exactly at rest in f32 (sums of m x drift with rounding). A particle counts
+    as moved only beyond the round-off of its position (noise * |x|): a free body far from the
+    origin is not refitted to the rounding of its own goals."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -132,7 +143,7 @@ def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.ty
                 ti.atomic_add(acc[b, k], m * d[k])
                 for l in ti.static(range(3)):
                     ti.atomic_add(acc[b, 3 + 3 * k + l], m * p[k] * r[l])
-            if d.norm() > 1e-6 * bodies[b, SIZE]:
+            if d.norm() > ti.max(1e-6 * bodies[b, SIZE], noise * x[i].norm()):
                 for k in ti.static(range(3)):
                     ti.atomic_add(acc[b, 12 + k], m * d[k])
                 ti.atomic_add(acc[b, 15], m)
@@ -147,13 +158,15 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
-        c = _vec(bodies, b, C) + _vec(acc, b, 0) / bodies[b, MASS]
-        A = _mat(acc, b, 3)
-        q = rotation_of(A, _quat(bodies, b, Q), polar_iterations)
-        if not ti.static(predict) and acc[b, 15] > 0:
-            # The body moves by the mean correction of the particles that were corrected,
-            # not of all its particles: contact support does not dilute with body size.
-            c = _vec(bodies, b, C) + _vec(acc, b, 12) / acc[b, 15]
+        c = _vec(bodies, b, C)
+        q = _quat(bodies, b, Q)
+        if acc[b, 15] > 0:      # else nothing moved it: keep the pose exactly
+            c = c + _vec(acc, b, 0) / bodies[b, MASS]
+            q = rotation_of(_mat(acc, b, 3), q, polar_iterations)
+            if not ti.static(predict):
+                # The body moves by the mean correction of the particles that were corrected,
+                # not of all its particles: contact support does not dilute with body size.
+                c = _vec(bodies, b, C) + _vec(acc, b, 12) / acc[b, 15]
         for k in ti.static(range(16)):
             acc[b, k] = 0.0
         if ti.static(predict):
@@ -166,12 +179,19 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
             I = R @ _mat(bodies, b, I0) @ R.transpose()
             I_inv = R @ _mat(bodies, b, I0INV) @ R.transpose()
             w -= h * (I_inv @ w.cross(I @ w))          # torque-free precession
-            c += h * v
-            q = quat_mul(rotation_quat(h * w), q)          # exact: no loss of spin
+            # Written once each (no rebinding of c and q here: Taichi 1.7 lost a second
+            # assignment to them inside this static branch).
+            c_next = c + h * v
+            q_next = unit(quat_mul(rotation_quat(h * w), q))  # exact: no loss of spin
             _put(bodies, b, V, v, 3)
             _put(bodies, b, W, w, 3)
-        _put(bodies, b, C, c, 3)
-        _put(bodies, b, Q, q, 4)
+            _put(bodies, b, STEP, c_next - c, 3)
+            _put(bodies, b, QP, q_next, 4)
+            _put(bodies, b, C, c_next, 3)
+            _put(bodies, b, Q, q_next, 4)
+        else:
+            _put(bodies, b, C, c, 3)
+            _put(bodies, b, Q, q, 4)
 
 
 @kernel
@@ -196,15 +216,16 @@ def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float,
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
-        v = (_vec(bodies, b, C) - _vec(bodies, b, C0)) * inv_h
-        dq = quat_mul(_quat(bodies, b, Q), _quat(bodies, b, Q0) * ti.Vector([1, -1, -1, -1]))
+        v = _vec(bodies, b, V) + (_vec(bodies, b, C) - _vec(bodies, b, C0) -
+                                  _vec(bodies, b, STEP)) * inv_h
+        dq = quat_mul(_quat(bodies, b, Q), _quat(bodies, b, QP) * ti.Vector([1, -1, -1, -1]))
         if dq[0] < 0:
             dq = -dq
         axis = ti.Vector([dq[1], dq[2], dq[3]])
         s = axis.norm()
-        w = ti.Vector([0.0, 0.0, 0.0])
-        if s > 1e-12:       # the exact angle of dq, so prediction and measure agree
-            w = 2.0 * ti.atan2(s, dq[0]) * inv_h * axis / s
+        w = _vec(bodies, b, W)
+        if s > 1e-12:       # the exact angle of the correction
+            w += 2.0 * ti.atan2(s, dq[0]) * inv_h * axis / s
         # Sleeping (off unless sleep_speed > 0): a body slower than sleep_speed, also at its
         # extremities, for 30 substeps in a row stops moving until something pushes it.
         if sleep_speed > 0:
@@ -321,7 +342,8 @@ class ShapeMatching(Constraint):
 
     def _fit_to(self, world, x, predict=False, h=0.0):
         ps = world.particles
-        _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc, self.serial)
+        _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc,
+                    ROUNDING * float(np.finfo(runtime.np_real()).eps), self.serial)
         _fit(self.bodies, self.acc, world.gravity_vec, h, world.damping, predict,
              self.polar_iterations, self.serial_bodies)
 

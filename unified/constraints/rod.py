@@ -40,11 +40,11 @@ import taichi as ti
 from .. import quaternion, runtime
 from ..launch import kernel
 from .base import Constraint
-from .rigid import quat_mul, quat_to_matrix, rotation_quat
+from .rigid import quat_mul, quat_to_matrix, rotation_quat, unit
 
 # Per segment: rest length, q (4), q_prev (4), omega (3), inverse inertia (3, frame axes),
-# compliance per unit length (shear, stretch), lambda (3), fixed flag.
-S_L, S_Q, S_QP, S_W, S_WI, S_C, S_LAM, S_FIX, S_COUNT = 0, 1, 5, 9, 12, 15, 17, 20, 21
+# compliance per unit length (shear, stretch), lambda (3), fixed flag, the predicted q (4).
+S_L, S_Q, S_QP, S_W, S_WI, S_C, S_LAM, S_FIX, S_QX, S_COUNT = 0, 1, 5, 9, 12, 15, 17, 20, 21, 25
 # Per bend-twist pair: rest Darboux (3), l_bar, compliance per unit length (3), lambda (3).
 P_OM, P_L, P_C, P_LAM, P_COUNT = 0, 3, 4, 7, 10
 
@@ -161,8 +161,8 @@ def _predict(seg: ti.types.ndarray(), h: float, spin: float, serial: ti.template
         q = _q(seg, s, S_Q)
         _set(seg, s, S_QP, q, 4)
         if seg[s, S_FIX] == 0 and spin != 0:
-            q = quat_mul(rotation_quat(spin * h * _v(seg, s, S_W)), q)
-            _set(seg, s, S_Q, q / q.norm(), 4)
+            _set(seg, s, S_Q, unit(quat_mul(rotation_quat(spin * h * _v(seg, s, S_W)), q)), 4)
+        _set(seg, s, S_QX, _q(seg, s, S_Q), 4)
 
 
 @kernel
@@ -186,18 +186,21 @@ def _project(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.types.
 
 
 @kernel
-def _angular_velocity(seg: ti.types.ndarray(), inv_h: float, serial: ti.template()):
+def _angular_velocity(seg: ti.types.ndarray(), inv_h: float, spin: float,
+                      serial: ti.template()):
+    """omega = the predicted spin + 2 log(q conj(q_predicted)) / h: exact in f32 for a
+    segment nothing corrected."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(seg.shape[0]):
-        dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QP)))
+        dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QX)))
         if dq[0] < 0:
             dq = -dq
         v = ti.Vector([dq[1], dq[2], dq[3]])
         n = v.norm()
-        w = ti.Vector([0.0, 0.0, 0.0])
+        w = spin * _v(seg, s, S_W)
         if n > 1e-12:
-            w = 2.0 * ti.atan2(n, dq[0]) * inv_h * v / n
+            w += 2.0 * ti.atan2(n, dq[0]) * inv_h * v / n
         _set(seg, s, S_W, w, 3)
 
 
@@ -267,7 +270,8 @@ class CosseratRods(Constraint):
         self._first = False
 
     def end_substep(self, world, h):
-        _angular_velocity(self.seg, 1.0 / h, self.serial)
+        _angular_velocity(self.seg, 1.0 / h, 1.0 if self.rotary_inertia else 0.0,
+                          self.serial)
 
     # ------------------------------------------------------------------ measures (host)
     def orientations(self):
