@@ -8,6 +8,7 @@ import numpy as np
 from . import cloth, fluid, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
+from .constraints.chain import ChainConstraints, path_order
 from .constraints.distance import DistanceConstraints
 from .fields import ForceField
 from .forces import Aerodynamics
@@ -237,7 +238,8 @@ class Scene:
     def add_distance_constraints(self, pairs, rest=None, compliance=0.0, name="distance"):
         """Keep each pair (i, j) of particle ids at `rest` [m] (default: the current distance).
 
-        compliance [m/N]: 0 is inextensible.
+        compliance [m/N]: 0 is inextensible. Pairs that form chains (no particle in more than
+        two pairs, no loops) are solved directly, a whole chain per pass.
         """
         pairs = np.asarray(pairs)
         if pairs.ndim != 2 or pairs.shape[1] != 2 or not np.issubdtype(pairs.dtype, np.integer):
@@ -254,7 +256,9 @@ class Scene:
         rest = np.broadcast_to(np.asarray(rest, dtype=float), (len(pairs),))
         if not np.all(np.isfinite(rest)) or np.any(rest < 0):
             raise ValueError("rest: lengths must be finite and >= 0")
-        return self.add_constraint(DistanceConstraints(pairs, rest[:, None], compliance, name))
+        # Pairs that form chains are solved directly (constraints/chain.py): exact per pass.
+        group = ChainConstraints if path_order(pairs) is not None else DistanceConstraints
+        return self.add_constraint(group(pairs, rest[:, None], compliance, name))
 
     def add_chain(self, start, end, links=None, compliance=0.0, fixed="first", name="chain",
                   **kw):
@@ -276,8 +280,10 @@ class Scene:
         pts = start + np.linspace(0.0, 1.0, n)[:, None] * (end - start)
         handle = self.add_particles(pts, fixed=pins, name=name, kind="chain", **kw)
         pairs = handle.start + np.stack([np.arange(n - 1), np.arange(1, n)], axis=1)
-        handle.constraints.append(self.add_distance_constraints(
-            pairs, compliance=compliance, name=f"{handle.name}.links"))
+        # Solved directly along the chain (constraints/chain.py): links stay inextensible.
+        rest = np.linalg.norm(pts[1:] - pts[:-1], axis=1)[:, None]
+        handle.constraints.append(self.add_constraint(ChainConstraints(
+            pairs, rest, compliance, f"{handle.name}.links")))
         return handle
 
     # ---------------------------------------------------------------- cloth and balloons

@@ -334,10 +334,7 @@ class ScalarConstraint(Constraint):
         self.mode = world.solver
         self.serial = runtime.serial(self.count)
         self.serial_sweep = runtime.serial(self.count, self.serial_limit)
-        if self.mode == "gauss-seidel" and not self.serial_sweep:
-            order, self.color_offsets = greedy_colors(self.indices, ps.inv_mass.to_numpy())
-        else:
-            order, self.color_offsets = np.arange(self.count), [0, self.count]
+        order, self.color_offsets = self.constraint_order(ps.inv_mass)
         self.order = order      # stored constraint j is the user's constraint order[j]
         real, npr = runtime.real(), runtime.np_real()
         m = max(self.count, 1)
@@ -364,6 +361,13 @@ class ScalarConstraint(Constraint):
         own = any(getattr(type(self), m) is not getattr(ScalarConstraint, m) for m in
                   ("begin_substep", "stabilize", "after_stabilize", "project", "end_substep"))
         self.captured = self.mode != "cg" and not own
+
+    def constraint_order(self, inv_mass):
+        """(order, batch offsets): the stored order of the constraints and where each batch
+        that can be solved in parallel starts (colour batches for a parallel Gauss-Seidel)."""
+        if self.mode == "gauss-seidel" and not self.serial_sweep:
+            return greedy_colors(self.indices, inv_mass.to_numpy())
+        return np.arange(self.count), [0, self.count]
 
     def begin_substep(self, world, h):
         self._reset = 1         # XPBD: multipliers restart each substep (at the first pass)

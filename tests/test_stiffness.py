@@ -1,0 +1,86 @@
+"""Stiff constraints at interactive settings (issue 17): inextensible chains, stiff rods,
+membrane stiffness under gas pressure, each against its analytic reference."""
+import math
+
+import numpy as np
+import pytest
+
+import unified as u
+
+G = 9.81
+
+
+def _bisect(f, lo, hi):
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if (f(lo) > 0) == (f(mid) > 0):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _hanging_chain(substeps, iterations, links=60, span=1.0, length=1.4, frames=420,
+                   shuffle=False):
+    """A compliance-0 chain of `links` links and `length` [m] between pins `span` apart, released
+    from a V of the right length, settling under damping. Returns (worst stretch over the run,
+    positions at the end)."""
+    half = links // 2
+    depth = math.sqrt((length / 2) ** 2 - (span / 2) ** 2)
+    t = np.linspace(0, 1, half + 1)
+    left = np.stack([-span / 2 + t * span / 2, 1 - t * depth, 0 * t], axis=1)
+    pts = np.concatenate([left, left[::-1][1:] * [-1, 1, 1]])
+    scene = u.Scene(dt=1 / 60, substeps=substeps, iterations=iterations, damping=2.0,
+                    particle_collisions=False)
+    h = scene.add_particles(pts, fixed=[0, links], mass=np.full(links + 1, 0.01))
+    pairs = h.start + np.stack([np.arange(links), np.arange(1, links + 1)], axis=1)
+    if shuffle:         # any order and orientation of the pairs: the same chain
+        rng = np.random.default_rng(1)
+        pairs = pairs[rng.permutation(links)]
+        flip = rng.random(links) < 0.5
+        pairs[flip] = pairs[flip][:, ::-1]
+    scene.add_distance_constraints(pairs, rest=length / links)
+    world = scene.build()
+    worst = 0.0
+    for _ in range(frames):
+        world.step()
+        x = world.positions()
+        stretch = np.linalg.norm(np.diff(x, axis=0), axis=1) / (length / links) - 1
+        worst = max(worst, float(np.abs(stretch).max()))
+    return worst, world.positions()
+
+
+@pytest.mark.parametrize("substeps, iterations", [(4, None), (16, 4)])
+def test_hanging_chain_is_inextensible_and_a_catenary(substeps, iterations):
+    """At the Scene defaults (4 x 2) and at 16 x 4: stretch under 1% at every frame while the
+    chain falls from a V and swings, and the settled shape within 1% of the catenary
+    y = a cosh(x / a) + b of the same length through the pins (a from 2 a sinh(D / 2a) = L).
+    Gauss-Seidel XPBD gave 9.9% stretch and a sag 31% too deep at 4 x 2."""
+    span, length = 1.0, 1.4
+    worst, x = _hanging_chain(substeps, iterations, span=span, length=length)
+    a = _bisect(lambda a: 2 * a * math.sinh(span / (2 * a)) - length, 0.05, 100.0)
+    y_cat = 1 + a * (np.cosh(x[:, 0] / a) - math.cosh(span / (2 * a)))
+    sag = 1 - y_cat.min()
+    assert worst < 0.01
+    assert np.abs(x[:, 1] - y_cat).max() < 0.01 * sag
+    assert abs((1 - x[:, 1].min()) / sag - 1) < 0.01
+
+
+def test_add_chain_and_paths_are_solved_directly_and_other_graphs_are_not():
+    scene = u.Scene()
+    chain = scene.add_chain((0, 1, 0), (1, 1, 0), links=10)
+    h = scene.add_particles(np.random.default_rng(0).random((4, 3)))
+    loop = scene.add_distance_constraints(h.start + np.array([[0, 1], [1, 2], [2, 3], [3, 0]]))
+    star = scene.add_distance_constraints(h.start + np.array([[0, 1], [0, 2], [0, 3]]))
+    path = scene.add_distance_constraints(h.start + np.array([[2, 1], [3, 2], [0, 1]]))
+    from unified.constraints.chain import ChainConstraints
+    assert isinstance(chain.constraints[0], ChainConstraints)
+    assert isinstance(path, ChainConstraints)
+    assert not isinstance(loop, ChainConstraints) and not isinstance(star, ChainConstraints)
+    assert isinstance(path, u.DistanceConstraints)      # same stats and API
+
+
+def test_a_chain_given_in_any_order_is_the_same_chain():
+    _, ordered = _hanging_chain(4, None, frames=60)
+    _, shuffled = _hanging_chain(4, None, frames=60, shuffle=True)
+    assert np.abs(ordered - shuffled).max() < 1e-4
