@@ -13,8 +13,9 @@ from conftest import run_python
 
 def test_cantilever_tip_deflection_matches_euler_bernoulli():
     """f64: a 1 m rod (r = 1 cm, 1000 kg/m^3, E = 1 GPa) clamped at one end sags under its
-    own weight to w L^4 / (8 E I) = 4.9 cm within 10 % (measured 4 %: 20 segments, small
-    steps, 400 substeps x 1 iteration, damped to rest in 50 frames)."""
+    own weight to w L^4 / (8 E I) = 4.9 cm within 3 % (measured 0.2 %: 20 segments, 400
+    substeps x 1 iteration, damped to rest in 50 frames; tests/test_stiffness.py covers
+    interactive settings)."""
     code = textwrap.dedent("""
         import numpy as np, unified as u
         u.init(arch="cpu", precision="f64")
@@ -32,7 +33,7 @@ def test_cantilever_tip_deflection_matches_euler_bernoulli():
     out = run_python(code)
     assert out.returncode == 0, out.stderr
     got, theory, speed = map(float, out.stdout.split("RESULT")[1].split())
-    assert got == pytest.approx(theory, rel=0.10)
+    assert got == pytest.approx(theory, rel=0.03)
     assert speed < 1e-2                           # at rest
 
 
@@ -92,9 +93,9 @@ shape_error = demos.find("helix_spring").shape_error    # Kabsch-aligned distanc
 def test_a_helix_keeps_its_helical_shape_through_a_bounce():
     """A 3-turn helix (radius 0.1 m, rod radius 1 cm, E = 10 MPa: a rubber spring) with its
     helical rest shape, no gravity, thrown at the floor at 2 m/s and glancing at 0.3 m/s:
-    it squashes (measured up to 55 mm off its shape), bounces off (its lowest point 55 mm
-    above the floor after 4 s), and comes back to its shape within 3 mm (measured 1.1 mm
-    after 4 s, lightly damped)."""
+    it squashes (measured up to 55 mm off its shape), bounces off, and comes back to its
+    shape within 3 mm after 5 s, lightly damped (its segments carry their spin, so it rings
+    longer than quasi-static orientations let it: measured 2.3 mm at 5 s, 1.5 at 6 s)."""
     scene = u.Scene(radius=0.01, substeps=20, iterations=2, gravity=(0, 0, 0), damping=1.0)
     rest = u.helix(center=(0, 0.1, 0), radius=0.1, pitch=0.05, turns=3, spacing=0.02)
     scene.add_rod(rest, radius=0.01, young_modulus=1e7, name="spring")
@@ -103,7 +104,7 @@ def test_a_helix_keeps_its_helical_shape_through_a_bounce():
     v = np.tile([0.3, -2.0, 0.0], (world.particles.count, 1))
     world.particles.v.from_numpy(v.astype(world.particles.velocities().dtype))
     worst = 0.0
-    for _ in range(240):
+    for _ in range(300):
         world.step()
         worst = max(worst, shape_error(world.positions("spring"), rest))
     x = world.positions("spring")
@@ -162,4 +163,4 @@ def test_rods_of_one_scene_must_agree_on_rotary_inertia():
     scene = u.Scene(radius=0.02)
     scene.add_rod([[0, 0, 0], [0.04, 0, 0]], name="a")
     with pytest.raises(ValueError, match="rotary_inertia"):
-        scene.add_rod([[0, 1, 0], [0.04, 1, 0]], rotary_inertia=True, name="b")
+        scene.add_rod([[0, 1, 0], [0.04, 1, 0]], rotary_inertia=False, name="b")

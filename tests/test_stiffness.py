@@ -84,3 +84,61 @@ def test_a_chain_given_in_any_order_is_the_same_chain():
     _, ordered = _hanging_chain(4, None, frames=60)
     _, shuffled = _hanging_chain(4, None, frames=60, shuffle=True)
     assert np.abs(ordered - shuffled).max() < 1e-4
+
+
+def _cantilever(E, substeps, iterations, segments=25, L=0.5, r=0.01, rho=1000.0, g=G,
+                damping=0.0, dt=1 / 60):
+    scene = u.Scene(dt=dt, substeps=substeps, iterations=iterations, gravity=(0, -g, 0),
+                    damping=damping, particle_collisions=False)
+    scene.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=segments), radius=r,
+                  density=rho, young_modulus=E, clamp="first", self_collide=False, name="beam")
+    return scene.build()
+
+
+def _beam(E, L=0.5, r=0.01, rho=1000.0):
+    """(E I, rho A) and the gravity that bends the beam by 1% of its length in theory (at
+    most g): Euler-Bernoulli is the small-deflection reference."""
+    EI, rhoA = E * math.pi * r ** 4 / 4, rho * math.pi * r * r
+    return EI, rhoA, min(G, 0.01 * L * 8 * EI / (rhoA * L ** 4))
+
+
+@pytest.mark.parametrize("E", [1e6, 1e8, 1e10])
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (20, 4)])
+def test_cantilever_deflection_matches_euler_bernoulli_for_soft_and_stiff_rods(
+        E, substeps, iterations):
+    """A clamped rod (L = 0.5 m, r = 1 cm, 25 segments) settled under its weight, critically
+    damped: tip deflection w L^4 / (8 E I) within 3% at the defaults and at 20 x 4 for E
+    from 1e6 to 1e10 Pa (measured 0.1-1.5%). The Gauss-Seidel solve gave 49.5x at 4 x 2
+    and 37.9x at 20 x 2 (E = 3e8)."""
+    L = 0.5
+    EI, rhoA, g = _beam(E, L)
+    omega1 = 1.875 ** 2 / L ** 2 * math.sqrt(EI / rhoA)
+    h = 1 / 60 / substeps       # critical damping, at most a quarter of the speed per substep
+    world = _cantilever(E, substeps, iterations, g=g, damping=min(2 * omega1, 0.25 / h))
+    world.step(int(60 * max(1.0, 12 / omega1)))
+    tip = 1 - world.positions("beam")[-1, 1]
+    theory = rhoA * g * L ** 4 / (8 * EI)
+    assert tip == pytest.approx(theory, rel=0.03)
+    assert world.stats()["max_speed"] < 0.01 * omega1 * theory       # at rest
+
+
+@pytest.mark.parametrize("E", [1e6, 3e8, 1e10])
+def test_cantilever_first_natural_frequency(E):
+    """Released straight under gravity, undamped, the rod swings about its static shape at
+    f1 = (1.875^2 / (2 pi L^2)) sqrt(E I / (rho A)): within 10% at 20 x 4 (measured 2%),
+    frames short enough to sample 20 per period."""
+    L = 0.5
+    EI, rhoA, g = _beam(E, L)
+    f1 = 1.875 ** 2 / (2 * math.pi * L * L) * math.sqrt(EI / rhoA)
+    dt = min(1 / 60, 1 / (20 * f1))
+    world = _cantilever(E, 20, 4, g=g, dt=dt)
+    ys, ts = [], []
+    for _ in range(int(4 / (f1 * dt)) + 1):        # four periods
+        world.step()
+        ys.append(world.positions("beam")[-1, 1])
+        ts.append(world.time)
+    y, t = np.array(ys) - np.mean(ys), np.array(ts)
+    up = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    crossings = t[up] - y[up] * (t[up + 1] - t[up]) / (y[up + 1] - y[up])
+    assert len(crossings) >= 3
+    assert 1 / np.mean(np.diff(crossings)) == pytest.approx(f1, rel=0.10)

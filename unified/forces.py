@@ -1,6 +1,7 @@
 """Force models that act through the constraint interface: a group's begin_substep adds
-h a to the velocities and h^2 a to the just-predicted positions, which is exactly the same
-as including the acceleration a in the prediction (solver.py, step 2).
+h a to the velocities and h^2 a to the just-predicted positions and to the predicted step
+(ParticleSet.step), which is exactly the same as including the acceleration a in the
+prediction (solver.py, step 1).
 """
 import numpy as np
 import taichi as ti
@@ -11,7 +12,8 @@ from .constraints.base import Constraint
 
 
 @kernel
-def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), step: ti.types.ndarray(),
+                  inv_mass: ti.types.ndarray(),
                   tri: ti.types.ndarray(), wx: float, wy: float, wz: float,
                   coef: ti.types.ndarray(), h: float, serial: ti.template()):
     # Per triangle, with u = v_triangle - wind, unit normal n, area A (coef = 0.5 rho C_d A,
@@ -41,6 +43,7 @@ def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.typ
                 dv = h * inv_mass[ids[k]] * f / 3.0
                 v[ids[k]] += dv
                 x[ids[k]] += h * dv
+                step[ids[k]] += h * dv
 
 
 class Aerodynamics(Constraint):
@@ -87,4 +90,4 @@ class Aerodynamics(Constraint):
         if callable(self.wind):
             self._wind = self._wind_value(self.time).tolist()
         ps = world.particles
-        _aerodynamics(ps.x, ps.v, ps.inv_mass, self.tri, *self._wind, self.coef, h, self.serial)
+        _aerodynamics(ps.x, ps.v, ps.step, ps.inv_mass, self.tri, *self._wind, self.coef, h, self.serial)

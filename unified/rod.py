@@ -102,7 +102,7 @@ def _compliances(radius, stretch_shear, bend_twist, young, shear):
 def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
             bend_twist_compliance=1e-2, rest_shape="initial", fixed=None, clamp="none",
             young_modulus=None, shear_modulus=None, mode="cosserat", twist_end=None,
-            self_collide=True, velocity=None, rotary_inertia=False, name="rod", color=None):
+            self_collide=True, velocity=None, rotary_inertia=True, name="rod", color=None):
     pts, seg_len = _check_points(points, name)
     radius = positive(radius, "radius")
     density = positive(density, "density")
@@ -150,10 +150,6 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
     rows[:, S_WI] = rows[:, S_WI + 1] = 1 / inertia_perp
     rows[:, S_WI + 2] = 1 / inertia_axis
     rows[:, S_C], rows[:, S_C + 1] = shear_c
-    clamped = [0] if 0 in ends[clamp] else []
-    if len(pts) - 1 in ends[clamp]:
-        clamped.append(len(seg_len) - 1)
-    rows[clamped, S_FIX] = 1.0
     pair_rows = np.zeros((len(seg_len) - 1, P_COUNT))
     lb = 0.5 * (seg_len[:-1] + seg_len[1:])
     pair_rows[:, P_L] = lb
@@ -162,6 +158,25 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
         rel = quaternion.multiply(quaternion.conjugate(quats[:-1]), quats[1:])
         rel *= np.where(rel[:, :1] < 0, -1.0, 1.0)     # the rest rotation with Re >= 0
         pair_rows[:, P_OM:P_OM + 3] = 2 / lb[:, None] * rel[:, 1:]
+    seg_ids = np.stack([ids[:-1], ids[1:]], axis=1)
+    # Clamped or driven ends get a clamp frame (constraints/rod.py): a fixed row of length 0
+    # in the end segment's initial frame, joined to it by a pair of half its length.
+    def frame(k):
+        row = np.zeros(S_COUNT)
+        row[S_Q:S_Q + 4] = row[S_QP:S_QP + 4] = quats[k]
+        row[S_FIX] = 1.0
+        joint = np.zeros(P_COUNT)
+        joint[P_L] = 0.5 * seg_len[k]
+        joint[P_C:P_C + 3] = bend_c
+        return row, joint
+    if 0 in ends[clamp]:
+        row, joint = frame(0)
+        rows, pair_rows = np.vstack([row, rows]), np.vstack([joint, pair_rows])
+        seg_ids = np.vstack([[ids[0], ids[0]], seg_ids])
+    if len(pts) - 1 in ends[clamp] or twist_end is not None:
+        row, joint = frame(-1)
+        rows, pair_rows = np.vstack([rows, row]), np.vstack([pair_rows, joint])
+        seg_ids = np.vstack([seg_ids, [ids[-1], ids[-1]]])
     group = scene._rods
     if group is None:
         group = scene._rods = scene.add_constraint(CosseratRods(bool(rotary_inertia)))
@@ -169,19 +184,17 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
         raise ValueError(f"rotary_inertia={rotary_inertia!r}: all Cosserat rods of a scene "
                          f"share one group; an earlier rod has {group.rotary_inertia}")
     s0 = len(group.seg_rows)
-    group.add_rod(name, ids, rows, pair_rows)
+    group.add_rod(name, seg_ids, rows, pair_rows)
     if twist_end is not None:
         if not callable(twist_end):
             raise ValueError("twist_end: expected a function of time [s] returning an angle")
         q0, axis = quats[-1], np.diff(pts, axis=0)[-1] / seg_len[-1]
-        rows[-1, S_FIX] = 1.0
-        group.seg_rows[-1][S_FIX] = 1.0
 
         def drive(t, q0=q0, axis=axis):
             return quaternion.multiply(quaternion.about(axis, float(twist_end(t))), q0)
         if scene._rod_drivers is None:
             scene._rod_drivers = scene.add_constraint(RodDrivers(group))
-        scene._rod_drivers.drivers.append((s0 + len(seg_len) - 1, drive))
+        scene._rod_drivers.drivers.append((s0 + len(rows) - 1, drive))     # the end frame
     handle.rod = group
     handle.constraints.append(group)
     return handle

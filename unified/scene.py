@@ -374,12 +374,13 @@ class Scene:
         compliances per unit length 1 / (E A) [1/N] and 1 / (E I) [1/(N m^2)], or
         young_modulus / shear_modulus [Pa]; rest_shape "initial" or "straight"; fixed:
         particle ids to pin; clamp: "none", "first", "last" or "both" (pins the end particle
-        and its segment's orientation); twist_end: a function of time giving the last
-        segment's turn [rad] about its axis (it is clamped); mode: "cosserat" or "rope"
-        (distance and bending springs only, no orientations); velocity [m/s] of all its
-        particles; rotary_inertia: carry the segments' spin between substeps (the paper's
-        dynamics; stiff curved rods then need small steps, see unified/constraints/rod.py);
-        self_collide, name, color."""
+        and holds the rod's direction there); twist_end: a function of time giving the turn
+        [rad] of the last end's clamp about the rod's axis; mode: "cosserat" (solved directly,
+        a whole rod per pass: constraints/rod_direct.py) or "rope" (distance and bending
+        springs only, no orientations); velocity [m/s] of all its particles; rotary_inertia:
+        carry the segments' spin between substeps (the default, the paper's dynamics; False
+        makes the orientations quasi-static, a drag that grows as steps shrink, see
+        unified/constraints/rod.py); self_collide, name, color."""
         return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 

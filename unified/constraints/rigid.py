@@ -173,7 +173,7 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
             _put(bodies, b, C0, c, 3)
             _put(bodies, b, Q0, q, 4)
             keep = 1.0 - ti.min(damping * h, 1.0)
-            v = (_vec(bodies, b, V) + h * gravity[0]) * keep
+            v = _vec(bodies, b, V) * keep + h * gravity[0]      # as the particles (solver.py)
             w = _vec(bodies, b, W) * keep
             R = quat_to_matrix(q)
             I = R @ _mat(bodies, b, I0) @ R.transpose()

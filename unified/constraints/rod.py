@@ -22,13 +22,20 @@ alpha~ (a 3x3 solve), D the sum of the segments' inverse inertias on the frame a
 (1 / I_perp, 1 / I_perp, 1 / I_axis), alpha_k = c_k / l_bar, c = 1 / (E I), 1 / (E I),
 1 / (G J).
 Orientation updates are applied as exact rotations (exp(theta) q, then normalised), so
-quaternions keep unit length. At the end of each substep omega = 2 log(q conj(q_prev)) / h.
-By default the orientations carry no spin from one substep to the next (the cross-section's
-rotary inertia is left out, as in Kirchhoff rod models; the inverse inertias still share
-each correction between orientation and centreline). With rotary_inertia=True each substep
-predicts q <- exp(h omega) q as in the paper; then a stiff curved rod needs small steps: a
-knocked helix (E = 10 MPa, 2 cm segments) flies apart at 20 substeps x 1 iteration, while
-without the spin it is stable at 10 x 1 (benchmarks/bench_rods.py, PERFORMANCE.md).
+quaternions keep unit length. Each substep predicts q <- exp(h omega) q as in the paper
+(rotary inertia, the default), and at its end omega = the predicted spin + 2 log(q
+conj(q_predicted)) / h. With rotary_inertia=False the orientations carry no spin from one
+substep to the next; their inertia still weighs every correction, so it acts as a rotational
+drag of about I / h that grows as the step shrinks: a soft cantilever (E = 1 MPa) then stops
+swinging within two periods at 20 x 4 instead of ringing at its natural frequency. Under the
+Gauss-Seidel passes the spin made curved rods unstable (a knocked helix flew apart at 20 x 1);
+solved directly (rod_direct.py) it is stable at 10 x 1 (benchmarks/bench_rods.py).
+
+A clamped end is a clamp frame: a segment row of length 0 (no stretch-shear, no particles of
+its own, orientation fixed or driven) joined to the end segment by a bend-twist pair of half
+its length, the Voronoi share of the end point. The clamp then holds the rod at its end
+point; fixing the end segment's own orientation instead held it at the segment's middle, a
+beam l/2 shorter (tip deflection (1 - 1/2n)^4 of Euler-Bernoulli: 0.92 at 25 segments).
 
 Segments of even index are solved, then those of odd index (no two in a batch share a
 particle or an orientation), and the same for bend-twist pairs: Gauss-Seidel in two parallel
@@ -80,33 +87,34 @@ def _turn(seg: ti.template(), s, theta):
 @ti.func
 def _stretch_shear(x: ti.template(), inv_mass: ti.template(), sid: ti.template(),
                    seg: ti.template(), s, inv_h2, reset):
-    a, b = sid[s, 0], sid[s, 1]
-    l = seg[s, S_L]
-    q = _q(seg, s, S_Q)
-    d3 = quat_to_matrix(q) @ ti.Vector([0.0, 0.0, 1.0])
-    C = (x[b] - x[a]) / l - d3
-    if reset != 0:
-        _set(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
-    lam = _v(seg, s, S_LAM)
-    wa, wb = inv_mass[a], inv_mass[b]
-    wq = seg[s, S_WI] * (1.0 - seg[s, S_FIX])
-    base = (wa + wb) / (l * l)
-    a_shear, a_stretch = seg[s, S_C] / l * inv_h2, seg[s, S_C + 1] / l * inv_h2
-    # Split into the part along d3 (stretch) and across it (shear); K is diagonal there.
-    rhs = -C
-    rhs_par = rhs.dot(d3) - a_stretch * lam.dot(d3)
-    lam_perp = lam - lam.dot(d3) * d3
-    rhs_perp = (rhs - rhs.dot(d3) * d3) - a_shear * lam_perp
-    k_par, k_perp = base + a_stretch, base + wq + a_shear
-    dl = ti.Vector([0.0, 0.0, 0.0])
-    if k_par > 1e-12:
-        dl += rhs_par / k_par * d3
-    if k_perp > 1e-12:
-        dl += rhs_perp / k_perp
-    _set(seg, s, S_LAM, lam + dl, 3)
-    x[a] -= wa / l * dl
-    x[b] += wb / l * dl
-    _turn(seg, s, wq * dl.cross(d3))
+    if seg[s, S_L] > 0:         # clamp frames (length 0) have no stretch-shear
+        a, b = sid[s, 0], sid[s, 1]
+        l = seg[s, S_L]
+        q = _q(seg, s, S_Q)
+        d3 = quat_to_matrix(q) @ ti.Vector([0.0, 0.0, 1.0])
+        C = (x[b] - x[a]) / l - d3
+        if reset != 0:
+            _set(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
+        lam = _v(seg, s, S_LAM)
+        wa, wb = inv_mass[a], inv_mass[b]
+        wq = seg[s, S_WI] * (1.0 - seg[s, S_FIX])
+        base = (wa + wb) / (l * l)
+        a_shear, a_stretch = seg[s, S_C] / l * inv_h2, seg[s, S_C + 1] / l * inv_h2
+        # Split into the part along d3 (stretch) and across it (shear); K is diagonal there.
+        rhs = -C
+        rhs_par = rhs.dot(d3) - a_stretch * lam.dot(d3)
+        lam_perp = lam - lam.dot(d3) * d3
+        rhs_perp = (rhs - rhs.dot(d3) * d3) - a_shear * lam_perp
+        k_par, k_perp = base + a_stretch, base + wq + a_shear
+        dl = ti.Vector([0.0, 0.0, 0.0])
+        if k_par > 1e-12:
+            dl += rhs_par / k_par * d3
+        if k_perp > 1e-12:
+            dl += rhs_perp / k_perp
+        _set(seg, s, S_LAM, lam + dl, 3)
+        x[a] -= wa / l * dl
+        x[b] += wb / l * dl
+        _turn(seg, s, wq * dl.cross(d3))
 
 
 @ti.func
@@ -210,6 +218,9 @@ def _set_orientation(seg: ti.types.ndarray(), s: ti.i32, w: float, x: float, y: 
     seg[s, S_Q], seg[s, S_Q + 1], seg[s, S_Q + 2], seg[s, S_Q + 3] = w, x, y, z
 
 
+from .rod_direct import K_COUNT, _solve_rods  # noqa: E402 (it builds on this module's funcs)
+
+
 class CosseratRods(Constraint):
     """Every Cosserat rod of the scene; see the module docstring. Rods are added with
     add_rod (segments, pairs, per-segment arrays as numpy) before the world is built."""
@@ -217,19 +228,28 @@ class CosseratRods(Constraint):
     name = "rods"
     captured = True
 
-    def __init__(self, rotary_inertia=False):
+    def __init__(self, rotary_inertia=True, direct=True):
         self.rotary_inertia = rotary_inertia     # carry each segment's spin between substeps
+        # direct: each pass solves every rod's system at once (rod_direct.py); False: the
+        # Gauss-Seidel passes of this module (call World.recompile() after changing it).
+        self.direct = direct
         self.seg_ids, self.seg_rows, self.pair_ids, self.pair_rows = [], [], [], []
         self.rods = []          # per rod: dict(name, segments slice, pairs slice)
 
-    def add_rod(self, name, particle_ids, rows, pair_rows):
+    def add_rod(self, name, seg_ids, rows, pair_rows):
+        """seg_ids: the two particles of each row (a clamp frame's row: its end particle
+        twice); rows with S_L = 0 are clamp frames. Pairs join consecutive rows."""
         s0, p0 = len(self.seg_rows), len(self.pair_rows)
         n = len(rows)
-        self.seg_ids += [(particle_ids[k], particle_ids[k + 1]) for k in range(n)]
+        real = [k for k in range(n) if rows[k][S_L] > 0]
+        f0 = sum(r[S_L] > 0 for r in self.seg_rows)
+        self.seg_ids += [tuple(int(i) for i in ids) for ids in seg_ids]
         self.seg_rows += list(rows)
         self.pair_ids += [(s0 + k, s0 + k + 1) for k in range(n - 1)]
         self.pair_rows += list(pair_rows)
-        rod = dict(name=name, segments=slice(s0, s0 + n), pairs=slice(p0, p0 + n - 1))
+        # rows: this rod's rows in the group; segments: its segments among orientations()
+        rod = dict(name=name, rows=slice(s0, s0 + n), segments=slice(f0, f0 + len(real)),
+                   pairs=slice(p0, p0 + n - 1))
         self.rods.append(rod)
         return rod
 
@@ -249,6 +269,13 @@ class CosseratRods(Constraint):
             self.pid.from_numpy(pid)
         self.serial = runtime.serial(len(self.seg_rows) + len(pairs))
         self._n_pairs = len(pairs)
+        self._real = self._seg_initial[:, S_L] > 0
+        table = np.array([[r["rows"].start, r["rows"].stop, r["pairs"].start]
+                          for r in self.rods], dtype=np.int32)
+        self.rod_table = ti.ndarray(ti.i32, table.shape)
+        self.rod_table.from_numpy(table)
+        self.scratch = ti.ndarray(real, (len(self.seg_rows), K_COUNT))
+        self.serial_rods = runtime.serial(len(self.rods), 64)
         self.reset(world)
 
     def reset(self, world):
@@ -265,6 +292,12 @@ class CosseratRods(Constraint):
 
     def project(self, world, h):
         ps = world.particles
+        if self.direct:
+            _solve_rods(ps.x, ps.inv_mass, self.sid, self.seg, self.pid, self.pair,
+                        self.rod_table, self.scratch, 1.0 / (h * h), 1 if self._first else 0,
+                        self.serial_rods)
+            self._first = False
+            return
         _project(ps.x, ps.inv_mass, self.sid, self.seg, self.pid, self.pair, 1.0 / (h * h),
                  1 if self._first else 0, self._n_pairs, self.serial)
         self._first = False
@@ -275,7 +308,8 @@ class CosseratRods(Constraint):
 
     # ------------------------------------------------------------------ measures (host)
     def orientations(self):
-        return self.seg.to_numpy()[:, S_Q:S_Q + 4]
+        """(segments, 4): every rod's segment orientations in order (clamp frames left out)."""
+        return self.seg.to_numpy()[self._real, S_Q:S_Q + 4]
 
     def measures(self, world):
         """Per rod: max stretch |l_now / l - 1|, max bend-twist error |Omega - Omega_0| l_bar
@@ -283,8 +317,8 @@ class CosseratRods(Constraint):
         x = world.particles.positions()
         seg = self.seg.to_numpy()
         q = seg[:, S_Q:S_Q + 4]
-        ids = np.asarray(self.seg_ids)
-        stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / seg[:, S_L] - 1)
+        ids, real = np.asarray(self.seg_ids)[self._real], seg[self._real]
+        stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / real[:, S_L] - 1)
         # Omega l_bar and its rest value for every pair at once, rel's sign as in _bend_twist.
         pid = np.asarray(self.pair_ids, dtype=int).reshape(-1, 2)
         rel = quaternion.multiply(quaternion.conjugate(q[pid[:, 0]]), q[pid[:, 1]])
