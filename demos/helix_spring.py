@@ -1,24 +1,24 @@
-"""Helix spring: a helical rod with a helical rest shape, in zero gravity, thrown against the
-floor of a box; it squashes, bounces off and keeps its shape (Cosserat stretch, shear, bend
-and twist)."""
+"""Helix spring: a helical rod with a helical rest shape thrown against the floor of a box
+under gravity; it squashes, bounces off and lands keeping its shape (Cosserat stretch,
+shear, bend and twist, solved directly)."""
 import numpy as np
 
 import unified as u
 
 name = "helix_spring"
-description = "a helical spring in zero gravity bouncing off a floor, keeping its shape"
+description = "a plastic helical spring thrown at a floor: it squashes, bounces, keeps its shape"
 frames = 300
 camera = dict(position=(1.3, 1.0, 1.8), lookat=(0.0, 0.4, 0.0))
 
 
-def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=1e7, speed=2.0,
-          substeps=20, iterations=2, **settings):
-    """A rubber spring (E in Pa) of `turns` turns of `coil` m radius wound from a rod of
-    `wire` m radius, thrown at `speed` m/s down at the floor of a 0.8 m high box, tumbling.
-    No gravity: under gravity a spring this soft sags at these steps (rods come out too
-    soft unless the steps are small; see the README)."""
+def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=2e9, speed=2.0,
+          substeps=8, iterations=2, **settings):
+    """A stiff plastic spring (E in Pa; 2 GPa, about nylon) of `turns` turns of `coil` m
+    radius wound from a rod of `wire` m radius, thrown at `speed` m/s down at the floor of
+    a 0.8 m high box, tumbling. A rubber one (E = 10 MPa) would be an axial spring of about
+    4 N/m carrying 1.1 kg: it could not hold its own shape under gravity, and does not."""
     scene = u.Scene(name=name, radius=wire, substeps=substeps, iterations=iterations,
-                    gravity=(0, 0, 0), damping=1.0, friction=0.3, **settings)
+                    damping=1.0, friction=0.3, **settings)
     pts = u.helix(radius=coil, pitch=pitch, turns=turns, spacing=2 * wire)
     pts -= pts.mean(axis=0)
     tilt = 0.6
@@ -47,4 +47,4 @@ def check(world):
     rest = u.helix(radius=0.1, pitch=0.07, turns=4.0, spacing=0.024)     # build's defaults
     if len(rest) == len(x) and world.time > 3.5:        # bounced and settled
         error = shape_error(x, rest)
-        assert error < 0.01, f"the spring is {error * 1e3:.0f} mm off its shape"
+        assert error < 0.005, f"the spring is {error * 1e3:.0f} mm off its shape"

@@ -1,4 +1,5 @@
 """Every demo builds, runs a few frames and passes its own check."""
+import numpy as np
 import pytest
 
 from unified import demos
@@ -52,9 +53,10 @@ def test_cloth_demos_keep_strain_under_five_percent(name, group):
 
 
 def test_helix_spring_demo_bounces_and_keeps_its_shape():
-    """The helix_spring demo for its default 300 frames: it squashes on the floor, bounces
-    off, and its check asserts it is back within 1 cm of its helical shape (Kabsch-aligned;
-    measured 3.5 mm at 5 s)."""
+    """The helix_spring demo for its default 300 frames, under gravity: it squashes on the
+    floor, bounces off (its lowest point leaves the floor by more than 5 cm), lands and
+    comes to rest, and its check asserts it is within 5 mm of its helical shape
+    (Kabsch-aligned; measured 0.6 mm at 5 s)."""
     module = demos.find("helix_spring")
     world = module.build().build()
     lowest = []
@@ -62,8 +64,10 @@ def test_helix_spring_demo_bounces_and_keeps_its_shape():
         world.step()
         lowest.append(world.positions("spring")[:, 1].min())
     module.check(world)
-    touched = min(lowest)
-    assert touched < 0.02 and lowest[-1] > touched + 0.05      # it hit the floor, then left
+    lowest = np.array(lowest)
+    first = int(np.argmax(lowest < 0.02))
+    assert lowest[first] < 0.02 and lowest[first:].max() > lowest[first] + 0.05   # bounced
+    assert world.stats()["max_speed"] < 0.05                                # and landed
 
 
 def test_particle_dreams_recycles_its_particles():

@@ -179,10 +179,18 @@ def test_overlapping_spawn_under_gravity_is_no_faster_than_free_fall():
     assert world.positions()[:, 1].min() > 0.019
 
 
-def hanging_chain_stretch(solver, iterations):
+def hanging_chain_stretch(solver, iterations, direct=False):
+    """One 1/60 s step of a 31-link hanging chain: add_chain solves it directly; the same
+    pairs as a plain DistanceConstraints group go through the solver mode's XPBD passes."""
     scene = u.Scene(dt=1 / 60, substeps=1, iterations=iterations, solver=solver,
                     radius=0.01, particle_collisions=False)
-    scene.add_chain((0, 1, 0), (0, 0.4, 0), links=31, name="chain")
+    if direct:
+        scene.add_chain((0, 1, 0), (0, 0.4, 0), links=31, name="chain")
+    else:
+        h = scene.add_particles(np.linspace((0, 1, 0), (0, 0.4, 0), 31), fixed=[0])
+        pairs = h.start + np.stack([np.arange(30), np.arange(1, 31)], axis=1)
+        scene.add_constraint(u.DistanceConstraints(pairs, np.full((30, 1), 0.02), 0.0,
+                                                   "chain.links"))
     world = scene.build()
     world.step(1)
     return world.stats()["residuals"]["chain.links"]["max_stretch"]
@@ -193,6 +201,8 @@ def test_chain_stretch_falls_as_iterations_grow(solver):
     stretch = [hanging_chain_stretch(solver, k) for k in (1, 4, 16, 64)]
     assert all(b < a for a, b in zip(stretch, stretch[1:])), stretch
     assert stretch[-1] < 0.5 * stretch[0], stretch
+    # Solved directly the chain is inextensible from the first iteration, in every mode.
+    assert max(hanging_chain_stretch(solver, k, direct=True) for k in (1, 4)) < 1e-4
 
 
 def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():

@@ -142,3 +142,38 @@ def test_cantilever_first_natural_frequency(E):
     crossings = t[up] - y[up] * (t[up + 1] - t[up]) / (y[up + 1] - y[up])
     assert len(crossings) >= 3
     assert 1 / np.mean(np.diff(crossings)) == pytest.approx(f1, rel=0.10)
+
+
+def _gas_balloon(overpressure, skin, substeps=4, iterations=2, frames=240, **kw):
+    scene = u.Scene(substeps=substeps, iterations=iterations, gravity=(0, 0, 0), damping=5.0,
+                    particle_collisions=False)
+    scene.add_balloon(radius=0.2, subdivisions=3, pressure=overpressure,
+                      pressure_model="ideal_gas", stretch_compliance=skin, name="b", **kw)
+    world = scene.build()
+    world.step(frames)
+    return world.stats()["residuals"]
+
+
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (8, 4)])
+def test_ideal_gas_balloon_inflates_less_with_a_stiffer_skin(substeps, iterations):
+    """The same gas (20 kPa over ambient at the rest volume) in skins of falling stiffness:
+    the volume grows as the skin softens, from the rest volume for a near-rigid skin toward
+    Boyle's limit (1 + 20 / 101.325) = 1.197 for no skin at all; in the target-volume model
+    every skin reached the same volume (a 1e-7 skin strained 26.5% at pressure 1.5)."""
+    volumes = [_gas_balloon(2e4, skin, substeps, iterations)["b.volume"]["volume_ratio"]
+               for skin in (1e-7, 1e-4, 1e-3, 1e-2)]
+    assert abs(volumes[0] - 1) < 0.005
+    assert all(b > a + 0.005 for a, b in zip(volumes, volumes[1:])), volumes
+    assert volumes[-1] < 1 + 2e4 / 101_325 + 0.005
+
+
+def test_ideal_gas_in_a_rigid_skin_and_in_a_free_one():
+    """At one atmosphere over ambient a near-rigid skin (compliance 1e-7) holds the gas at
+    its rest volume (within 1%, the skin strained under 2%); a skin with no stiffness lets it
+    expand to ambient pressure: V = (1 + p / p_ambient) V_rest (Boyle, isothermal)."""
+    rigid = _gas_balloon(101_325.0, 1e-7)
+    assert abs(rigid["b.volume"]["volume_ratio"] - 1) < 0.01
+    assert rigid["b.stretch"]["max_strain"] < 0.02
+    free = _gas_balloon(3e4, 10.0, shear=None, bending=None)
+    assert free["b.volume"]["volume_ratio"] == pytest.approx(1 + 3e4 / 101_325, rel=0.01)
+    assert abs(free["b.volume"]["gas_pressure"]) < 0.05 * 3e4       # measured 3%

@@ -11,7 +11,7 @@ At demo speeds a particle must also move less than about r per substep (v h < r)
 import numpy as np
 
 from . import geometry
-from .constraints.cloth import (BENDING_MODELS, Tearing, Tethers, TriangleShear,
+from .constraints.cloth import (AMBIENT, BENDING_MODELS, Tearing, Tethers, TriangleShear,
                                 VolumeConstraint, ramp)
 from .constraints.distance import DistanceConstraints
 
@@ -206,23 +206,39 @@ def add_cloth(scene, size=(1.0, 1.0), resolution=None, origin=(0.0, 0.0, 0.0), p
 
 def add_balloon(scene, mesh=None, center=(0.0, 1.0, 0.0), radius=0.25, subdivisions=3,
                 pressure=1.0, volume_compliance=0.0, self_collide=False, burst_spread=0.5,
-                name="balloon", kind="balloon", **kw):
-    """A closed cloth with a volume constraint V = pressure(t) x V_rest; with tear_strain
-    it bursts at the first tear: the volume constraint is removed, the membrane is released
+                name="balloon", kind="balloon", pressure_model="target_volume",
+                ambient_pressure=AMBIENT, **kw):
+    """A closed cloth filled with gas (constraints/cloth.py, VolumeConstraint).
+    pressure_model "target_volume" (the default): the volume is held at pressure(t) x V_rest;
+    "ideal_gas": pressure(t) is the gas's overpressure [Pa] at the rest volume and the skin
+    stretches until its tension balances the gas (a stiff skin inflates less). With
+    tear_strain it bursts at the first tear: the gas is let out, the membrane is released
     and rips on wherever its strain exceeds burst_spread x tear_strain."""
     if mesh is None:
         if not np.isfinite(radius) or radius <= 0:
             raise ValueError(f"balloon radius={radius!r} must be > 0")
         mesh = geometry.icosphere(subdivisions, radius, center)
-    if not callable(pressure) and (not np.isfinite(pressure) or pressure < 0):
-        raise ValueError(f"pressure={pressure!r}: must be >= 0 (a ratio to the rest volume) "
-                         f"or a function of time")
+    if pressure_model not in VolumeConstraint.MODELS:
+        raise ValueError(f"pressure_model={pressure_model!r}: expected one of "
+                         f"{', '.join(VolumeConstraint.MODELS)}")
+    gas = pressure_model == "ideal_gas"
+    if not np.isfinite(ambient_pressure) or ambient_pressure <= 0:
+        raise ValueError(f"ambient_pressure={ambient_pressure!r}: must be > 0 [Pa]")
+    if not callable(pressure) and (not np.isfinite(pressure) or pressure < 0 and not gas or
+                                   gas and pressure <= -ambient_pressure):
+        what = "> -ambient_pressure (an overpressure in Pa)" if gas else \
+            ">= 0 (a ratio to the rest volume)"
+        raise ValueError(f"pressure={pressure!r}: must be {what} or a function of time")
     kw.setdefault("bend_compliance", 10.0)
+
+    def skin(stretch):
+        return stretch.indices, stretch.params[:, 0], stretch.compliance
 
     def volume_group(handle):
         handle.volume = VolumeConstraint(handle.triangles, handle.start, handle.count,
                                          mesh.volume(), pressure, volume_compliance,
-                                         f"{handle.name}.volume")
+                                         f"{handle.name}.volume", pressure_model,
+                                         float(ambient_pressure), skin(handle.stretch))
         return [handle.volume]
 
     def burst(world):

@@ -2,8 +2,9 @@
 scratch: each integrator's error against step and cost, convergence orders, energy drift
 and stability limits on the lecture's orbit; a penalty spring against a projection on the
 bead on a wire; the constraint solvers' residual against iterations and time on a hanging
-chain; substeps against iterations at equal cost; every demo's error against cost; and the
-stiff and extreme cases of unified/stability.py. Discretisation errors in f64; the demo
+chain; substeps against iterations at equal cost; every demo's error against cost; the
+stiff and extreme cases of unified/stability.py; and chains and rods against their
+analytic references per solver mode (unified/stiffness.py). Discretisation errors in f64; the demo
 sweep runs in f32 in a child process. `--quick` runs everything at a reduced size (the
 test suite does) and writes to the folder given.
 """
@@ -14,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import demos, plot, stability
+from . import demos, plot, stability, stiffness, sweep
+from .constraints.distance import DistanceConstraints
 from .integrators import INTEGRATORS, ORDER
 from .scene import Scene
 
@@ -248,14 +250,21 @@ def bead_section(quick):
     return lines
 
 
-def _hanging_chain(solver, iterations, sor=1.0, links=40, reverse=False):
+def _hanging_chain(solver, iterations, sor=1.0, links=40, reverse=False, direct=False):
+    """add_chain solves a chain directly (`direct`); otherwise the same links are one plain
+    DistanceConstraints group, solved by the solver mode's XPBD passes."""
     s = Scene(substeps=1, iterations=iterations, solver=solver, sor=sor, radius=0.02,
-                particle_collisions=False)
-    h = s.add_chain((0, 2, 0), (1.6, 2, 0), links=links, name="chain")
-    if reverse:     # the same constraints, listed from the free end up
-        g = s.groups[-1]
-        g.indices = g.indices[::-1].copy()
-        g.params = g.params[::-1].copy()
+              particle_collisions=False)
+    if direct:
+        h = s.add_chain((0, 2, 0), (1.6, 2, 0), links=links, name="chain")
+    else:
+        h = s.add_particles(np.linspace((0, 2, 0), (1.6, 2, 0), links), fixed=[0],
+                            name="chain")
+        pairs = h.start + np.stack([np.arange(links - 1), np.arange(1, links)], axis=1)
+        if reverse:     # the same constraints, listed from the free end up
+            pairs = pairs[::-1].copy()
+        s.add_constraint(DistanceConstraints(pairs, np.full((links - 1, 1), 1.6 / (links - 1)),
+                                             0.0, "chain.links"))
     world = s.build()
     t0 = time.perf_counter()
     world.step(10)
@@ -265,21 +274,24 @@ def _hanging_chain(solver, iterations, sor=1.0, links=40, reverse=False):
 
 def solver_section(quick, figures):
     its = [1, 2, 4, 8] if quick else [1, 2, 4, 8, 16, 32, 64]
-    configs = [("jacobi", 1.0), ("jacobi", 1.5), ("gauss-seidel", 1.0), ("cg", 1.0)]
+    configs = [("jacobi", 1.0), ("jacobi", 1.5), ("gauss-seidel", 1.0), ("cg", 1.0),
+               ("direct", 1.0)]
     lines = ["## Constraint solvers on a hanging chain", "",
              "A 40-link chain of rigid distance constraints, released horizontally: its max "
              "stretch after ten 1/60 s frames of one substep, per solver and iterations "
              "(time: per frame). "
              "Jacobi averages its corrections (SOR factor omega); Gauss-Seidel sweeps the "
              "links in order; cg solves all Lagrange multipliers together by conjugate "
-             "gradients each iteration.", "",
+             "gradients each iteration; direct is add_chain's own solve (constraints/chain.py: "
+             "the whole chain's system by the Thomas algorithm each iteration).", "",
              "| solver | " + " | ".join(f"{i} it" for i in its) + " | ms at the most |",
              "|---|" + "---:|" * (len(its) + 1)]
     err_series, time_series = [], []
     for solver, sor in configs:
         errs, walls = [], []
         for i in its:
-            e, wall, _ = _hanging_chain(solver, i, sor)
+            e, wall, _ = _hanging_chain("gauss-seidel" if solver == "direct" else solver, i,
+                                        sor, direct=solver == "direct")
             errs.append(e)
             walls.append(wall)
         label = f"{solver} (omega {sor})" if solver == "jacobi" else solver
@@ -329,6 +341,52 @@ def substeps_section(quick):
         lines.append(f"| {s} x {budget // s} | {np.linalg.norm(x - ref):.2e} | "
                      f"{1e3 * wall:.0f} |")
     lines += ["", "At the same cost, more substeps beat more iterations (small steps).", ""]
+    return lines
+
+
+def stiffness_section(quick):
+    """Issue 17's stiff cases (unified/stiffness.py): error against ms/frame per solver mode
+    and substeps x iterations, the Pareto-best settings of each case marked."""
+    settings = [(4, 2), (20, 4)] if quick else [(2, 1), (4, 2), (8, 2), (20, 4), (50, 4)]
+    cases = [("chain: worst stretch", lambda m, s, i: stiffness.chain(m, s, i, seconds=1.0
+                                                                    if quick else 7.0),
+              lambda r: r["stretch"]),
+             ("chain: shape off the catenary / sag", None, lambda r: r["shape"]),
+             ("cantilever: |deflection / Euler-Bernoulli - 1|", stiffness.cantilever,
+              lambda r: abs(r["ratio"] - 1)),
+             ("rod: |f1 / Euler-Bernoulli - 1|", stiffness.frequency,
+              lambda r: abs(r["ratio"] - 1))]
+    lines = ["## Stiffness: chains and rods", "",
+             "unified/stiffness.py: a 60-link compliance-0 chain hanging between two pins "
+             "(its worst stretch over the run, and its settled shape against the catenary), a "
+             "clamped rod (E = 3e8 Pa, 25 segments) against Euler-Bernoulli's tip deflection "
+             "and first natural frequency. direct: the default (chains and rods solved a whole "
+             "chain or rod per pass: constraints/chain.py, constraints/rod_direct.py); "
+             "gauss-seidel: the same constraints as XPBD sweeps. * marks the Pareto-best "
+             "rows of each case (nothing both faster and more accurate).", ""]
+    for k, (label, run, error) in enumerate(cases):
+        if run is None:
+            continue
+        rows = []
+        for mode in ("direct", "gauss-seidel"):
+            for sub, it in settings:
+                r = run(mode, sub, it)
+                rows.append(dict(mode=mode, setting=f"{sub} x {it}", ms=r["ms"], result=r))
+        tables = [(label, error)] + ([(cases[1][0], cases[1][2])] if k == 0 else [])
+        for name, err in tables:
+            for r in rows:      # no measure (a rod too soft to swing): worst of all
+                e = float(err(r["result"]))
+                r["error"] = e if np.isfinite(e) else float("inf")
+            ranked = sweep.pareto([dict(r) for r in rows])
+            lines += [f"### {name}", "", "| mode | substeps x iterations | error | ms/frame | |",
+                      "|---|---|---:|---:|---|"]
+            lines += [f"| {r['mode']} | {r['setting']} | "
+                      f"{r['error']:.2e} | {r['ms']:.1f} | "
+                      f"{'*' if r['pareto'] and np.isfinite(r['error']) else ''} |"
+                      if np.isfinite(r["error"]) else
+                      f"| {r['mode']} | {r['setting']} | no swing | {r['ms']:.1f} | |"
+                      for r in ranked]
+            lines.append("")
     return lines
 
 
@@ -386,6 +444,7 @@ def main(argv=None):
                 ("solvers", lambda: solver_section(args.quick, figures)),
                 ("substeps", lambda: substeps_section(args.quick)),
                 ("stability", lambda: stability_section(args.quick)),
+                ("stiffness", lambda: stiffness_section(args.quick)),
                 ("demos", lambda: demo_section(args.quick))]
     for label, section in sections:
         t = time.perf_counter()

@@ -309,10 +309,14 @@ class Scene:
 
     def add_balloon(self, mesh=None, center=(0.0, 1.0, 0.0), radius=0.25, subdivisions=3,
                     pressure=1.0, **kw):
-        """A closed membrane (an icosphere of `radius` [m], or a closed `mesh`) holding
-        pressure x its rest volume (Macklin et al. 2014, sec. 8.1). pressure: a ratio, or a
-        function of time [s] such as unified.ramp(1.0, 1.5, 2.0). volume_compliance
-        [m^3/N]; tear_strain makes it burst. Other keywords as for add_cloth_mesh."""
+        """A closed membrane (an icosphere of `radius` [m], or a closed `mesh`) filled with gas.
+        pressure_model "target_volume" (the default): it holds pressure x its rest volume
+        (Macklin et al. 2014, sec. 8.1), pressure a ratio or a function of time [s] such as
+        unified.ramp(1.0, 1.5, 2.0), whatever the skin; "ideal_gas": pressure is the gas's
+        overpressure [Pa] at the rest volume (p V = n R T, isothermal, against
+        ambient_pressure, 101325 Pa by default), and the skin stretches until its tension
+        balances it, so a stiffer skin inflates less. volume_compliance [m^3/N] (target
+        volume only); tear_strain makes it burst. Other keywords as for add_cloth_mesh."""
         return cloth.add_balloon(self, mesh, center, radius, subdivisions, pressure, **kw)
 
     def add_aerodynamics(self, handle, wind=(0.0, 0.0, 0.0), drag=1.0, lift=0.5,

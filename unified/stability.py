@@ -62,12 +62,11 @@ def mass_ratio(quick=False):
     for _ in range(60 if quick else 120):
         w.step()
         worst = max(worst, w.stats()["residuals"]["chain.links"]["max_stretch"])
-    ok = bool(np.isfinite(w.positions()).all() and worst > 0.1)
+    ok = bool(np.isfinite(w.positions()).all() and worst < 0.01)
     return dict(case="mass ratio 1:1000 along a 20-link chain (the heavy end free), 8 x 4",
-                outcome="documented failure: no NaN, but the links stretch far (over 10 %): "
-                        "Gauss-Seidel converges slowly across a large mass ratio (more "
-                        "iterations, or a global solve, are needed)",
-                measured=f"max stretch {worst:.1%}", ok=ok)
+                outcome="holds: the links stretch under 1 % (the chain is solved directly, "
+                        "constraints/chain.py; Gauss-Seidel sweeps stretched them over 10 %)",
+                measured=f"max stretch {worst:.2%}", ok=ok)
 
 
 def long_step(quick=False):

@@ -182,12 +182,17 @@ BENDING_MODELS = {"dihedral": DihedralBending, "isometric": IsometricBending}
 @kernel
 def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.types.ndarray(),
                  grad: ti.types.ndarray(), state: ti.types.ndarray(), start: ti.i32,
-                 target: float, alpha_h: float, reset: ti.i32, apply: ti.i32,
-                 serial: ti.template()):
+                 target: float, alpha_h: float, reset: ti.i32, apply: ti.i32, gas: float,
+                 ambient: float, inv_h2: float, serial: ti.template()):
     # V = sum over triangles (a, b, c) of a . (b x c) / 6 about a reference point (exact for a
     # closed surface, and keeps f32 round-off small); dV/dx_a = (b x c) / 6 summed over the
     # triangles at a. One XPBD update: dl = (-(V - target) - alpha~ lambda) / (sum w |dV|^2 +
-    # alpha~). state = (lambda, V, sum w |grad|^2).
+    # alpha~). state = (lambda, V, sum w |grad|^2, gas target, gas alpha~).
+    # Ideal gas (gas = n R T > 0): at the substep's first pass the gas law p = nRT / V is
+    # linearised at the volume then, p ~ p(V_k) - k (V - V_k) with k = p(V_k) / V_k, so the
+    # gas is the compliant constraint C = V - (V_k + (p(V_k) - ambient) / k), alpha = 1 / k:
+    # an implicit step of the gas energy, stable however stiff the gas (its force
+    # (p - ambient) dV/dx is far too stiff for an explicit step at a balloon's scale).
     ref = x[start]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -210,10 +215,17 @@ def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.ty
         denom += inv_mass[i + start] * grad[i].norm_sqr()
     if reset != 0:
         state[0] = 0.0
+        if gas > 0 and vol > 0:
+            p = gas / vol
+            state[3] = vol + (p - ambient) * vol / p
+            state[4] = vol / p * inv_h2
     state[1], state[2] = vol, denom
+    goal, alpha = target, alpha_h
+    if gas > 0:
+        goal, alpha = state[3], state[4]
     dl = 0.0
-    if apply != 0 and denom + alpha_h > 1e-30:
-        dl = (-(vol - target) - alpha_h * state[0]) / (denom + alpha_h)
+    if apply != 0 and denom + alpha > 1e-30:
+        dl = (-(vol - goal) - alpha * state[0]) / (denom + alpha)
         state[0] += dl
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -221,17 +233,93 @@ def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.ty
         x[i + start] += inv_mass[i + start] * dl * grad[i]
 
 
+AMBIENT = 101_325.0     # [Pa] the air outside a balloon, by default
+
+
+@kernel
+def _breathe(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), step: ti.types.ndarray(),
+             inv_mass: ti.types.ndarray(), skin: ti.types.ndarray(),
+             skin_data: ti.types.ndarray(), state: ti.types.ndarray(),
+             sums: ti.types.ndarray(), start: ti.i32, count: ti.i32, inv_h2: float,
+             serial: ti.template()):
+    """One Newton step of the substep's implicit energy along the balloon's breathing mode,
+    x_i = c + (1 + e)(x_i - c) (see VolumeConstraint). skin_data[k] = (rest, compliance)."""
+    for k in range(5):
+        sums[k] = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):
+        m = 1.0 / ti.max(inv_mass[start + i], 1e-30)
+        sums[0] += m
+        for k in ti.static(range(3)):
+            sums[1 + k] += m * x[start + i][k]
+    c = ti.Vector([sums[1], sums[2], sums[3]]) / sums[0]
+    grad, hess = 0.0, 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):       # inertia: sum m (x - x~) . r, sum m |r|^2 (x~ = x_prev + step)
+        j = start + i
+        if inv_mass[j] > 0:
+            r = x[j] - c
+            grad += (x[j] - x_prev[j] - step[j]).dot(r) / inv_mass[j]
+            hess += r.norm_sqr() / inv_mass[j]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for e in range(skin.shape[0]):     # skin edges: dC/de = L
+        length = (x[skin[e][0]] - x[skin[e][1]]).norm()
+        alpha = ti.max(skin_data[e, 1] * inv_h2, 1e-9)
+        grad += (length - skin_data[e, 0]) * length / alpha
+        hess += length * length / alpha
+    vol = state[1]          # the gas, as linearised for this substep: dV/de = 3 V
+    alpha_v = ti.max(state[4], 1e-30)
+    grad += (vol - state[3]) * 3.0 * vol / alpha_v
+    hess += 9.0 * vol * vol / alpha_v
+    de = -grad / hess
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):
+        j = start + i
+        if inv_mass[j] > 0:
+            x[j] += de * (x[j] - c)
+    vol_new = vol * (1.0 + de) ** 3
+    state[0] = -(vol_new - state[3]) / alpha_v      # the gas's multiplier, consistent again
+    state[1] = vol_new
+
+
 class VolumeConstraint(Constraint):
-    """Keeps the volume inside a closed surface at pressure(t) x its rest volume (Macklin et
-    al. 2014, sec. 8.1: C = V(x) - k V_rest). pressure: a number or a function of the time
-    [s] (see `ramp`); compliance [m^3/N]. The surface's particles are start..start+n."""
+    """The gas inside a closed surface. The surface's particles are start..start+n.
+
+    model "target_volume" (the default): the volume is held at pressure(t) x its rest volume
+    (Macklin et al. 2014, sec. 8.1: C = V(x) - k V_rest), pressure a ratio or a function of
+    the time [s] (see `ramp`), compliance [m^3/N]; the skin's stiffness does not matter.
+    model "ideal_gas": pressure(t) is the overpressure [Pa] of the gas at the rest volume,
+    so it holds n R T = (ambient + pressure) V_rest and pushes with (n R T / V - ambient)
+    on the skin, which stretches until its tension balances that: a stiff skin inflates
+    less than a soft one, and a skin with no stiffness lets the gas expand to ambient
+    pressure, V = (1 + pressure / ambient) V_rest (Boyle's law, isothermal).
+
+    The skin's edges and the gas fight over one global mode, the balloon's breathing, which
+    Gauss-Seidel sweeps of the edges barely reach (each edge projects along itself, so a
+    uniformly stretched sphere stays stretched: a near-rigid skin, compliance 1e-7, let the
+    gas almost double its volume at 1 atm). So each pass of the ideal gas ends with one
+    Newton step of the substep's implicit energy (inertia, skin edges, gas) along that mode,
+    x_i = c + (1 + e)(x_i - c): a two-level (coarse-mode) correction that leaves the
+    solution unchanged and only makes the passes reach it."""
+
+    MODELS = ("target_volume", "ideal_gas")
 
     def __init__(self, triangles, start, count, rest_volume, pressure=1.0, compliance=0.0,
-                 name="volume"):
+                 name="volume", model="target_volume", ambient=AMBIENT, skin=None):
+        if model not in self.MODELS:
+            raise ValueError(f"model={model!r}: expected one of {', '.join(self.MODELS)}")
         self.triangles = np.asarray(triangles, dtype=np.int64)
         self.start, self.n, self.rest_volume = int(start), int(count), float(rest_volume)
         self.pressure = pressure
+        self.model, self.ambient = model, float(ambient)
         self.compliance = float(compliance)
+        # skin: (pairs (m, 2), rest (m,), compliance (m,)) of the membrane's stretch edges,
+        # for the breathing-mode step of the ideal gas (see the class docstring).
+        self.skin = skin
         self.name = name
         self.time = 0.0
         self.burst_time = None
@@ -244,7 +332,14 @@ class VolumeConstraint(Constraint):
         self.tri = ti.Vector.ndarray(3, ti.i32, len(self.triangles))
         self.tri.from_numpy(self.triangles.astype(np.int32))
         self.grad = ti.Vector.ndarray(3, real, self.n)
-        self.state = ti.ndarray(real, 3)
+        self.state = ti.ndarray(real, 5)
+        if self.model == "ideal_gas" and self.skin is not None:
+            pairs, rest, comp = self.skin
+            self.skin_ids = ti.Vector.ndarray(2, ti.i32, len(pairs))
+            self.skin_ids.from_numpy(np.asarray(pairs, dtype=np.int32))
+            self.skin_data = ti.ndarray(real, (len(pairs), 2))
+            self.skin_data.from_numpy(np.stack([rest, comp], 1).astype(runtime.np_real()))
+            self.sums = ti.ndarray(real, 5)
         self.state.fill(0)
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
@@ -256,26 +351,46 @@ class VolumeConstraint(Constraint):
         self.time, self.enabled = 0.0, True
         self.state.fill(0)
 
+    def gas_amount(self, t):
+        """n R T [J] of the ideal gas at time t (0 in the target-volume model)."""
+        if self.model != "ideal_gas":
+            return 0.0
+        return (self.ambient + self.target_pressure(t)) * self.rest_volume
+
     def begin_substep(self, world, h):
         self.time += h
         self._reset = 1
         self._target = self.target_pressure(self.time) * self.rest_volume
+        self._gas = self.gas_amount(self.time)
 
     def project(self, world, h):
         ps = world.particles
         _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start,
-                     self._target, self.compliance / (h * h), self._reset, 1, self.serial)
+                     self._target, self.compliance / (h * h), self._reset, 1, self._gas,
+                     self.ambient, 1.0 / (h * h), self.serial)
         self._reset = 0
+        if self.model == "ideal_gas" and self.skin is not None:
+            _breathe(ps.x, ps.x_prev, ps.step, ps.inv_mass, self.skin_ids, self.skin_data,
+                     self.state, self.sums, self.start, self.n, 1.0 / (h * h), self.serial)
 
     def volume(self, world):
         ps = world.particles
         _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start, 0.0, 0.0,
-                     0, 0, self.serial)
+                     0, 0, 0.0, 0.0, 0.0, self.serial)
         return float(self.state.to_numpy()[1])
+
+    def gas_pressure(self, world):
+        """The gas's overpressure [Pa] now (ideal gas: n R T / V - ambient)."""
+        return self.gas_amount(world.time) / self.volume(world) - self.ambient
 
     def residual(self, world):
         p = self.target_pressure(world.time)
-        return {"volume_ratio": self.volume(world) / self.rest_volume, "target_ratio": p}
+        out = {"volume_ratio": self.volume(world) / self.rest_volume}
+        if self.model == "ideal_gas":
+            out["gas_pressure"] = self.gas_pressure(world)
+        else:
+            out["target_ratio"] = p
+        return out
 
 
 def ramp(start, end, duration, delay=0.0):
