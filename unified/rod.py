@@ -19,6 +19,7 @@ every 10 frames), and its check asserts more than r at the end.
 import numpy as np
 
 from .checks import positive, vec3
+from .constraints.chain import ChainConstraints
 from .constraints.distance import DistanceConstraints
 from .constraints.rod import (P_C, P_COUNT, P_L, P_OM, S_C, S_COUNT, S_FIX, S_L, S_Q, S_QP,
                               S_WI, CosseratRods, RodDrivers)
@@ -130,7 +131,7 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
                                    young_modulus, shear_modulus)
     if mode == "rope":
         pairs = np.stack([ids[:-1], ids[1:]], axis=1)
-        handle.constraints.append(scene.add_constraint(DistanceConstraints(
+        handle.constraints.append(scene.add_constraint(ChainConstraints(    # solved directly
             pairs, seg_len[:, None], shear_c[1], f"{name}.stretch")))
         if len(pts) > 2:
             skip = np.stack([ids[:-2], ids[2:]], axis=1)
