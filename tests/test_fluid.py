@@ -291,3 +291,53 @@ def test_all_fluid_shares_one_set_of_options():
     with pytest.raises(ValueError, match="viscosity"):
         scene.add_fluid_block((0.6, 0, 0), (0.8, 0.2, 0.2), viscosity=0.1)
     assert len([g for g in scene.groups if g.name == "fluid"]) == 1
+
+
+def _still_tank(substeps, width=10, layers=10, d=0.01, seconds=1.5, **options):
+    """A tank of width x width x layers particles (spacing d) filling a box, settled."""
+    scene = u.Scene(substeps=substeps, radius=d / 2)
+    side = width * d
+    scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
+    scene.add_fluid_block((0, 0, 0), (side, layers * d, side), spacing=d, name="water",
+                          **options)
+    world = scene.build()
+    world.step(int(60 * seconds))
+    fluid = world.group("fluid")
+    fluid.update_lambdas(world)
+    x, rho = world.positions(), fluid.rho.to_numpy()
+    top = x[:, 1].max()
+    inside = (x[:, 1] < top - 2 * d) & np.all((x[:, [0, 2]] > 2 * d) &
+                                              (x[:, [0, 2]] < side - 2 * d), axis=1)
+    height = np.sort(x[:, 1])[-width * width:].mean() + d / 2
+    return float(np.mean(rho[inside] - 1)), height, world
+
+
+@pytest.mark.slow
+def test_still_tank_density_does_not_depend_on_the_step():
+    """A 10-layer tank at 2 to 32 substeps (4 iterations): interior density within 3% of
+    rest at every step (measured +2.4% at 2, within 0.4% from 4 to 32), and the column's
+    height the same within 3% from 4 to 32 substeps. Before s_corr was scaled with the step
+    the tank stood 12% and 32% below its rest density at 16 and 32 substeps, 1.48 times its
+    height: the artificial pressure pushed by a fixed amount every pass. (Against the rest
+    height the column stands about 0.9: boundary particles at the walls pack closer, the
+    walls not counting in their density; not fixed.)"""
+    heights = {}
+    for substeps in (2, 4, 8, 16, 32):
+        mean, height, world = _still_tank(substeps)
+        assert abs(mean) < 0.03, (substeps, mean)
+        assert world.stats()["max_speed"] < 0.1
+        heights[substeps] = height
+    ref = heights[4]
+    assert all(abs(heights[s] / ref - 1) < 0.03 for s in (8, 16, 32)), heights
+
+
+def test_density_error_reports_expansion_too():
+    """An artificial pressure ten times the default expands the tank; the stats, which
+    counted only compression (the constraint is unilateral), report it: the interior's
+    signed mean is negative and its mean |error| is not zero, while the compression stays
+    near zero."""
+    _, _, world = _still_tank(4, seconds=1.0, artificial_pressure=(1.0, 4, 0.2))
+    res = world.stats()["residuals"]["fluid"]
+    assert res["density_error_signed"] < -0.01
+    assert res["density_error_mean"] > 0.01
+    assert res["compression_mean"] < 0.01

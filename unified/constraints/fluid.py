@@ -19,7 +19,12 @@ same sum with the spiky kernel in place of poly6, and does not vanish as particl
     dx_i = V sum_j (lambda_i + lambda_j + s_corr_ij) grad W_ij   (fluid j; solid j: s_j lambda_i),
     s_corr_ij = -k (W(r_ij) / W(dq h))^n  (artificial pressure against the tensile instability).
 eps is `relaxation` times the denominator of the rest lattice, and s_corr is divided by that
-denominator (the paper's values assume h ~ 1), so both mean the same at every scale.
+denominator (the paper's values assume h ~ 1), so both mean the same at every scale. s_corr
+is a displacement added at every pass, so it is also scaled with the step (scorr_scale:
+(h / h_ref)^2 x 4 / iterations, at most 1) to be the same artificial pressure at every step:
+unscaled, a still tank stood 32% below its rest density at 32 substeps.
+The stats' density errors are two-way, over interior particles (FluidDensity.density_report):
+an expanded fluid is not reported as exact.
 
 At the velocity level (end_substep), from the velocities v = (x - x_prev) / h:
   XSPH viscosity   v_i += c V sum_j (v_j - v_i) W_ij
@@ -40,6 +45,7 @@ from ..launch import kernel
 from ..particles import FLUID, jacobi_apply
 from .base import Constraint
 
+H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is given (scorr_scale)
 # Layout of the packed parameter array (one launch argument instead of a dozen).
 (P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
  P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_COUNT) = range(15)
@@ -150,7 +156,7 @@ def _lambda_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template()
 def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
                      nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
                      lam: ti.template(), dx: ti.template(), dn: ti.template(),
-                     serial: ti.template()):
+                     scorr_scale, serial: ti.template()):
     h2 = prm[P_H] * prm[P_H]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -179,7 +185,7 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
                                     q *= q
                                 else:
                                     q = ti.pow(q, prm[P_SCORR_N])
-                                scorr = -prm[P_SCORR_K] * q
+                                scorr = -prm[P_SCORR_K] * scorr_scale * q
                             acc += (li + lam[j] + scorr) * g
                         elif fluid_i:
                             acc += prm[P_SOLID] * li * g
@@ -204,8 +210,9 @@ def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.type
 def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
                  lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
-                 serial: ti.template()):
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, serial)
+                 scorr_scale: float, serial: ti.template()):
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, scorr_scale,
+                     serial)
 
 
 @kernel
@@ -213,12 +220,13 @@ def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
                   inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
                   rho: ti.types.ndarray(), lam: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), omega: float, serial: ti.template(),
-                  serial_apply: ti.template()):
+                  dn: ti.types.ndarray(), omega: float, scorr_scale: float,
+                  serial: ti.template(), serial_apply: ti.template()):
     """One density iteration in one launch: every lambda, then every correction, then the
     Jacobi apply (a kernel's top-level loops run one after the other)."""
     _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, rho, lam, serial)
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, serial)
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, scorr_scale,
+                     serial)
     jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
 
 
@@ -308,18 +316,30 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
 @kernel
 def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-            out: ti.types.ndarray()):
-    e_max, e_sum, n, nb_sum, nb_max = 0.0, 0.0, 0, 0, 0
+            one_sided: float, out: ti.types.ndarray()):
+    """out = (max |e|, sum |e|, sum e, count) over interior particles (|grad_i C_i| under
+    `one_sided`: a particle at the surface or a wall has its neighbours on one side, and
+    the unilateral constraint lets it be light or squeezed), then
+    (max compression, sum of compression, count) over all fluid, neighbours sum and max;
+    e = rho / rho0 - 1."""
+    a_max, a_sum, s_sum, n_in = 0.0, 0.0, 0.0, 0
+    c_max, c_sum, n, nb_sum, nb_max = 0.0, 0.0, 0, 0, 0
     for i in range(x.shape[0]):
         if _active_fluid(phase[i], inv_mass[i]):
-            r, _g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
-            e = ti.max(r - 1.0, 0.0)
-            ti.atomic_max(e_max, e)
-            e_sum += e
+            r, g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+            e = r - 1.0
+            ti.atomic_max(c_max, ti.max(e, 0.0))
+            c_sum += ti.max(e, 0.0)
             n += 1
             nb_sum += count
             ti.atomic_max(nb_max, count)
-    out[0], out[1], out[2], out[3], out[4] = e_max, e_sum, n, nb_sum, nb_max
+            if g.norm() < one_sided:
+                ti.atomic_max(a_max, ti.abs(e))
+                a_sum += ti.abs(e)
+                s_sum += e
+                n_in += 1
+    out[0], out[1], out[2], out[3] = a_max, a_sum, s_sum, n_in
+    out[4], out[5], out[6], out[7], out[8] = c_max, c_sum, n, nb_sum, nb_max
 
 
 @kernel
@@ -374,6 +394,8 @@ class FluidDensity(Constraint):
         self.max_neighbors = max(64, 2 * self.rest_neighbors)
         grads = self.volume * spiky_grad_np(-lattice, h)
         rest_denominator = float((grads ** 2).sum())    # sum_k |grad_k C|^2 at rest [1/m^2]
+        # |grad_i C_i| of a particle with the rest lattice on one side only (a flat surface)
+        self.half_space_gradient = float(np.linalg.norm(grads[lattice[:, 1] < 0].sum(axis=0)))
         self.eps = float(relaxation) * rest_denominator
         k, n, dq = artificial_pressure
         self.options = dict(smoothing=smoothing, relaxation=relaxation, solid_weight=solid_weight,
@@ -413,7 +435,7 @@ class FluidDensity(Constraint):
             self.omega = ti.Vector.ndarray(3, real, n)
             self.normal = ti.Vector.ndarray(3, real, n)
             self.v_new = ti.Vector.ndarray(3, real, n)
-        self._out = ti.ndarray(real, 5)
+        self._out = ti.ndarray(real, 9)
         self.serial = runtime.serial(n, runtime.NEIGHBOR_PARALLEL_MIN)
 
     def _args(self, world):
@@ -423,8 +445,19 @@ class FluidDensity(Constraint):
     def project(self, world, h):
         ps = world.particles
         args = self._args(world)
-        _density_pass(*args, self.rho, self.lam, ps.dx, ps.dn, world.sor, self.serial,
-                      ps.serial)
+        _density_pass(*args, self.rho, self.lam, ps.dx, ps.dn, world.sor,
+                      self.scorr_scale(h, world.iterations), self.serial, ps.serial)
+
+    @staticmethod
+    def scorr_scale(h, iterations):
+        """s_corr is a displacement added at every pass: as a force (an artificial pressure)
+        it means k / h^2 per pass, so the same k pushes harder the smaller the step. Scaled
+        by (h / h_ref)^2 (h_ref = 1/240 s, the fluid defaults' substep) and by
+        ITERATIONS_REF / iterations, it is the same pressure at every step: at 32 substeps
+        unscaled it held a still tank 32% below its rest density (1.12 x its height). It is
+        never made stronger than at the reference (four times k at 2 substeps blew the tank
+        apart): longer steps keep k as given."""
+        return min(1.0, (h / H_REF) ** 2 * ITERATIONS_REF / max(iterations, 1))
 
     def end_substep(self, world, h):
         if not self.velocity_pass:
@@ -439,13 +472,21 @@ class FluidDensity(Constraint):
         self.rho.fill(1.0)
         self.lam.fill(0.0)
 
+    INTERIOR = 0.25     # interior: |grad_i C_i| under this fraction of a half-space's
+
     def density_report(self, world):
-        """Fresh from the current positions (the neighbour lists of the last grid build)."""
-        _report(*self._args(world), self._out)
-        e_max, e_sum, n, nb_sum, nb_max = self._out.to_numpy().tolist()
-        n = max(int(n), 1)
-        return dict(density_error_max=e_max, density_error_mean=e_sum / n,
-                    neighbors_mean=nb_sum / n, neighbors_max=int(nb_max))
+        """Fresh from the current positions (the neighbour lists of the last grid build).
+        density_error_max / _mean: |rho / rho0 - 1| over interior particles, compression
+        and expansion alike; density_error_signed: its signed mean (negative: expanded);
+        compression_max / _mean: the constraint's own (unilateral) error over all fluid."""
+        _report(*self._args(world), self.INTERIOR * self.half_space_gradient, self._out)
+        a_max, a_sum, s_sum, n_in, c_max, c_sum, n, nb_sum, nb_max = \
+            self._out.to_numpy().tolist()
+        n, n_in = max(int(n), 1), max(int(n_in), 1)
+        return dict(density_error_max=a_max, density_error_mean=a_sum / n_in,
+                    density_error_signed=s_sum / n_in, compression_max=c_max,
+                    compression_mean=c_sum / n, neighbors_mean=nb_sum / n,
+                    neighbors_max=int(nb_max))
 
     def residual(self, world):
         return self.density_report(world)
