@@ -13,6 +13,7 @@ import numpy as np
 from . import geometry
 from .constraints.cloth import (AMBIENT, BENDING_MODELS, Tearing, Tethers, TriangleShear,
                                 VolumeConstraint, ramp)
+from .constraints.chain import ChainConstraints
 from .constraints.distance import DistanceConstraints
 
 MAX_EDGE_RATIO = 2.8    # longest self-colliding edge / r before particles slip through
@@ -82,6 +83,27 @@ def _distance_group(pairs, x, start, compliance, name, prefix):
     return group
 
 
+def _grid_lines_group(mesh, edges, x, start, compliance, name):
+    """A grid cloth's warp and weft edges as chains (constraints/chain.py): every line of the
+    grid is solved directly in each pass, the warp lines together, then the weft lines (a
+    line relaxation: Gauss-Seidel sweeps carry a pin's support one edge per pass, so a
+    128 x 128 cloth at 5 x 1 stretched 140% at its pins and then blew up)."""
+    nu, nv = mesh.grid_shape
+    index = {(int(a), int(b)): k for k, (a, b) in enumerate(np.sort(edges, axis=1))}
+    ids = np.arange(nu * nv).reshape(nu, nv)
+    order, runs = [], [0]
+    for lines in (ids, ids.T):          # warp lines (along v), then weft lines (along u)
+        for line in lines:
+            order += [index[(min(a, b), max(a, b))] for a, b in zip(line[:-1], line[1:])]
+            runs.append(len(order))
+    batches = [0, nu, nu + nv]
+    rest = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
+    group = ChainConstraints(edges + start, rest[:, None], compliance, name,
+                             walk=(np.asarray(order), np.asarray(runs), batches))
+    group.residual_key, group.mean_key = "max_strain", "mean_strain"
+    return group
+
+
 def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                    shear="triangle", shear_compliance=None, bending="dihedral",
                    bend_compliance=1000.0, pinned=None, tethers=True, self_collide=True,
@@ -136,7 +158,10 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                                  self_collide=self_collide, color=color, kind=kind)
     s = handle.start
     name = handle.name
-    stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain")
+    if grid_shear:      # warp and weft lines: chains, each solved directly per pass
+        stretch = _grid_lines_group(mesh, edges, x, s, stretch_compliance, f"{name}.stretch")
+    else:
+        stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain")
     groups = [stretch]
     shear_group = None
     if shear == "diagonal":

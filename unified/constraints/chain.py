@@ -17,7 +17,10 @@ own): a Newton step linearised where links have moved by more than their length 
 (a collapsing chain at 1 substep x 1 iteration flew apart), one taken after the sweep does not.
 The same solve runs in every solver mode: it is exact for the group, so there is nothing to
 average. Scene.add_distance_constraints uses this group whenever its pairs form paths (no
-particle in more than two pairs, no loops), add_chain always; other graphs (cloth) keep XPBD.
+particle in more than two pairs, no loops), add_chain always. A grid cloth's stretch is two
+families of chains, its warp lines and its weft lines (cloth.py): each family's lines are
+solved together, one family after the other, a line relaxation of the sheet; other meshes'
+edges keep XPBD.
 """
 import numpy as np
 import taichi as ti
@@ -46,16 +49,20 @@ def _coupling(inv_mass: ti.template(), idx: ti.template(), tri: ti.template(), j
 @kernel
 def _solve_chains(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
                   data: ti.types.ndarray(), runs: ti.types.ndarray(), tri: ti.types.ndarray(),
-                  inv_h2: float, reset: ti.i32, serial: ti.template()):
-    """data[j] = (rest, compliance, lambda); tri[j] = (n (3), C, c', d') scratch."""
+                  first: ti.i32, last: ti.i32, inv_h2: float, reset: ti.i32,
+                  sweep: ti.template(), serial: ti.template()):
+    """Runs first..last-1 (chains that share no particle); data[j] = (rest, compliance,
+    lambda); tri[j] = (n (3), C, c', d') scratch."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
-    for r in range(runs.shape[0] - 1):
+    for r in range(first, last):
         a, b = runs[r], runs[r + 1]
         for j in range(a, b):       # a Gauss-Seidel sweep first (see the module docstring)
             ids = idx[j]
             if reset != 0:
                 data[j, 2] = 0.0
+            if ti.static(not sweep):
+                continue
             d = x[ids[0]] - x[ids[1]]
             length = d.norm()
             alpha = data[j, 1] * inv_h2
@@ -141,13 +148,22 @@ class ChainConstraints(DistanceConstraints):
     """Distance constraints along paths (add_chain's links), solved directly per chain (the
     module docstring); the same parameters, stats and tearing as DistanceConstraints."""
 
-    def __init__(self, indices, params=None, compliance=0.0, name=None):
+    sweep = True        # the Gauss-Seidel sweep before each Newton step
+
+    def __init__(self, indices, params=None, compliance=0.0, name=None, walk=None):
+        """walk: (order, runs, batches) to give the chains explicitly (grid cloth: its warp
+        lines, then its weft lines): order[j] the given index of the j-th pair walked, runs
+        the offsets where each chain starts, batches the offsets into runs of families that
+        are solved one after the other (chains within one share no particle). Default: the
+        pairs' own paths, one family."""
         super().__init__(indices, params, compliance, name)
-        walked = path_order(self.indices)
-        if walked is None:
-            raise ValueError(f"{self.name}: the pairs do not form chains (a particle in three "
-                             f"pairs, or a loop)")
-        self._walk, self._runs = walked
+        if walk is None:
+            walked = path_order(self.indices)
+            if walked is None:
+                raise ValueError(f"{self.name}: the pairs do not form chains (a particle in "
+                                 f"three pairs, or a loop)")
+            walk = (*walked, [0, len(walked[1]) - 1])
+        self._walk, self._runs, self._batches = (np.asarray(a) for a in walk)
 
     def constraint_order(self, inv_mass):
         return self._walk, [0, self.count]
@@ -161,11 +177,14 @@ class ChainConstraints(DistanceConstraints):
         # Serial along each chain anyway; parallel across chains only when there are many.
         self.serial = runtime.serial(len(runs) - 1, 64)
         self.captured = True
+        self._batch_list = [(int(a), int(b)) for a, b in
+                            zip(self._batches[:-1], self._batches[1:])]
 
     def project(self, world, h):
         if not self.count:
             return
         ps = world.particles
-        _solve_chains(ps.x, ps.inv_mass, self.idx, self.data, self.runs, self.tri,
-                      1.0 / (h * h), self._reset, self.serial)
+        for first, last in self._batch_list:       # each family resets its own multipliers
+            _solve_chains(ps.x, ps.inv_mass, self.idx, self.data, self.runs, self.tri, first,
+                          last, 1.0 / (h * h), self._reset, self.sweep, self.serial)
         self._reset = 0
