@@ -174,8 +174,10 @@ class ChainConstraints(DistanceConstraints):
         self.runs = ti.ndarray(ti.i32, len(runs))
         self.runs.from_numpy(runs.astype(np.int32))
         self.tri = ti.ndarray(runtime.real(), (max(self.count, 1), 6))
-        # Serial along each chain anyway; parallel across chains only when there are many.
-        self.serial = runtime.serial(len(runs) - 1, 64)
+        # Serial along each chain anyway; across chains parallel only for big groups (as
+        # every group: a parallel launch costs more than the work below PARALLEL_MIN items;
+        # deciding by the number of chains made a flag's 80 lines cost 4x).
+        self.serial = runtime.serial(self.count)
         self.captured = True
         self._batch_list = [(int(a), int(b)) for a, b in
                             zip(self._batches[:-1], self._batches[1:])]

@@ -275,7 +275,7 @@ class CosseratRods(Constraint):
         self.rod_table = ti.ndarray(ti.i32, table.shape)
         self.rod_table.from_numpy(table)
         self.scratch = ti.ndarray(real, (len(self.seg_rows), K_COUNT))
-        self.serial_rods = runtime.serial(len(self.rods), 64)
+        self.serial_rods = runtime.serial(len(self.seg_rows))     # as every group: by work
         self.reset(world)
 
     def reset(self, world):
