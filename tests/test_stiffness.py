@@ -6,18 +6,9 @@ import numpy as np
 import pytest
 
 import unified as u
+from unified.stiffness import catenary_parameter
 
 G = 9.81
-
-
-def _bisect(f, lo, hi):
-    for _ in range(100):
-        mid = 0.5 * (lo + hi)
-        if (f(lo) > 0) == (f(mid) > 0):
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 def _hanging_chain(substeps, iterations, links=60, span=1.0, length=1.4, frames=420,
@@ -58,7 +49,7 @@ def test_hanging_chain_is_inextensible_and_a_catenary(substeps, iterations):
     Gauss-Seidel XPBD gave 9.9% stretch and a sag 31% too deep at 4 x 2."""
     span, length = 1.0, 1.4
     worst, x = _hanging_chain(substeps, iterations, span=span, length=length)
-    a = _bisect(lambda a: 2 * a * math.sinh(span / (2 * a)) - length, 0.05, 100.0)
+    a = catenary_parameter(span, length)
     y_cat = 1 + a * (np.cosh(x[:, 0] / a) - math.cosh(span / (2 * a)))
     sag = 1 - y_cat.min()
     assert worst < 0.01

@@ -75,19 +75,23 @@ def _hops_from(pins, edges, n):
     return hops
 
 
-def _distance_group(pairs, x, start, compliance, name, prefix):
-    """Distance constraints over vertex pairs of x, as particle ids start + vertex."""
+def _distance_group(pairs, x, start, compliance, name, prefix, walk=None):
+    """Distance constraints over vertex pairs of x, as particle ids start + vertex; with a
+    walk (order, runs, batches), chains solved directly (constraints/chain.py)."""
     rest = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
-    group = DistanceConstraints(pairs + start, rest[:, None], compliance, name)
+    if walk is None:
+        group = DistanceConstraints(pairs + start, rest[:, None], compliance, name)
+    else:
+        group = ChainConstraints(pairs + start, rest[:, None], compliance, name, walk=walk)
     group.residual_key, group.mean_key = f"max_{prefix}", f"mean_{prefix}"
     return group
 
 
-def _grid_lines_group(mesh, edges, x, start, compliance, name):
-    """A grid cloth's warp and weft edges as chains (constraints/chain.py): every line of the
-    grid is solved directly in each pass, the warp lines together, then the weft lines (a
-    line relaxation: Gauss-Seidel sweeps carry a pin's support one edge per pass, so a
-    128 x 128 cloth at 5 x 1 stretched 140% at its pins and then blew up)."""
+def _grid_lines(mesh, edges):
+    """A grid cloth's warp and weft edges as a chain walk (constraints/chain.py): every line
+    of the grid is solved directly in each pass, the warp lines together, then the weft
+    lines (a line relaxation: Gauss-Seidel sweeps carry a pin's support one edge per pass,
+    so a 128 x 128 cloth at 5 x 1 stretched 140% at its pins and then blew up)."""
     nu, nv = mesh.grid_shape
     index = {(int(a), int(b)): k for k, (a, b) in enumerate(np.sort(edges, axis=1))}
     ids = np.arange(nu * nv).reshape(nu, nv)
@@ -96,12 +100,7 @@ def _grid_lines_group(mesh, edges, x, start, compliance, name):
         for line in lines:
             order += [index[(min(a, b), max(a, b))] for a, b in zip(line[:-1], line[1:])]
             runs.append(len(order))
-    batches = [0, nu, nu + nv]
-    rest = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
-    group = ChainConstraints(edges + start, rest[:, None], compliance, name,
-                             walk=(np.asarray(order), np.asarray(runs), batches))
-    group.residual_key, group.mean_key = "max_strain", "mean_strain"
-    return group
+    return np.asarray(order), np.asarray(runs), [0, nu, nu + nv]
 
 
 def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
@@ -158,10 +157,8 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
                                  self_collide=self_collide, color=color, kind=kind)
     s = handle.start
     name = handle.name
-    if grid_shear:      # warp and weft lines: chains, each solved directly per pass
-        stretch = _grid_lines_group(mesh, edges, x, s, stretch_compliance, f"{name}.stretch")
-    else:
-        stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain")
+    stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain",
+                              _grid_lines(mesh, edges) if grid_shear else None)
     groups = [stretch]
     shear_group = None
     if shear == "diagonal":

@@ -8,7 +8,7 @@ import numpy as np
 from . import cloth, fluid, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
-from .constraints.chain import ChainConstraints, path_order
+from .constraints.chain import ChainConstraints, path_walk
 from .constraints.distance import DistanceConstraints
 from .fields import ForceField
 from .forces import Aerodynamics
@@ -257,8 +257,12 @@ class Scene:
         if not np.all(np.isfinite(rest)) or np.any(rest < 0):
             raise ValueError("rest: lengths must be finite and >= 0")
         # Pairs that form chains are solved directly (constraints/chain.py): exact per pass.
-        group = ChainConstraints if path_order(pairs) is not None else DistanceConstraints
-        return self.add_constraint(group(pairs, rest[:, None], compliance, name))
+        walk = path_walk(pairs)
+        if walk is None:
+            return self.add_constraint(DistanceConstraints(pairs, rest[:, None], compliance,
+                                                           name))
+        return self.add_constraint(ChainConstraints(pairs, rest[:, None], compliance, name,
+                                                    walk=walk))
 
     def add_chain(self, start, end, links=None, compliance=0.0, fixed="first", name="chain",
                   **kw):

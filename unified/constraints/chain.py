@@ -50,7 +50,7 @@ def _coupling(inv_mass: ti.template(), idx: ti.template(), tri: ti.template(), j
 def _solve_chains(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
                   data: ti.types.ndarray(), runs: ti.types.ndarray(), tri: ti.types.ndarray(),
                   first: ti.i32, last: ti.i32, inv_h2: float, reset: ti.i32,
-                  sweep: ti.template(), serial: ti.template()):
+                  serial: ti.template()):
     """Runs first..last-1 (chains that share no particle); data[j] = (rest, compliance,
     lambda); tri[j] = (n (3), C, c', d') scratch."""
     if ti.static(serial):
@@ -61,8 +61,6 @@ def _solve_chains(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), idx: ti.t
             ids = idx[j]
             if reset != 0:
                 data[j, 2] = 0.0
-            if ti.static(not sweep):
-                continue
             d = x[ids[0]] - x[ids[1]]
             length = d.norm()
             alpha = data[j, 1] * inv_h2
@@ -144,25 +142,28 @@ def path_order(pairs):
     return np.asarray(order, dtype=np.int64), np.asarray(runs)
 
 
+def path_walk(pairs):
+    """path_order as a ChainConstraints walk (one family), or None."""
+    walked = path_order(pairs)
+    return None if walked is None else (*walked, [0, len(walked[1]) - 1])
+
+
 class ChainConstraints(DistanceConstraints):
     """Distance constraints along paths (add_chain's links), solved directly per chain (the
     module docstring); the same parameters, stats and tearing as DistanceConstraints."""
-
-    sweep = True        # the Gauss-Seidel sweep before each Newton step
 
     def __init__(self, indices, params=None, compliance=0.0, name=None, walk=None):
         """walk: (order, runs, batches) to give the chains explicitly (grid cloth: its warp
         lines, then its weft lines): order[j] the given index of the j-th pair walked, runs
         the offsets where each chain starts, batches the offsets into runs of families that
         are solved one after the other (chains within one share no particle). Default: the
-        pairs' own paths, one family."""
+        pairs' own paths (path_order), one family."""
         super().__init__(indices, params, compliance, name)
         if walk is None:
-            walked = path_order(self.indices)
-            if walked is None:
+            walk = path_walk(self.indices)
+            if walk is None:
                 raise ValueError(f"{self.name}: the pairs do not form chains (a particle in "
                                  f"three pairs, or a loop)")
-            walk = (*walked, [0, len(walked[1]) - 1])
         self._walk, self._runs, self._batches = (np.asarray(a) for a in walk)
 
     def constraint_order(self, inv_mass):
@@ -174,10 +175,8 @@ class ChainConstraints(DistanceConstraints):
         self.runs = ti.ndarray(ti.i32, len(runs))
         self.runs.from_numpy(runs.astype(np.int32))
         self.tri = ti.ndarray(runtime.real(), (max(self.count, 1), 6))
-        # Serial along each chain anyway; across chains parallel only for big groups (as
-        # every group: a parallel launch costs more than the work below PARALLEL_MIN items;
-        # deciding by the number of chains made a flag's 80 lines cost 4x).
-        self.serial = runtime.serial(self.count)
+        # self.serial (the base's, by the constraint count) decides across chains too:
+        # deciding by the number of chains put a flag's 80 lines on the pool at 4x the cost.
         self.captured = True
         self._batch_list = [(int(a), int(b)) for a, b in
                             zip(self._batches[:-1], self._batches[1:])]
@@ -188,5 +187,5 @@ class ChainConstraints(DistanceConstraints):
         ps = world.particles
         for first, last in self._batch_list:       # each family resets its own multipliers
             _solve_chains(ps.x, ps.inv_mass, self.idx, self.data, self.runs, self.tri, first,
-                          last, 1.0 / (h * h), self._reset, self.sweep, self.serial)
+                          last, 1.0 / (h * h), self._reset, self.serial)
         self._reset = 0

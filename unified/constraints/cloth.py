@@ -333,7 +333,8 @@ class VolumeConstraint(Constraint):
         self.tri.from_numpy(self.triangles.astype(np.int32))
         self.grad = ti.Vector.ndarray(3, real, self.n)
         self.state = ti.ndarray(real, 5)
-        if self.model == "ideal_gas" and self.skin is not None:
+        self._breathes = self.model == "ideal_gas" and self.skin is not None
+        if self._breathes:
             pairs, rest, comp = self.skin
             self.skin_ids = ti.Vector.ndarray(2, ti.i32, len(pairs))
             self.skin_ids.from_numpy(np.asarray(pairs, dtype=np.int32))
@@ -369,7 +370,7 @@ class VolumeConstraint(Constraint):
                      self._target, self.compliance / (h * h), self._reset, 1, self._gas,
                      self.ambient, 1.0 / (h * h), self.serial)
         self._reset = 0
-        if self.model == "ideal_gas" and self.skin is not None:
+        if self._breathes:
             _breathe(ps.x, ps.x_prev, ps.step, ps.inv_mass, self.skin_ids, self.skin_data,
                      self.state, self.sums, self.start, self.n, 1.0 / (h * h), self.serial)
 

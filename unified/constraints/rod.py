@@ -118,20 +118,26 @@ def _stretch_shear(x: ti.template(), inv_mass: ti.template(), sid: ti.template()
 
 
 @ti.func
+def closer_to_rest(rel, rest, lb):
+    """q and -q are one rotation: the sign of rel = conj(q_a) q_b closer to the rest rotation
+    r0 (as 4-vectors). Comparing only the imaginary parts with +-rest, as in the paper, takes
+    a bend against a curved rest shape for the rest shape mirrored, and pushes it on."""
+    r0v = 0.5 * lb * rest
+    r0w = ti.sqrt(ti.max(1.0 - r0v.norm_sqr(), 0.0))
+    sign = 1.0
+    if rel[0] * r0w + rel[1] * r0v[0] + rel[2] * r0v[1] + rel[3] * r0v[2] < 0:
+        sign = -1.0
+    return sign * rel
+
+
+@ti.func
 def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, inv_h2,
                 reset):
     sa, sb = pid[p, 0], pid[p, 1]
     qa, qb = _q(seg, sa, S_Q), _q(seg, sb, S_Q)
     lb = pair[p, P_L]
-    rel = quat_mul(_conj(qa), qb)
     rest = _v(pair, p, P_OM)
-    # q and -q are one rotation: take the sign of rel closer to the rest rotation r0 (as
-    # 4-vectors). Comparing only the imaginary parts with +-rest, as in the paper, takes a
-    # bend against a curved rest shape for the rest shape mirrored, and pushes it on.
-    r0v = 0.5 * lb * rest
-    r0w = ti.sqrt(ti.max(1.0 - r0v.norm_sqr(), 0.0))
-    if rel[0] * r0w + rel[1] * r0v[0] + rel[2] * r0v[1] + rel[3] * r0v[2] < 0:
-        rel = -rel
+    rel = closer_to_rest(quat_mul(_conj(qa), qb), rest, lb)
     omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
     C = omega - rest
     if reset != 0:

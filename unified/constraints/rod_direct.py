@@ -25,9 +25,9 @@ Gauss-Seidel solve; solved directly it is within a few per cent at 4 x 2.
 import taichi as ti
 
 from ..launch import kernel
-from .rigid import quat_mul, quat_to_matrix, rotation_quat, unit
+from .rigid import _mat, quat_mul, quat_to_matrix, rotation_quat, unit
 from .rod import (P_C, P_L, P_LAM, P_OM, S_C, S_FIX, S_L, S_LAM, S_Q, S_WI, _bend_twist,
-                  _conj, _q, _set, _stretch_shear, _v)
+                  _conj, _q, _set, _stretch_shear, _v, closer_to_rest)
 
 # Scratch columns per segment: d3 (3), W (9), C_stretch (3), B of the pair after (9),
 # C_bend (3), X = D^-1 U (36), y = D^-1 r (6).
@@ -40,13 +40,7 @@ def _skew(v):
 
 
 @ti.func
-def _m3(a: ti.template(), s, col):
-    return ti.Matrix([[a[s, col + 3 * r + k] for k in ti.static(range(3))]
-                      for r in ti.static(range(3))])
-
-
-@ti.func
-def _put_m3(a: ti.template(), s, col, m):
+def _put_mat(a: ti.template(), s, col, m):
     for r in ti.static(range(3)):
         for k in ti.static(range(3)):
             a[s, col + 3 * r + k] = m[r, k]
@@ -94,27 +88,26 @@ def _cholesky_solve(A, B, cols: ti.template()):
 
 
 @ti.func
-def _coupling(x: ti.template(), inv_mass: ti.template(), sid: ti.template(),
-              scratch: ti.template(), seg: ti.template(), s, has_pair_after):
+def _coupling(inv_mass: ti.template(), sid: ti.template(), scratch: ti.template(),
+              seg: ti.template(), s, has_pair_after):
     """U: the 6x6 block coupling segment s (with pair s) to segment s+1 (with pair s+1)."""
     ss = ti.Matrix.zero(float, 3, 3)
     if seg[s, S_L] > 0 and seg[s + 1, S_L] > 0:
         ss = -inv_mass[sid[s, 1]] / (seg[s, S_L] * seg[s + 1, S_L]) * \
             ti.Matrix.identity(float, 3)
-    Bs = _m3(scratch, s, K_B)
-    W1 = _m3(scratch, s + 1, K_W)
+    Bs = _mat(scratch, s, K_B)
+    W1 = _mat(scratch, s + 1, K_W)
     D1 = _skew(_v(scratch, s + 1, K_D3))
     bt_ss = Bs @ W1 @ D1.transpose()
     bt_bt = ti.Matrix.zero(float, 3, 3)
     if has_pair_after:
-        bt_bt = -Bs @ W1 @ _m3(scratch, s + 1, K_B).transpose()
+        bt_bt = -Bs @ W1 @ _mat(scratch, s + 1, K_B).transpose()
     return _block(ss, ti.Matrix.zero(float, 3, 3), bt_ss, bt_bt)
 
 
 @ti.func
-def _linearise(x: ti.template(), inv_mass: ti.template(), sid: ti.template(),
-               seg: ti.template(), pair: ti.template(), scratch: ti.template(), s, p,
-               has_pair, reset):
+def _linearise(x: ti.template(), sid: ti.template(), seg: ti.template(),
+               pair: ti.template(), scratch: ti.template(), s, p, has_pair):
     """Directors, inverse inertia, constraint values and B of segment s and pair p."""
     q = _q(seg, s, S_Q)
     R = quat_to_matrix(q)
@@ -128,26 +121,16 @@ def _linearise(x: ti.template(), inv_mass: ti.template(), sid: ti.template(),
     if seg[s, S_L] > 0:         # a clamp frame (length 0) has no stretch-shear
         C = (x[b] - x[a]) / seg[s, S_L] - d3
     _set(scratch, s, K_D3, d3, 3)
-    _put_m3(scratch, s, K_W, W)
+    _put_mat(scratch, s, K_W, W)
     _set(scratch, s, K_CS, C, 3)
-    if reset != 0:
-        _set(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
     if has_pair:
-        qb = _q(seg, s + 1, S_Q)
-        rel = quat_mul(_conj(q), qb)
         lb = pair[p, P_L]
         rest = _v(pair, p, P_OM)
-        r0v = 0.5 * lb * rest       # the sign of rel closer to the rest rotation (rod.py)
-        r0w = ti.sqrt(ti.max(1.0 - r0v.norm_sqr(), 0.0))
-        sign = 1.0
-        if rel[0] * r0w + rel[1] * r0v[0] + rel[2] * r0v[1] + rel[3] * r0v[2] < 0:
-            sign = -1.0
-        rw, rv = sign * rel[0], sign * ti.Vector([rel[1], rel[2], rel[3]])
+        rel = closer_to_rest(quat_mul(_conj(q), _q(seg, s + 1, S_Q)), rest, lb)
+        rw, rv = rel[0], ti.Vector([rel[1], rel[2], rel[3]])
         M = rw * ti.Matrix.identity(float, 3) - _skew(rv)
-        _put_m3(scratch, s, K_B, M @ R.transpose() / lb)
+        _put_mat(scratch, s, K_B, M @ R.transpose() / lb)
         _set(scratch, s, K_CB, 2.0 / lb * rv - rest, 3)
-        if reset != 0:
-            _set(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
 
 
 @kernel
@@ -166,13 +149,13 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
             if k > 0:
                 _bend_twist(seg, pid, pair, p0 + k - 1, inv_h2, reset)
         for k in range(n):
-            _linearise(x, inv_mass, sid, seg, pair, scratch, s0 + k, p0 + k, k < n - 1, 0)
+            _linearise(x, sid, seg, pair, scratch, s0 + k, p0 + k, k < n - 1)
         for k in range(n):              # forward elimination
             s, p = s0 + k, p0 + k
             l = seg[s, S_L]
             d3 = _v(scratch, s, K_D3)
             D = _skew(d3)
-            W = _m3(scratch, s, K_W)
+            W = _mat(scratch, s, K_W)
             P = d3.outer_product(d3)
             top = ti.Matrix.identity(float, 3)      # a clamp frame: no stretch-shear row
             r_s = ti.Vector([0.0, 0.0, 0.0])
@@ -186,8 +169,8 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
             bottom = ti.Matrix.identity(float, 3)
             r_b = ti.Vector([0.0, 0.0, 0.0])
             if k < n - 1:
-                B = _m3(scratch, s, K_B)
-                W1 = _m3(scratch, s + 1, K_W)
+                B = _mat(scratch, s, K_B)
+                W1 = _mat(scratch, s + 1, K_W)
                 lb = pair[p, P_L]
                 alpha_b = ti.Vector([pair[p, P_C + c] for c in ti.static(range(3))]) / lb * \
                     inv_h2
@@ -199,7 +182,7 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
             Dk = _block(top, corner, corner.transpose(), bottom)
             rk = ti.Vector([r_s[0], r_s[1], r_s[2], r_b[0], r_b[1], r_b[2]])
             if k > 0:
-                U = _coupling(x, inv_mass, sid, scratch, seg, s - 1, k < n - 1)
+                U = _coupling(inv_mass, sid, scratch, seg, s - 1, k < n - 1)
                 Xp = ti.Matrix([[scratch[s - 1, K_X + 6 * i + j] for j in ti.static(range(6))]
                                 for i in ti.static(range(6))])
                 yp = ti.Vector([scratch[s - 1, K_Y + i] for i in ti.static(range(6))])
@@ -207,7 +190,7 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
                 rk -= U.transpose() @ yp
             U_next = ti.Matrix.zero(float, 6, 6)
             if k < n - 1:
-                U_next = _coupling(x, inv_mass, sid, scratch, seg, s, k + 1 < n - 1)
+                U_next = _coupling(inv_mass, sid, scratch, seg, s, k + 1 < n - 1)
             rhs = ti.Matrix.zero(float, 6, 7)
             for i in ti.static(range(6)):
                 for j in ti.static(range(6)):
@@ -238,9 +221,9 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
             g = _skew(_v(scratch, s, K_D3)).transpose() @ dl_s
             if k < n - 1:
                 _set(pair, p, P_LAM, _v(pair, p, P_LAM) + dl_b, 3)
-                g -= _m3(scratch, s, K_B).transpose() @ dl_b
+                g -= _mat(scratch, s, K_B).transpose() @ dl_b
             if k > 0:
-                g += _m3(scratch, s - 1, K_B).transpose() @ _v(scratch, s - 1, K_Y + 3)
+                g += _mat(scratch, s - 1, K_B).transpose() @ _v(scratch, s - 1, K_Y + 3)
             if seg[s, S_FIX] == 0:
-                theta = _m3(scratch, s, K_W) @ g
+                theta = _mat(scratch, s, K_W) @ g
                 _set(seg, s, S_Q, unit(quat_mul(rotation_quat(theta), _q(seg, s, S_Q))), 4)
