@@ -1,9 +1,9 @@
-"""Unit quaternions (w, x, y, z) on the host, in numpy: arrays of shape (..., 4).
-
-The kernels have their own ti.func versions (constraints/rigid.py); these serve builders,
-measures, rendering and tests.
+"""Unit quaternions (w, x, y, z): in numpy on the host (arrays of shape (..., 4)) for
+builders, measures, rendering and tests, and as ti.func versions for the kernels (rigid
+bodies, rods).
 """
 import numpy as np
+import taichi as ti
 
 
 def multiply(a, b):
@@ -57,3 +57,36 @@ def from_rotation(rotation):
         return q / np.linalg.norm(q)
     raise ValueError(f"rotation={rotation!r}: expected a unit quaternion (w, x, y, z) or a "
                      f"3x3 rotation matrix")
+
+
+# ---------------------------------------------------------------- in kernels
+@ti.func
+def quat_mul(a, b):
+    return ti.Vector([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                      a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                      a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                      a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
+
+
+@ti.func
+def quat_to_matrix(q):
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ti.Matrix([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@ti.func
+def rotation_quat(v):
+    """The unit quaternion turning by |v| [rad] about v."""
+    angle = v.norm()
+    q = ti.Vector([1.0, 0.0, 0.0, 0.0])
+    if angle > 1e-12:
+        s = ti.sin(0.5 * angle) / angle
+        q = ti.Vector([ti.cos(0.5 * angle), s * v[0], s * v[1], s * v[2]])
+    return q
+
+
+@ti.func
+def unit(q):
+    return q / q.norm()

@@ -16,7 +16,10 @@ import taichi as ti
 from .. import runtime
 from ..launch import kernel
 from ..particles import copy_vectors
+from ..quaternion import quat_to_matrix
 from .base import Constraint
+from ..linalg import put_at, quat_at
+from .rigid import LEVER, PHI, Q, Q0, TOUCH, TOUCH_E
 
 PLANE, BOX, SPHERE = 0, 1, 2
 
@@ -78,24 +81,40 @@ def _shape(sh: ti.template(), c):
             ti.Vector([sh[c, 8], sh[c, 9], sh[c, 10]]))
 
 
-@kernel
-def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-             sh: ti.types.ndarray(), r: float, friction: ti.template(),
-             move_ref: ti.template(), serial: ti.template()):
+@ti.func
+def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(),
+                  sh: ti.template(), r, body: ti.template(), rigid: ti.template(),
+                  bodies: ti.template(), friction: ti.template(), move_ref: ti.template(),
+                  bodies_here: ti.template(), serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
+            radius = r
+            turn = ti.Matrix.identity(float, 3)     # a rigid particle: start from current
+            b = -1
+            if ti.static(bodies_here):
+                b = body[i]
+                if b >= 0:
+                    # The particle's ball reaches to the body's surface (max(r, depth)): the
+                    # union of these balls is the shape, so a sphere rolls on its surface, not
+                    # on the corners of its particle lattice.
+                    radius = ti.max(r, -rigid[i, PHI])
+                    turn = quat_to_matrix(quat_at(bodies, b, Q0)) @ \
+                        quat_to_matrix(quat_at(bodies, b, Q)).transpose()
             for c in range(sh.shape[0]):
-                kind, a, b, s, mat = _shape(sh, c)
-                normals, pens = _contacts_of(kind, a, b, s, x[i], x_ref[i], r, friction)
+                kind, a, bb, s, mat = _shape(sh, c)
+                normals, pens = _contacts_of(kind, a, bb, s, x[i], x_ref[i], radius, friction)
                 for m in ti.static(range(3)):
                     pen = pens[m]
                     if pen > 0:
                         n = normals[m, :]
                         corr = pen * n
+                        lever = -radius * n if b >= 0 else ti.Vector([0.0, 0.0, 0.0])
                         if ti.static(friction):
-                            rel = x[i] + corr - x_ref[i]
+                            # Friction on the touching point's motion over the substep (for
+                            # a rigid particle: the body point where its ball meets the wall).
+                            rel = x[i] + lever + corr - x_ref[i] - turn @ lever
                             t = rel - rel.dot(n) * n
                             lt = t.norm()
                             if lt < mat[0] * pen:
@@ -105,6 +124,30 @@ def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.type
                         x[i] += corr
                         if ti.static(move_ref):
                             x_ref[i] += corr
+                        if ti.static(bodies_here):
+                            if b >= 0:
+                                put_at(rigid, i, LEVER, lever, 3)
+                                if ti.static(friction):     # the main pass: for restitution
+                                    put_at(rigid, i, TOUCH, lever, 3)
+                                    rigid[i, TOUCH_E] = mat[2]
+
+
+# Two kernels over one loop: scenes without rigid bodies pass none of their arrays.
+@kernel
+def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             sh: ti.types.ndarray(), r: float, friction: ti.template(),
+             move_ref: ti.template(), serial: ti.template()):
+    _collide_loop(x, x_ref, inv_mass, sh, r, x, x, x, friction, move_ref, False, serial)
+
+
+@kernel
+def _collide_bodies(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
+                    inv_mass: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
+                    body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+                    bodies: ti.types.ndarray(), friction: ti.template(),
+                    move_ref: ti.template(), serial: ti.template()):
+    _collide_loop(x, x_ref, inv_mass, sh, r, body, rigid, bodies, friction, move_ref, True,
+                  serial)
 
 
 @kernel
@@ -162,6 +205,8 @@ class Colliders(Constraint):
         self.sh = ti.ndarray(real, (len(rows), 11))
         self.sh.from_numpy(np.array(rows, dtype=npr))
         self.serial = runtime.serial(world.particles.count)
+        self._inv_mass = world.particles.inv_mass
+        self._rigid = next((g for g in world.groups if g.name == "rigid"), None)
         # Pre-solve velocities are kept only when something can bounce.
         self.v_pre = ti.Vector.ndarray(3, real, world.particles.count) if self.bouncy else None
 
@@ -169,15 +214,24 @@ class Colliders(Constraint):
         if self.bouncy:
             copy_vectors(world.particles.v, self.v_pre)
 
+    def _pass(self, x, x_ref, friction, move_ref):
+        if self._rigid is not None:
+            r = self._rigid
+            _collide_bodies(x, x_ref, self._inv_mass, self.sh, self.radius, r.body, r.rigid,
+                            r.bodies, friction, move_ref, self.serial)
+        else:
+            _collide(x, x_ref, self._inv_mass, self.sh, self.radius, friction, move_ref,
+                     self.serial)
+
     def stabilize(self, world, h):
         # Push start positions out of the colliders, moving x with them, so a particle
         # spawned inside (or pushed in by the contacts' stabilization) gains no velocity.
         ps = world.particles
-        _collide(ps.x_prev, ps.x, ps.inv_mass, self.sh, self.radius, False, True, self.serial)
+        self._pass(ps.x_prev, ps.x, False, True)
 
     def project(self, world, h):
         ps = world.particles
-        _collide(ps.x, ps.x_prev, ps.inv_mass, self.sh, self.radius, True, False, self.serial)
+        self._pass(ps.x, ps.x_prev, True, False)
 
     def end_substep(self, world, h):
         if self.bouncy:

@@ -33,48 +33,30 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
+from ..linalg import block6, cholesky6, cholesky_back6, mat3_at, put_at, quat_at, skew, vec3_at
+from ..quaternion import quat_mul, quat_to_matrix, rotation_quat, unit
 from .base import Constraint
 
 # Columns of the per-body array.
 # STEP and QP: the predicted displacement and orientation as stored, so that the velocities
 # at the substep's end add only what the corrections moved (exact in f32 for a free body).
-C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, NCOL = (
-    0, 3, 7, 10, 13, 14, 23, 32, 35, 39, 40, 41, 44, 48)
+# VPRE and WPRE: the velocities before the solve, for restitution.
+C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, VPRE, WPRE, NCOL = (
+    0, 3, 7, 10, 13, 14, 23, 32, 35, 39, 40, 41, 44, 48, 51, 54)
+# Columns of the per-body sums of a fit (_accumulate): m, m r, m r r^T, m d, m r x d.
+A_M, A_R, A_RR, A_D, A_RD, ACC = 0, 1, 4, 13, 16, 19
+# The fit's regularisation, relative to the moved mass: the smallest motion wins where the
+# contacts leave freedom, and two contacts a hair apart cannot turn the body by the hair's
+# width of their disagreement (at 1e-3 a sphere rolling on two nearly coincident contacts
+# rocked to a stop).
+REGULARISATION = 0.1
+REFINE = 2         # refinements of the least squares: a pressed face moves 1 - 1/11^3 of the way
 ROUNDING = 8       # a particle moved less than this many ulps of |x| counts as unmoved
-# Columns of the per-particle array: rest offset, signed distance, its gradient (body frame).
-R0, PHI, GRAD, PCOL = 0, 3, 4, 7
-
-
-@ti.func
-def quat_mul(a, b):
-    return ti.Vector([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                      a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                      a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                      a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
-
-
-@ti.func
-def quat_to_matrix(q):
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return ti.Matrix([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-@ti.func
-def rotation_quat(v):
-    """The unit quaternion turning by |v| [rad] about v."""
-    angle = v.norm()
-    q = ti.Vector([1.0, 0.0, 0.0, 0.0])
-    if angle > 1e-12:
-        s = ti.sin(0.5 * angle) / angle
-        q = ti.Vector([ti.cos(0.5 * angle), s * v[0], s * v[1], s * v[2]])
-    return q
-
-
-@ti.func
-def unit(q):
-    return q / q.norm()
+# Columns of the per-particle array: rest offset, signed distance, its gradient (body frame),
+# the lever: where a collider touched the particle's ball, from its centre (world frame,
+# written by the colliders, read and cleared by the next fit), and the same lever kept for
+# the substep with that collider's restitution (TOUCH, TOUCH_E; cleared at its start).
+R0, PHI, GRAD, LEVER, TOUCH, TOUCH_E, PCOL = 0, 3, 4, 7, 10, 13, 14
 
 
 @ti.func
@@ -98,100 +80,111 @@ def rotation_of(A, q, iterations: ti.template()):
 
 
 @ti.func
-def _vec(a: ti.template(), b, col):
-    return ti.Vector([a[b, col], a[b, col + 1], a[b, col + 2]])
+def _add_sample(acc: ti.template(), b, m, r, d):
+    """One point r of body b, of mass m, asked to move by d: into the sums of _motion."""
+    rd = r.cross(d)
+    ti.atomic_add(acc[b, A_M], m)
+    for k in ti.static(range(3)):
+        ti.atomic_add(acc[b, A_R + k], m * r[k])
+        ti.atomic_add(acc[b, A_D + k], m * d[k])
+        ti.atomic_add(acc[b, A_RD + k], m * rd[k])
+        for l in ti.static(range(3)):
+            ti.atomic_add(acc[b, A_RR + 3 * k + l], m * r[k] * r[l])
 
 
 @ti.func
-def _quat(a: ti.template(), b, col):
-    return ti.Vector([a[b, col], a[b, col + 1], a[b, col + 2], a[b, col + 3]])
-
-
-@ti.func
-def _mat(a: ti.template(), b, col):
-    return ti.Matrix([[a[b, col + 3 * r + k] for k in ti.static(range(3))]
-                      for r in ti.static(range(3))])
-
-
-@ti.func
-def _put(a: ti.template(), b, col, v: ti.template(), n: ti.template()):
-    for k in ti.static(range(n)):
-        a[b, col + k] = v[k]
+def _motion(acc: ti.template(), bodies: ti.template(), b, R):
+    """The rigid motion (dc, dtheta) that best carries body b's sampled points r by their d:
+    least squares, min sum m |dc + dtheta x r - d|^2, with a small regularisation
+    eps * diag(M, I) that picks the smallest motion in the body's own metric where the
+    samples leave freedom, refined REFINE times (each refinement solves for what is left,
+    b - A xi, so well-determined motions come out exact and only near-free ones stay damped).
+    One sample therefore moves its point as far as asked, split between translation and
+    rotation as a rigid body answers an impulse there (a body pivots about a contact); a face
+    pressed evenly moves as a whole."""
+    moved = acc[b, A_M]
+    one = ti.Matrix.identity(float, 3)
+    S = skew(vec3_at(acc, b, A_R))
+    RR = mat3_at(acc, b, A_RR)
+    inertia = R @ mat3_at(bodies, b, I0) @ R.transpose()
+    A = block6(moved * one, -S, S, (RR[0, 0] + RR[1, 1] + RR[2, 2]) * one - RR)
+    eps = REGULARISATION * moved / bodies[b, MASS]
+    L = cholesky6(A + block6(eps * bodies[b, MASS] * one, ti.Matrix.zero(float, 3, 3),
+                             ti.Matrix.zero(float, 3, 3), eps * inertia))
+    rhs = ti.Matrix.zero(float, 6, 1)
+    for k in ti.static(range(3)):
+        rhs[k, 0] = acc[b, A_D + k]
+        rhs[3 + k, 0] = acc[b, A_RD + k]
+    xi = cholesky_back6(L, rhs, 1)
+    for _ in ti.static(range(REFINE)):
+        xi += cholesky_back6(L, rhs - A @ xi, 1)
+    return ti.Vector([xi[0, 0], xi[1, 0], xi[2, 0]]), ti.Vector([xi[3, 0], xi[4, 0], xi[5, 0]])
 
 
 @kernel
 def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
                 rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
                 noise: float, serial: ti.template()):
-    """Per body, against its current pose (c, R): sum m d with d = x - (c + R r) (the
-    corrections other groups made since the last fit), sum m (x - c) r^T, and sum m d and the
-    mass over the particles actually moved. Deviations rather than absolute positions keep
-    a body at rest exactly at rest in f32 (sums of m x drift with rounding). A particle counts
-    as moved only beyond the round-off of its position (noise * |x|): a free body far from the
-    origin is not refitted to the rounding of its own goals."""
+    """Per body, over the particles other groups moved since the last fit (by d = x - g, g
+    = c + R r0 its goal), the sums for the body's least-squares motion (_fit): m, m r,
+    m r r^T, m d and m r x d, where r = R r0 or, where a collider touched the particle, the
+    contact point on its ball (its lever), so friction turns the body as it should. A
+    particle counts as moved only beyond the round-off of its position (noise * |x|): a free
+    body far from the origin is not refitted to the rounding of its own goals."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         b = body[i]
         if b >= 0:
-            m = 1.0 / inv_mass[i]
-            c = _vec(bodies, b, C)
-            r = _vec(rigid, i, R0)
-            p = x[i] - c
-            d = p - quat_to_matrix(_quat(bodies, b, Q)) @ r
-            for k in ti.static(range(3)):
-                ti.atomic_add(acc[b, k], m * d[k])
-                for l in ti.static(range(3)):
-                    ti.atomic_add(acc[b, 3 + 3 * k + l], m * p[k] * r[l])
+            goal = quat_to_matrix(quat_at(bodies, b, Q)) @ vec3_at(rigid, i, R0)
+            d = x[i] - vec3_at(bodies, b, C) - goal
+            r = goal + vec3_at(rigid, i, LEVER)      # where the correction acts
+            put_at(rigid, i, LEVER, ti.Vector([0.0, 0.0, 0.0]), 3)
             if d.norm() > ti.max(1e-6 * bodies[b, SIZE], noise * x[i].norm()):
-                for k in ti.static(range(3)):
-                    ti.atomic_add(acc[b, 12 + k], m * d[k])
-                ti.atomic_add(acc[b, 15], m)
+                _add_sample(acc, b, 1.0 / inv_mass[i], r, d)
 
 
 @kernel
 def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.ndarray(),
-         h: float, damping: float, predict: ti.template(), polar_iterations: ti.template(),
-         serial: ti.template()):
-    """Each body's centre and rotation from the accumulated sums (and clears them); with
-    `predict`, also keeps them as the substep's start and advances the body by h."""
+         h: float, damping: float, predict: ti.template(), serial: ti.template()):
+    """Each body moved by the rigid motion that best carries its moved particles' points by
+    their d (_motion; clears the sums). With `predict`, also keeps the pose as the
+    substep's start and advances the body by h."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
-        c = _vec(bodies, b, C)
-        q = _quat(bodies, b, Q)
-        if acc[b, 15] > 0:      # else nothing moved it: keep the pose exactly
-            c = c + _vec(acc, b, 0) / bodies[b, MASS]
-            q = rotation_of(_mat(acc, b, 3), q, polar_iterations)
-            if not ti.static(predict):
-                # The body moves by the mean correction of the particles that were corrected,
-                # not of all its particles: contact support does not dilute with body size.
-                c = _vec(bodies, b, C) + _vec(acc, b, 12) / acc[b, 15]
-        for k in ti.static(range(16)):
+        c = vec3_at(bodies, b, C)
+        q = quat_at(bodies, b, Q)
+        moved = acc[b, A_M]
+        if moved > 0:      # else nothing moved it: keep the pose exactly
+            dc, dtheta = _motion(acc, bodies, b, quat_to_matrix(q))
+            c = c + dc
+            q = unit(quat_mul(rotation_quat(dtheta), q))
+        for k in ti.static(range(ACC)):
             acc[b, k] = 0.0
         if ti.static(predict):
-            _put(bodies, b, C0, c, 3)
-            _put(bodies, b, Q0, q, 4)
+            put_at(bodies, b, C0, c, 3)
+            put_at(bodies, b, Q0, q, 4)
             keep = 1.0 - ti.min(damping * h, 1.0)
-            v = _vec(bodies, b, V) * keep + h * gravity[0]      # as the particles (solver.py)
-            w = _vec(bodies, b, W) * keep
+            v = vec3_at(bodies, b, V) * keep + h * gravity[0]      # as the particles (solver.py)
+            w = vec3_at(bodies, b, W) * keep
             R = quat_to_matrix(q)
-            I = R @ _mat(bodies, b, I0) @ R.transpose()
-            I_inv = R @ _mat(bodies, b, I0INV) @ R.transpose()
+            I = R @ mat3_at(bodies, b, I0) @ R.transpose()
+            I_inv = R @ mat3_at(bodies, b, I0INV) @ R.transpose()
             w -= h * (I_inv @ w.cross(I @ w))          # torque-free precession
             # Written once each (no rebinding of c and q here: Taichi 1.7 lost a second
             # assignment to them inside this static branch).
             c_next = c + h * v
             q_next = unit(quat_mul(rotation_quat(h * w), q))  # exact: no loss of spin
-            _put(bodies, b, V, v, 3)
-            _put(bodies, b, W, w, 3)
-            _put(bodies, b, STEP, c_next - c, 3)
-            _put(bodies, b, QP, q_next, 4)
-            _put(bodies, b, C, c_next, 3)
-            _put(bodies, b, Q, q_next, 4)
+            put_at(bodies, b, V, v, 3)
+            put_at(bodies, b, W, w, 3)
+            put_at(bodies, b, STEP, c_next - c, 3)
+            put_at(bodies, b, QP, q_next, 4)
+            put_at(bodies, b, C, c_next, 3)
+            put_at(bodies, b, Q, q_next, 4)
         else:
-            _put(bodies, b, C, c, 3)
-            _put(bodies, b, Q, q, 4)
+            put_at(bodies, b, C, c, 3)
+            put_at(bodies, b, Q, q, 4)
 
 
 @kernel
@@ -204,10 +197,12 @@ def _goals(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), body: ti.types.nda
     for i in range(x.shape[0]):
         b = body[i]
         if b >= 0:
-            r = _vec(rigid, i, R0)
-            x[i] = _vec(bodies, b, C) + quat_to_matrix(_quat(bodies, b, Q)) @ r
+            r = vec3_at(rigid, i, R0)
+            x[i] = vec3_at(bodies, b, C) + quat_to_matrix(quat_at(bodies, b, Q)) @ r
             if ti.static(start):
-                x_prev[i] = _vec(bodies, b, C0) + quat_to_matrix(_quat(bodies, b, Q0)) @ r
+                x_prev[i] = vec3_at(bodies, b, C0) + quat_to_matrix(quat_at(bodies, b, Q0)) @ r
+                for k in ti.static(range(4)):
+                    rigid[i, TOUCH + k] = 0.0
 
 
 @kernel
@@ -216,14 +211,16 @@ def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float,
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
-        v = _vec(bodies, b, V) + (_vec(bodies, b, C) - _vec(bodies, b, C0) -
-                                  _vec(bodies, b, STEP)) * inv_h
-        dq = quat_mul(_quat(bodies, b, Q), _quat(bodies, b, QP) * ti.Vector([1, -1, -1, -1]))
+        put_at(bodies, b, VPRE, vec3_at(bodies, b, V), 3)
+        put_at(bodies, b, WPRE, vec3_at(bodies, b, W), 3)
+        v = vec3_at(bodies, b, V) + (vec3_at(bodies, b, C) - vec3_at(bodies, b, C0) -
+                                  vec3_at(bodies, b, STEP)) * inv_h
+        dq = quat_mul(quat_at(bodies, b, Q), quat_at(bodies, b, QP) * ti.Vector([1, -1, -1, -1]))
         if dq[0] < 0:
             dq = -dq
         axis = ti.Vector([dq[1], dq[2], dq[3]])
         s = axis.norm()
-        w = _vec(bodies, b, W)
+        w = vec3_at(bodies, b, W)
         if s > 1e-12:       # the exact angle of the correction
             w += 2.0 * ti.atan2(s, dq[0]) * inv_h * axis / s
         # Sleeping (off unless sleep_speed > 0): a body slower than sleep_speed, also at its
@@ -236,8 +233,49 @@ def _velocities(bodies: ti.types.ndarray(), inv_h: float, sleep_speed: float,
             if bodies[b, STILL] > 30:
                 v *= 0.0
                 w *= 0.0
-        _put(bodies, b, V, v, 3)
-        _put(bodies, b, W, w, 3)
+        put_at(bodies, b, V, v, 3)
+        put_at(bodies, b, W, w, 3)
+
+
+@kernel
+def _bounce(inv_mass: ti.types.ndarray(), body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+            bodies: ti.types.ndarray(), acc: ti.types.ndarray(), threshold: float,
+            serial: ti.template()):
+    """Restitution against the colliders, per touched point r of a body (normal n from its
+    lever): where it approached faster than `threshold` before the solve (v_n < 0 from the
+    velocities before it), a sample asking its velocity to change by (-e v_n - v_n') n so
+    that it leaves at -e v_n (_apply_bounce fits the body's change of v and omega)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(body.shape[0]):
+        b = body[i]
+        if b >= 0:
+            touch = vec3_at(rigid, i, TOUCH)
+            e = rigid[i, TOUCH_E]
+            if e > 0 and touch.norm() > 0:
+                n = -touch / touch.norm()
+                R = quat_to_matrix(quat_at(bodies, b, Q))
+                r = R @ vec3_at(rigid, i, R0) + touch
+                vn_pre = (vec3_at(bodies, b, VPRE) + vec3_at(bodies, b, WPRE).cross(r)).dot(n)
+                if vn_pre < -threshold:
+                    vn = (vec3_at(bodies, b, V) + vec3_at(bodies, b, W).cross(r)).dot(n)
+                    _add_sample(acc, b, 1.0 / inv_mass[i], r, (-e * vn_pre - vn) * n)
+
+
+@kernel
+def _apply_bounce(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), serial: ti.template()):
+    """Each bounced body's change of velocity and angular velocity that best meets its
+    touched points' restitution (_motion, in velocities: a face landing flat bounces once,
+    not once per particle), and clears the sums."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for b in range(bodies.shape[0]):
+        if acc[b, A_M] > 0:
+            dv, dw = _motion(acc, bodies, b, quat_to_matrix(quat_at(bodies, b, Q)))
+            put_at(bodies, b, V, vec3_at(bodies, b, V) + dv, 3)
+            put_at(bodies, b, W, vec3_at(bodies, b, W) + dw, 3)
+        for k in ti.static(range(ACC)):
+            acc[b, k] = 0.0
 
 
 @kernel
@@ -247,7 +285,7 @@ def _deviation(x: ti.types.ndarray(), body: ti.types.ndarray(), rigid: ti.types.
     for i in range(x.shape[0]):
         b = body[i]
         if b >= 0:
-            g = _vec(bodies, b, C) + quat_to_matrix(_quat(bodies, b, Q)) @ _vec(rigid, i, R0)
+            g = vec3_at(bodies, b, C) + quat_to_matrix(quat_at(bodies, b, Q)) @ vec3_at(rigid, i, R0)
             ti.atomic_max(worst, (x[i] - g).norm() / bodies[b, SIZE])
     return worst
 
@@ -281,10 +319,9 @@ class ShapeMatching(Constraint):
     captured = True
     solve_last = True           # after the colliders: each step ends exactly rigid
 
-    def __init__(self, sleep_speed=0.0, polar_iterations=4):
+    def __init__(self, sleep_speed=0.0):
         self.bodies_host = []       # per body: dict(start, count, mass, inertia, ...)
         self.sleep_speed = float(sleep_speed)
-        self.polar_iterations = int(polar_iterations)
 
     def add_body(self, start, rest, sdf, masses, position, quat, velocity, omega, size, cell):
         """A body of particles start.. with rest offsets (k, 3) [m] in its frame, signed
@@ -325,9 +362,11 @@ class ShapeMatching(Constraint):
         self.rigid = ti.ndarray(real, (n, PCOL))
         self.rigid.from_numpy(rigid.astype(npr))
         self.bodies = ti.ndarray(real, (len(self.bodies_host), NCOL))
-        self.acc = ti.ndarray(real, (len(self.bodies_host), 16))
+        self.acc = ti.ndarray(real, (len(self.bodies_host), ACC))
         self.acc.fill(0)
         self.serial = runtime.serial(n)
+        colliders = next((g for g in world.groups if g.name == "colliders"), None)
+        self.bouncy = colliders is not None and colliders.bouncy
         # Per body: a polar decomposition and a few matrix products; a parallel loop pays
         # off only for thousands of bodies (bench_launch.py: waking the pool costs ~60 us).
         self.serial_bodies = runtime.serial(self.count, 2_000)
@@ -345,7 +384,15 @@ class ShapeMatching(Constraint):
         _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc,
                     ROUNDING * float(np.finfo(runtime.np_real()).eps), self.serial)
         _fit(self.bodies, self.acc, world.gravity_vec, h, world.damping, predict,
-             self.polar_iterations, self.serial_bodies)
+             self.serial_bodies)
+
+    def stabilize(self, world, h):
+        # Each stabilization pass ends rigid, so the next one sees what is left of the
+        # overlap (one fit after all passes left a body spawned in the floor inside it, and
+        # the main pass then threw it out at full speed).
+        ps = world.particles
+        self._fit_to(world, ps.x_prev)
+        _goals(ps.x_prev, ps.x_prev, self.body, self.rigid, self.bodies, False, self.serial)
 
     def after_stabilize(self, world, h):
         ps = world.particles
@@ -359,6 +406,10 @@ class ShapeMatching(Constraint):
 
     def end_substep(self, world, h):
         _velocities(self.bodies, 1.0 / h, self.sleep_speed, self.serial_bodies)
+        if self.bouncy:
+            _bounce(world.particles.inv_mass, self.body, self.rigid, self.bodies, self.acc,
+                    2.0 * float(np.linalg.norm(world.gravity)) * h, self.serial)
+            _apply_bounce(self.bodies, self.acc, self.serial_bodies)
 
     def residual(self, world):
         ps = world.particles

@@ -46,30 +46,15 @@ import taichi as ti
 
 from .. import quaternion, runtime
 from ..launch import kernel
+from ..linalg import put_at, quat_at, vec3_at
 from .base import Constraint
-from .rigid import quat_mul, quat_to_matrix, rotation_quat, unit
+from ..quaternion import quat_mul, quat_to_matrix, rotation_quat, unit
 
 # Per segment: rest length, q (4), q_prev (4), omega (3), inverse inertia (3, frame axes),
 # compliance per unit length (shear, stretch), lambda (3), fixed flag, the predicted q (4).
 S_L, S_Q, S_QP, S_W, S_WI, S_C, S_LAM, S_FIX, S_QX, S_COUNT = 0, 1, 5, 9, 12, 15, 17, 20, 21, 25
 # Per bend-twist pair: rest Darboux (3), l_bar, compliance per unit length (3), lambda (3).
 P_OM, P_L, P_C, P_LAM, P_COUNT = 0, 3, 4, 7, 10
-
-
-@ti.func
-def _q(a: ti.template(), s, col):
-    return ti.Vector([a[s, col], a[s, col + 1], a[s, col + 2], a[s, col + 3]])
-
-
-@ti.func
-def _v(a: ti.template(), s, col):
-    return ti.Vector([a[s, col], a[s, col + 1], a[s, col + 2]])
-
-
-@ti.func
-def _set(a: ti.template(), s, col, v: ti.template(), n: ti.template()):
-    for k in ti.static(range(n)):
-        a[s, col + k] = v[k]
 
 
 @ti.func
@@ -80,8 +65,8 @@ def _conj(q):
 @ti.func
 def _turn(seg: ti.template(), s, theta):
     if seg[s, S_FIX] == 0:
-        q = quat_mul(rotation_quat(theta), _q(seg, s, S_Q))
-        _set(seg, s, S_Q, q / q.norm(), 4)
+        q = quat_mul(rotation_quat(theta), quat_at(seg, s, S_Q))
+        put_at(seg, s, S_Q, q / q.norm(), 4)
 
 
 @ti.func
@@ -90,12 +75,12 @@ def _stretch_shear(x: ti.template(), inv_mass: ti.template(), sid: ti.template()
     if seg[s, S_L] > 0:         # clamp frames (length 0) have no stretch-shear
         a, b = sid[s, 0], sid[s, 1]
         l = seg[s, S_L]
-        q = _q(seg, s, S_Q)
+        q = quat_at(seg, s, S_Q)
         d3 = quat_to_matrix(q) @ ti.Vector([0.0, 0.0, 1.0])
         C = (x[b] - x[a]) / l - d3
         if reset != 0:
-            _set(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
-        lam = _v(seg, s, S_LAM)
+            put_at(seg, s, S_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
+        lam = vec3_at(seg, s, S_LAM)
         wa, wb = inv_mass[a], inv_mass[b]
         wq = seg[s, S_WI] * (1.0 - seg[s, S_FIX])
         base = (wa + wb) / (l * l)
@@ -111,7 +96,7 @@ def _stretch_shear(x: ti.template(), inv_mass: ti.template(), sid: ti.template()
             dl += rhs_par / k_par * d3
         if k_perp > 1e-12:
             dl += rhs_perp / k_perp
-        _set(seg, s, S_LAM, lam + dl, 3)
+        put_at(seg, s, S_LAM, lam + dl, 3)
         x[a] -= wa / l * dl
         x[b] += wb / l * dl
         _turn(seg, s, wq * dl.cross(d3))
@@ -134,17 +119,17 @@ def closer_to_rest(rel, rest, lb):
 def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, inv_h2,
                 reset):
     sa, sb = pid[p, 0], pid[p, 1]
-    qa, qb = _q(seg, sa, S_Q), _q(seg, sb, S_Q)
+    qa, qb = quat_at(seg, sa, S_Q), quat_at(seg, sb, S_Q)
     lb = pair[p, P_L]
-    rest = _v(pair, p, P_OM)
+    rest = vec3_at(pair, p, P_OM)
     rel = closer_to_rest(quat_mul(_conj(qa), qb), rest, lb)
     omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
     C = omega - rest
     if reset != 0:
-        _set(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
-    lam = _v(pair, p, P_LAM)
-    wa = _v(seg, sa, S_WI) * (1.0 - seg[sa, S_FIX])
-    wb = _v(seg, sb, S_WI) * (1.0 - seg[sb, S_FIX])
+        put_at(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
+    lam = vec3_at(pair, p, P_LAM)
+    wa = vec3_at(seg, sa, S_WI) * (1.0 - seg[sa, S_FIX])
+    wb = vec3_at(seg, sb, S_WI) * (1.0 - seg[sb, S_FIX])
     # dOmega = M R_a^T (theta_b - theta_a) / l_bar with M = rel_w I - [rel_v]x (exact to
     # first order, also for curved rest shapes where rel is far from the identity).
     M = ti.Matrix([[rel[0], rel[3], -rel[2]], [-rel[3], rel[0], rel[1]],
@@ -160,7 +145,7 @@ def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, 
         K[k, k] += alpha[k]
     if K.determinant() > 1e-30:
         dl = K.inverse() @ (-C - alpha * lam)
-        _set(pair, p, P_LAM, lam + dl, 3)
+        put_at(pair, p, P_LAM, lam + dl, 3)
         g = M.transpose() @ dl
         Ra = quat_to_matrix(qa)
         _turn(seg, sb, Ra @ (Wb @ g) / lb)
@@ -172,11 +157,11 @@ def _predict(seg: ti.types.ndarray(), h: float, spin: float, serial: ti.template
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(seg.shape[0]):
-        q = _q(seg, s, S_Q)
-        _set(seg, s, S_QP, q, 4)
+        q = quat_at(seg, s, S_Q)
+        put_at(seg, s, S_QP, q, 4)
         if seg[s, S_FIX] == 0 and spin != 0:
-            _set(seg, s, S_Q, unit(quat_mul(rotation_quat(spin * h * _v(seg, s, S_W)), q)), 4)
-        _set(seg, s, S_QX, _q(seg, s, S_Q), 4)
+            put_at(seg, s, S_Q, unit(quat_mul(rotation_quat(spin * h * vec3_at(seg, s, S_W)), q)), 4)
+        put_at(seg, s, S_QX, quat_at(seg, s, S_Q), 4)
 
 
 @kernel
@@ -207,15 +192,15 @@ def _angular_velocity(seg: ti.types.ndarray(), inv_h: float, spin: float,
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(seg.shape[0]):
-        dq = quat_mul(_q(seg, s, S_Q), _conj(_q(seg, s, S_QX)))
+        dq = quat_mul(quat_at(seg, s, S_Q), _conj(quat_at(seg, s, S_QX)))
         if dq[0] < 0:
             dq = -dq
         v = ti.Vector([dq[1], dq[2], dq[3]])
         n = v.norm()
-        w = spin * _v(seg, s, S_W)
+        w = spin * vec3_at(seg, s, S_W)
         if n > 1e-12:
             w += 2.0 * ti.atan2(n, dq[0]) * inv_h * v / n
-        _set(seg, s, S_W, w, 3)
+        put_at(seg, s, S_W, w, 3)
 
 
 @kernel

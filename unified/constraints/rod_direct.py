@@ -25,66 +25,15 @@ Gauss-Seidel solve; solved directly it is within a few per cent at 4 x 2.
 import taichi as ti
 
 from ..launch import kernel
-from .rigid import _mat, quat_mul, quat_to_matrix, rotation_quat, unit
+from ..quaternion import quat_mul, quat_to_matrix, rotation_quat, unit
+from ..linalg import (block6, cholesky_solve6, mat3_at, put_at, put_mat3_at, quat_at, skew,
+                      vec3_at)
 from .rod import (P_C, P_L, P_LAM, P_OM, S_C, S_FIX, S_L, S_LAM, S_Q, S_WI, _bend_twist,
-                  _conj, _q, _set, _stretch_shear, _v, closer_to_rest)
+                  _conj, _stretch_shear, closer_to_rest)
 
 # Scratch columns per segment: d3 (3), W (9), C_stretch (3), B of the pair after (9),
 # C_bend (3), X = D^-1 U (36), y = D^-1 r (6).
 K_D3, K_W, K_CS, K_B, K_CB, K_X, K_Y, K_COUNT = 0, 3, 12, 15, 24, 27, 63, 69
-
-
-@ti.func
-def _skew(v):
-    return ti.Matrix([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-@ti.func
-def _put_mat(a: ti.template(), s, col, m):
-    for r in ti.static(range(3)):
-        for k in ti.static(range(3)):
-            a[s, col + 3 * r + k] = m[r, k]
-
-
-@ti.func
-def _block(top_left, top_right, bottom_left, bottom_right):
-    """The 6x6 matrix of four 3x3 blocks."""
-    out = ti.Matrix.zero(float, 6, 6)
-    for r in ti.static(range(3)):
-        for k in ti.static(range(3)):
-            out[r, k] = top_left[r, k]
-            out[r, k + 3] = top_right[r, k]
-            out[r + 3, k] = bottom_left[r, k]
-            out[r + 3, k + 3] = bottom_right[r, k]
-    return out
-
-
-@ti.func
-def _cholesky_solve(A, B, cols: ti.template()):
-    """A^-1 B for a symmetric positive definite 6x6 A and a 6 x m B (unrolled)."""
-    L = ti.Matrix.zero(float, 6, 6)
-    for i in ti.static(range(6)):
-        for j in ti.static(range(i + 1)):
-            acc = A[i, j]
-            for k in ti.static(range(j)):
-                acc -= L[i, k] * L[j, k]
-            if ti.static(i == j):
-                L[i, i] = ti.sqrt(ti.max(acc, 1e-30))
-            else:
-                L[i, j] = acc / L[j, j]
-    X = B
-    for c in ti.static(range(cols)):
-        for i in ti.static(range(6)):
-            acc = X[i, c]
-            for k in ti.static(range(i)):
-                acc -= L[i, k] * X[k, c]
-            X[i, c] = acc / L[i, i]
-        for i in ti.static(range(5, -1, -1)):
-            acc = X[i, c]
-            for k in ti.static(range(i + 1, 6)):
-                acc -= L[k, i] * X[k, c]
-            X[i, c] = acc / L[i, i]
-    return X
 
 
 @ti.func
@@ -95,42 +44,42 @@ def _coupling(inv_mass: ti.template(), sid: ti.template(), scratch: ti.template(
     if seg[s, S_L] > 0 and seg[s + 1, S_L] > 0:
         ss = -inv_mass[sid[s, 1]] / (seg[s, S_L] * seg[s + 1, S_L]) * \
             ti.Matrix.identity(float, 3)
-    Bs = _mat(scratch, s, K_B)
-    W1 = _mat(scratch, s + 1, K_W)
-    D1 = _skew(_v(scratch, s + 1, K_D3))
+    Bs = mat3_at(scratch, s, K_B)
+    W1 = mat3_at(scratch, s + 1, K_W)
+    D1 = skew(vec3_at(scratch, s + 1, K_D3))
     bt_ss = Bs @ W1 @ D1.transpose()
     bt_bt = ti.Matrix.zero(float, 3, 3)
     if has_pair_after:
-        bt_bt = -Bs @ W1 @ _mat(scratch, s + 1, K_B).transpose()
-    return _block(ss, ti.Matrix.zero(float, 3, 3), bt_ss, bt_bt)
+        bt_bt = -Bs @ W1 @ mat3_at(scratch, s + 1, K_B).transpose()
+    return block6(ss, ti.Matrix.zero(float, 3, 3), bt_ss, bt_bt)
 
 
 @ti.func
 def _linearise(x: ti.template(), sid: ti.template(), seg: ti.template(),
                pair: ti.template(), scratch: ti.template(), s, p, has_pair):
     """Directors, inverse inertia, constraint values and B of segment s and pair p."""
-    q = _q(seg, s, S_Q)
+    q = quat_at(seg, s, S_Q)
     R = quat_to_matrix(q)
     d3 = R @ ti.Vector([0.0, 0.0, 1.0])
     free = 1.0 - seg[s, S_FIX]
-    wi = _v(seg, s, S_WI) * free
+    wi = vec3_at(seg, s, S_WI) * free
     W = R @ ti.Matrix([[wi[0], 0.0, 0.0], [0.0, wi[1], 0.0], [0.0, 0.0, wi[2]]]) @ \
         R.transpose()
     a, b = sid[s, 0], sid[s, 1]
     C = ti.Vector([0.0, 0.0, 0.0])
     if seg[s, S_L] > 0:         # a clamp frame (length 0) has no stretch-shear
         C = (x[b] - x[a]) / seg[s, S_L] - d3
-    _set(scratch, s, K_D3, d3, 3)
-    _put_mat(scratch, s, K_W, W)
-    _set(scratch, s, K_CS, C, 3)
+    put_at(scratch, s, K_D3, d3, 3)
+    put_mat3_at(scratch, s, K_W, W)
+    put_at(scratch, s, K_CS, C, 3)
     if has_pair:
         lb = pair[p, P_L]
-        rest = _v(pair, p, P_OM)
-        rel = closer_to_rest(quat_mul(_conj(q), _q(seg, s + 1, S_Q)), rest, lb)
+        rest = vec3_at(pair, p, P_OM)
+        rel = closer_to_rest(quat_mul(_conj(q), quat_at(seg, s + 1, S_Q)), rest, lb)
         rw, rv = rel[0], ti.Vector([rel[1], rel[2], rel[3]])
-        M = rw * ti.Matrix.identity(float, 3) - _skew(rv)
-        _put_mat(scratch, s, K_B, M @ R.transpose() / lb)
-        _set(scratch, s, K_CB, 2.0 / lb * rv - rest, 3)
+        M = rw * ti.Matrix.identity(float, 3) - skew(rv)
+        put_mat3_at(scratch, s, K_B, M @ R.transpose() / lb)
+        put_at(scratch, s, K_CB, 2.0 / lb * rv - rest, 3)
 
 
 @kernel
@@ -153,9 +102,9 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
         for k in range(n):              # forward elimination
             s, p = s0 + k, p0 + k
             l = seg[s, S_L]
-            d3 = _v(scratch, s, K_D3)
-            D = _skew(d3)
-            W = _mat(scratch, s, K_W)
+            d3 = vec3_at(scratch, s, K_D3)
+            D = skew(d3)
+            W = mat3_at(scratch, s, K_W)
             P = d3.outer_product(d3)
             top = ti.Matrix.identity(float, 3)      # a clamp frame: no stretch-shear row
             r_s = ti.Vector([0.0, 0.0, 0.0])
@@ -164,13 +113,13 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
                 alpha_s = a_shear * (ti.Matrix.identity(float, 3) - P) + a_stretch * P
                 top = (inv_mass[sid[s, 0]] + inv_mass[sid[s, 1]]) / (l * l) * \
                     ti.Matrix.identity(float, 3) + D @ W @ D.transpose() + alpha_s
-                r_s = -_v(scratch, s, K_CS) - alpha_s @ _v(seg, s, S_LAM)
+                r_s = -vec3_at(scratch, s, K_CS) - alpha_s @ vec3_at(seg, s, S_LAM)
             corner = ti.Matrix.zero(float, 3, 3)
             bottom = ti.Matrix.identity(float, 3)
             r_b = ti.Vector([0.0, 0.0, 0.0])
             if k < n - 1:
-                B = _mat(scratch, s, K_B)
-                W1 = _mat(scratch, s + 1, K_W)
+                B = mat3_at(scratch, s, K_B)
+                W1 = mat3_at(scratch, s + 1, K_W)
                 lb = pair[p, P_L]
                 alpha_b = ti.Vector([pair[p, P_C + c] for c in ti.static(range(3))]) / lb * \
                     inv_h2
@@ -178,8 +127,8 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
                 bottom = B @ (W + W1) @ B.transpose()
                 for c in ti.static(range(3)):
                     bottom[c, c] += alpha_b[c]
-                r_b = -_v(scratch, s, K_CB) - alpha_b * _v(pair, p, P_LAM)
-            Dk = _block(top, corner, corner.transpose(), bottom)
+                r_b = -vec3_at(scratch, s, K_CB) - alpha_b * vec3_at(pair, p, P_LAM)
+            Dk = block6(top, corner, corner.transpose(), bottom)
             rk = ti.Vector([r_s[0], r_s[1], r_s[2], r_b[0], r_b[1], r_b[2]])
             if k > 0:
                 U = _coupling(inv_mass, sid, scratch, seg, s - 1, k < n - 1)
@@ -196,7 +145,7 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
                 for j in ti.static(range(6)):
                     rhs[i, j] = U_next[i, j]
                 rhs[i, 6] = rk[i]
-            sol = _cholesky_solve(Dk, rhs, 7)
+            sol = cholesky_solve6(Dk, rhs, 7)
             for i in ti.static(range(6)):
                 for j in ti.static(range(6)):
                     scratch[s, K_X + 6 * i + j] = sol[i, j]
@@ -211,19 +160,19 @@ def _solve_rods(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), sid: ti.typ
         for k in range(n):              # apply
             s, p = s0 + k, p0 + k
             l = seg[s, S_L]
-            dl_s = _v(scratch, s, K_Y)
-            dl_b = _v(scratch, s, K_Y + 3)
+            dl_s = vec3_at(scratch, s, K_Y)
+            dl_b = vec3_at(scratch, s, K_Y + 3)
             if l > 0:
-                _set(seg, s, S_LAM, _v(seg, s, S_LAM) + dl_s, 3)
+                put_at(seg, s, S_LAM, vec3_at(seg, s, S_LAM) + dl_s, 3)
                 a, b = sid[s, 0], sid[s, 1]
                 x[a] -= inv_mass[a] / l * dl_s
                 x[b] += inv_mass[b] / l * dl_s
-            g = _skew(_v(scratch, s, K_D3)).transpose() @ dl_s
+            g = skew(vec3_at(scratch, s, K_D3)).transpose() @ dl_s
             if k < n - 1:
-                _set(pair, p, P_LAM, _v(pair, p, P_LAM) + dl_b, 3)
-                g -= _mat(scratch, s, K_B).transpose() @ dl_b
+                put_at(pair, p, P_LAM, vec3_at(pair, p, P_LAM) + dl_b, 3)
+                g -= mat3_at(scratch, s, K_B).transpose() @ dl_b
             if k > 0:
-                g += _mat(scratch, s - 1, K_B).transpose() @ _v(scratch, s - 1, K_Y + 3)
+                g += mat3_at(scratch, s - 1, K_B).transpose() @ vec3_at(scratch, s - 1, K_Y + 3)
             if seg[s, S_FIX] == 0:
-                theta = _mat(scratch, s, K_W) @ g
-                _set(seg, s, S_Q, unit(quat_mul(rotation_quat(theta), _q(seg, s, S_Q))), 4)
+                theta = mat3_at(scratch, s, K_W) @ g
+                put_at(seg, s, S_Q, unit(quat_mul(rotation_quat(theta), quat_at(seg, s, S_Q))), 4)
