@@ -60,6 +60,22 @@ class Box:
         grad[np.arange(len(p)), k] = np.where(p[np.arange(len(p)), k] >= 0, 1.0, -1.0)
         return phi, grad
 
+    def faces(self, p, d):
+        """(n, 3, 3): the outward normals of the (up to three) faces within d/4 of the
+        nearest one: a particle on an edge or a corner belongs to every face that meets
+        there (contacts of two boxes pick the face that fits, constraints/contact.py).
+        Padded with the nearest face's normal."""
+        e = 0.5 * np.asarray(self.size, dtype=float)
+        q = np.abs(p) - e
+        near = q >= q.max(axis=1, keepdims=True) - d / 4
+        out = np.zeros((len(p), 3, 3))
+        for i in range(len(p)):
+            axes = sorted(np.flatnonzero(near[i]), key=lambda a: -q[i, a])
+            for slot in range(3):
+                a = axes[min(slot, len(axes) - 1)]
+                out[i, slot, a] = 1.0 if p[i, a] >= 0 else -1.0
+        return out
+
     def mesh(self):
         return geometry.box_mesh(self.size)
 
@@ -175,15 +191,19 @@ _MESH_VOXELS = {}       # (mesh key, spacing) -> (lattice, phi, grad): a mesh is
 
 
 def _voxels(shape, d):
-    """The shape's lattice at spacing d and the signed distance (and its gradient) there."""
+    """The shape's lattice at spacing d, the signed distance there and its gradient, and the
+    normals (k, 3, 3) of the faces each particle lies on (the gradient three times, but on
+    a box's edges and corners)."""
     key = (shape.key, d) if isinstance(shape, MeshShape) else None
     if key in _MESH_VOXELS:
         return _MESH_VOXELS[key]
     local = shape.lattice(d)
     phi, grad = shape.sdf(local) if len(local) else (np.zeros(0), np.zeros((0, 3)))
+    faces = shape.faces(local, d) if hasattr(shape, "faces") else \
+        np.repeat(grad[:, None, :], 3, axis=1)
     if key is not None:
-        _MESH_VOXELS[key] = (local, phi, grad)
-    return local, phi, grad
+        _MESH_VOXELS[key] = (local, phi, grad, faces)
+    return local, phi, grad, faces
 
 
 def rigid_group(scene):
@@ -206,7 +226,7 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
                          f"{estimate:.3g} particles at spacing 2r = {d} m (at most "
                          f"{MAX_BODY_PARTICLES:.0e} per body); make it smaller or the scene's "
                          f"radius larger")
-    local, phi, grad = _voxels(shape, d)
+    local, phi, grad, faces = _voxels(shape, d)
     if len(local) == 0:
         raise ValueError(f"{name or 'rigid'}: the shape {shape} is smaller than one particle "
                          f"(spacing 2r = {d}); make it larger or the scene's radius smaller")
@@ -227,7 +247,8 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
     group = rigid_group(scene)
     mesh = shape.mesh()
     size = float(np.linalg.norm(rest.max(0) - rest.min(0)) + d)
-    handle.rigid_body = group.add_body(handle.start, rest, np.column_stack([phi, grad]),
+    handle.rigid_body = group.add_body(handle.start, rest,
+                                       np.column_stack([phi, grad, faces.reshape(-1, 9)]),
                                        masses, position, q, v, w, size, d)
     handle.rigid_mesh = geometry.TriangleMesh(mesh.vertices - com, mesh.triangles)
     handle.rigid, handle.show_particles = group, False

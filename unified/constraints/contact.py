@@ -19,7 +19,11 @@ from .. import runtime
 from ..launch import kernel
 from ..particles import FLUID, collides_ij, jacobi_apply
 from .base import Constraint
-from .rigid import GRAD, PHI, Q, quat_to_matrix
+from ..linalg import quat_at, vec3_at
+from ..quaternion import quat_to_matrix
+from .rigid import FACES, GRAD, PHI, Q
+
+FACE_COS = 0.9     # a rigid-rigid contact within ~26 deg of the surface normal is face on face
 
 
 @ti.func
@@ -31,27 +35,51 @@ def _separating_normal(i, j):
 
 
 @ti.func
+def _best_face(k, sign, c2c, body: ti.template(), rigid: ti.template(),
+               bodies: ti.template()):
+    """sign x the outward normal (world frame) of the face of particle k's body at k that is
+    closest to c2c (a particle on an edge or corner lies on two or three faces)."""
+    R = quat_to_matrix(quat_at(bodies, body[k], Q))
+    best = sign * (R @ vec3_at(rigid, k, FACES))
+    for f in ti.static(range(1, 3)):
+        n = sign * (R @ vec3_at(rigid, k, FACES + 3 * f))
+        if n.dot(c2c) > best.dot(c2c):
+            best = n
+    return best
+
+
+@ti.func
 def _sdf_normal(i, j, d, dist, body: ti.template(), rigid: ti.template(),
                 bodies: ti.template(), rest):
-    """Between particles of two rigid bodies (Macklin et al. 2014, sec. 5.1): the surface of
-    the body whose particle lies shallower gives the direction; returns (n for i, the
-    separation along it). Deep particles push straight out along that surface normal;
-    particles near their surfaces keep the centre-to-centre direction, turned to agree."""
+    """Between particles of two rigid bodies (Macklin et al. 2014, sec. 5.1); returns (n for
+    i, the separation along it). Deep particles push straight out along the surface normal
+    of the body whose particle lies shallower. Near the surfaces: of the two bodies' normals
+    there (-n_i from i's body, n_j from j's), the one closer to the centre-to-centre
+    direction, if it is within FACE_COS of it: a face on a face, pushed along that face's
+    normal (the centre-to-centre direction of two lattices a little offset tips them
+    sideways, as balls roll off balls: a stack of boxes slid apart); a particle on an edge
+    or corner offers each face it lies on. Else an edge meets a face or an edge: the
+    centre-to-centre direction, turned to agree with the surface."""
     depth_i, depth_j = -rigid[i, PHI], -rigid[j, PHI]
     k, sign = i, -1.0           # i shallower: j leaves i's body, i moves the other way
     if depth_j < depth_i:
         k, sign = j, 1.0        # j shallower: i leaves j's body along its normal
-    b = body[k]
-    q = ti.Vector([bodies[b, Q], bodies[b, Q + 1], bodies[b, Q + 2], bodies[b, Q + 3]])
-    g = ti.Vector([rigid[k, GRAD], rigid[k, GRAD + 1], rigid[k, GRAD + 2]])
-    n_sdf = sign * (quat_to_matrix(q) @ g)
+    n_sdf = sign * (quat_to_matrix(quat_at(bodies, body[k], Q)) @ vec3_at(rigid, k, GRAD))
     n = n_sdf
     sep = d.dot(n_sdf)
-    if ti.min(depth_i, depth_j) < rest:     # both near their surfaces: a surface contact
-        n = d / ti.max(dist, 1e-9 * rest)
-        if n.dot(n_sdf) < 0:
-            n -= 2.0 * n.dot(n_sdf) * n_sdf
-        sep = dist
+    if ti.min(depth_i, depth_j) < rest:     # near a surface: a surface contact
+        c2c = d / ti.max(dist, 1e-9 * rest)
+        n_i = _best_face(i, -1.0, c2c, body, rigid, bodies)     # j leaves i's body
+        n_j = _best_face(j, 1.0, c2c, body, rigid, bodies)      # i leaves j's body
+        face = n_i if c2c.dot(n_i) >= c2c.dot(n_j) else n_j
+        if c2c.dot(face) >= FACE_COS:
+            n = face
+            sep = d.dot(face)
+        else:
+            n = c2c
+            if n.dot(n_sdf) < 0:
+                n -= 2.0 * n.dot(n_sdf) * n_sdf
+            sep = dist
     return n, sep
 
 

@@ -52,11 +52,11 @@ A_M, A_R, A_RR, A_D, A_RD, ACC = 0, 1, 4, 13, 16, 19
 REGULARISATION = 0.1
 REFINE = 2         # refinements of the least squares: a pressed face moves 1 - 1/11^3 of the way
 ROUNDING = 8       # a particle moved less than this many ulps of |x| counts as unmoved
-# Columns of the per-particle array: rest offset, signed distance, its gradient (body frame),
-# the lever: where a collider touched the particle's ball, from its centre (world frame,
+# Columns of the per-particle array: rest offset, signed distance, its gradient and the
+# normals of the faces the particle lies on (three; body frame), the lever: where a collider touched the particle's ball, from its centre (world frame,
 # written by the colliders, read and cleared by the next fit), and the same lever kept for
 # the substep with that collider's restitution (TOUCH, TOUCH_E; cleared at its start).
-R0, PHI, GRAD, LEVER, TOUCH, TOUCH_E, PCOL = 0, 3, 4, 7, 10, 13, 14
+R0, PHI, GRAD, FACES, LEVER, TOUCH, TOUCH_E, PCOL = 0, 3, 4, 7, 16, 19, 22, 23
 
 
 @ti.func
@@ -325,7 +325,7 @@ class ShapeMatching(Constraint):
 
     def add_body(self, start, rest, sdf, masses, position, quat, velocity, omega, size, cell):
         """A body of particles start.. with rest offsets (k, 3) [m] in its frame, signed
-        distances and gradients (k, 4), masses (k,) [kg]; each particle is a cube of side
+        distances, gradients and face normals (k, 13), masses (k,) [kg]; each particle is a cube of side
         `cell` [m] for the inertia."""
         m = masses.sum()
         inertia = np.einsum("i,ij->", masses, rest ** 2) * np.eye(3) - \
@@ -345,7 +345,7 @@ class ShapeMatching(Constraint):
             k = len(d["rest"])
             body[d["start"]:d["start"] + k] = b
             rigid[d["start"]:d["start"] + k, R0:R0 + 3] = d["rest"]
-            rigid[d["start"]:d["start"] + k, PHI:PHI + 4] = d["sdf"]
+            rigid[d["start"]:d["start"] + k, PHI:FACES + 9] = d["sdf"]
             row = self._initial[b]
             row[C:C + 3] = row[C0:C0 + 3] = d["position"]
             row[Q:Q + 4] = row[Q0:Q0 + 4] = d["quat"]
