@@ -11,15 +11,17 @@ camera = dict(position=(1.9, 1.45, 2.5), lookat=(0.5, 0.35, 0.5))
 
 def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, sor=1.5,
           **settings):
-    """A column of about `particles` grains [radius m] released above a 1 m box."""
+    """A column of about `particles` grains [radius m] released above a 1 m box. The grains
+    start loosely packed (2.5 r apart, jittered): they settle into a random packing as the
+    column falls, as sand does; a lattice of touching grains would stand as a cubic stack."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=friction, sor=sor, **settings)
-    spacing = 2.0 * radius
+    spacing = 2.5 * radius
     side = max(2, int(round((particles / 3.0) ** (1 / 3))))   # column 1 x 3 x 1 in shape
     width = side * spacing
     lower = np.array([0.5 - width / 2, 0.02, 0.5 - width / 2])
     upper = lower + np.array([width, 3 * side * spacing, width])
-    scene.add_particle_block(lower, upper, jitter=0.1, name="sand")
+    scene.add_particle_block(lower, upper, spacing=spacing, jitter=0.4, name="sand")
     scene.add_box_container((0, 0, 0), (1, 1.2, 1), friction=friction)
     return scene
 

@@ -171,6 +171,30 @@ def _build(x: ti.types.ndarray(), cell_count: ti.types.ndarray(),
                     radius, overflow, serial_lists)
 
 
+@kernel
+def _sort_by_height(x: ti.types.ndarray(), bin_count: ti.types.ndarray(),
+                    particle_bin: ti.types.ndarray(), block_sum: ti.types.ndarray(),
+                    bin_start: ti.types.ndarray(), cursor: ti.types.ndarray(),
+                    height_ids: ti.types.ndarray(), y0: float, inv_bin: float, n: ti.i32,
+                    serial_scatter: ti.template(), serial_bins: ti.template(),
+                    serial_count: ti.template()):
+    """height_ids: the particles bottom-up (a counting sort on bins of height)."""
+    if ti.static(serial_bins):
+        ti.loop_config(serialize=True)
+    for b in range(n):
+        bin_count[b] = 0
+    if ti.static(serial_count):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        b = ti.max(0, ti.min(ti.cast(ti.floor((x[i][1] - y0) * inv_bin), ti.i32), n - 1))
+        particle_bin[i] = b
+        ti.atomic_add(bin_count[b], 1)
+    _block_sums(bin_count, block_sum, n, serial_bins)
+    _scan_blocks(block_sum)
+    _scan_cells(bin_count, block_sum, bin_start, cursor, n, serial_bins)
+    _scatter(particle_bin, cursor, height_ids, serial_scatter)
+
+
 class NeighborGrid:
     """Uniform grid over [lower, upper] with cells no smaller than `radius` [m].
 
@@ -178,7 +202,7 @@ class NeighborGrid:
     (at most `max_neighbors`; the number of particles that had more is ``overflow``).
     """
 
-    def __init__(self, count, lower, upper, radius, max_neighbors=32):
+    def __init__(self, count, lower, upper, radius, max_neighbors=32, height_bin=None):
         if radius <= 0:
             raise ValueError(f"radius={radius!r}: the neighbour radius must be positive")
         lower = np.asarray(lower, dtype=float)
@@ -213,6 +237,19 @@ class NeighborGrid:
         self.serial_scatter = runtime.serial(count, limit=math.inf)
         self.serial_lists = runtime.serial(count, runtime.NEIGHBOR_PARALLEL_MIN)
         self.serial_cells = runtime.serial(n_cells, 4 * runtime.PARALLEL_MIN)
+        # height_bin [m]: also keep the particles in bottom-up order, to that resolution in
+        # height (height_ids; for the contacts' shock-propagation sweep).
+        self.height_ids = None
+        if height_bin is not None:
+            n_bins = int(min(np.ceil(extent[1] / height_bin), MAX_CELLS))
+            self._height = (float(lower[1]), n_bins / extent[1], n_bins)
+            self.bin_count = ti.ndarray(ti.i32, n_bins)
+            self.bin_start = ti.ndarray(ti.i32, n_bins + 1)
+            self.bin_cursor = ti.ndarray(ti.i32, n_bins)
+            self.bin_block_sum = ti.ndarray(ti.i32, math.ceil(n_bins / SCAN_BLOCK))
+            self.particle_bin = ti.ndarray(ti.i32, count)
+            self.height_ids = ti.ndarray(ti.i32, count)
+            self.serial_bins = runtime.serial(n_bins, 4 * runtime.PARALLEL_MIN)
 
     def build(self, x):
         origin, inv_cell, dims = self._args
@@ -220,6 +257,11 @@ class NeighborGrid:
                self.cursor, self.sorted_ids, self.nbr, self.nbr_count, origin, inv_cell, dims,
                self.cell_count_total, self.radius, self.cut_counts, self.serial_scatter,
                self.serial_cells, self.serial and self.serial_cells, self.serial_lists)
+        if self.height_ids is not None:
+            y0, inv_bin, n_bins = self._height
+            _sort_by_height(x, self.bin_count, self.particle_bin, self.bin_block_sum,
+                            self.bin_start, self.bin_cursor, self.height_ids, y0, inv_bin,
+                            n_bins, self.serial_scatter, self.serial_bins, self.serial)
 
     @property
     def overflow(self):

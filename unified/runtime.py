@@ -88,6 +88,11 @@ PARALLEL_MIN = 50_000
 NEIGHBOR_PARALLEL_MIN = 4_000
 
 
+def on_cpu():
+    ensure_init()
+    return _state["arch"] == "cpu"
+
+
 def serial(n, limit=None):
     """Whether a loop over n items should run serially on this runtime (a kernel template
     flag, so each kernel compiles at most twice); limit: PARALLEL_MIN unless given."""

@@ -49,7 +49,10 @@ class World:
             lo, hi = self.bounds
             pad = 0.05 * (hi - lo).max() + 2 * radius
             most = max([32] + [g.max_neighbors for g in self.groups if g.needs_neighbors])
-            self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius, most)
+            bins = [g.height_bin for g in self.groups if g.needs_neighbors and
+                    getattr(g, "height_bin", None)]
+            self.grid = NeighborGrid(len(x), lo - pad, hi + pad, radius, most,
+                                     min(bins) if bins else None)
         self.integrator = scene.integrator
         predict = None
         if scene.integrator is not None:    # force-driven: gravity is one more field

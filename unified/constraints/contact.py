@@ -23,6 +23,7 @@ from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
 from .rigid import FACES, GRAD, PHI, Q
 
+SHOCK_LEVEL = 0.02  # a neighbour lower by more than this x 2r is below (the sweep fixes it)
 FACE_COS = 0.9     # a rigid-rigid contact within ~26 deg of the surface normal is face on face
 
 
@@ -87,9 +88,18 @@ def _sdf_normal(i, j, d, dist, body: ti.template(), rigid: ti.template(),
 def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(),
                   phase: ti.template(), order: ti.template(), nbr: ti.template(),
                   nbr_count: ti.template(), dx: ti.template(), dn: ti.template(), rest, mu_s,
-                  mu_k, up, k_scale, dep_step, body: ti.template(), rigid: ti.template(),
-                  bodies: ti.template(), friction: ti.template(), sdf: ti.template(),
+                  mu_k, up, k_scale, dep_step, omega, x_other: ti.template(),
+                  body: ti.template(), rigid: ti.template(), bodies: ti.template(),
+                  slip: ti.template(), first: ti.template(), friction: ti.template(),
+                  sdf: ti.template(), also_other: ti.template(), shock: ti.template(),
                   serial: ti.template()):
+    """Jacobi (corrections gathered into dx, dn; jacobi_apply averages them), or with `shock`
+    the shock-propagation sweep (Guendelman et al. 2003): in the grid's bottom-up order,
+    in place, each particle resolves its contacts one after another, taking the whole of
+    each contact with a particle below it (which the sweep has already moved, and which
+    it treats as fixed) and none of one above (that one takes it when its turn comes); side
+    by side contacts split as in Jacobi. One sweep carries the support of the floor to the
+    top of a pile however tall; Jacobi carries it one layer per pass."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(x.shape[0]):
@@ -121,28 +131,62 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         # stabilization pass removes the rest without adding speed.
                         target = ti.min(rest, sep_ref + dep_step)
                     pen = target - sep
-                    if pen > 0:
+                    # The contact's normal and friction displacements so far this substep
+                    # (friction passes): friction is bounded by mu times the whole normal
+                    # displacement, not by the overlap left for this pass (tiny after the
+                    # first, so piles slid on kinetic friction however large mu).
+                    lam_n, lam_t = 0.0, 0.0
+                    if ti.static(friction):
+                        if not first:
+                            lam_n, lam_t = slip[i, k, 0], slip[i, k, 1]
+                    if pen > 0 or lam_n > 0:
                         # Mass scaling (sec. 4.3): w* = w exp(k height), so the lower particle
                         # of a pair acts heavier and support propagates up a pile quickly.
                         fluid = ((phase[i] | phase[j]) & FLUID) != 0
                         scale = 0.0 if fluid else k_scale      # buoyancy needs true masses
-                        ratio = inv_mass[j] / wi * ti.exp(scale * (x[j] - x[i]).dot(up))
-                        share = 1.0 / (1.0 + ratio)
-                        corr = share * pen * n
-                        # No Coulomb friction against fluid: its drag on solids comes from
-                        # the density constraint and XSPH, not from sticking contacts.
-                        if ti.static(friction) and not fluid:
-                            rel = (x[i] + corr - x_ref[i]) - (x[j] - corr * ratio - x_ref[j])
-                            t = rel - rel.dot(n) * n
-                            lt = t.norm()
-                            if lt < mu_s * pen:
-                                corr -= share * t
-                            elif lt > 0:
-                                corr -= share * t * ti.min(mu_k * pen / lt, 1.0)
-                        acc += corr
-                        cnt += 1.0
-            dx[i] += acc
-            dn[i] += cnt
+                        rise = (x[i] - x[j]).dot(up)
+                        ratio = inv_mass[j] / wi * ti.exp(-scale * rise)
+                        take = True
+                        if ti.static(shock):
+                            if rise > SHOCK_LEVEL * rest:
+                                ratio = 0.0             # j below: fixed, i takes it all
+                            elif rise < -SHOCK_LEVEL * rest:
+                                take = False            # j above: its turn comes later
+                        if take:
+                            share = 1.0 / (1.0 + ratio)
+                            depth = ti.max(pen, 0.0)
+                            corr = share * depth * n
+                            # No Coulomb friction against fluid: its drag on solids comes
+                            # from the density constraint and XSPH, not from sticking.
+                            if ti.static(friction):
+                                if not fluid:
+                                    rel = (x[i] + corr - x_ref[i]) - \
+                                        (x[j] - corr * ratio - x_ref[j])
+                                    t = rel - rel.dot(n) * n
+                                    lt = t.norm()
+                                    normal = lam_n + depth
+                                    if lam_t + lt <= mu_s * normal:     # static: no slip
+                                        corr -= share * t
+                                        lam_t += lt
+                                    elif lt > 0:                        # kinetic
+                                        f = ti.min(ti.max(mu_k * normal - lam_t, 0.0) / lt,
+                                                   1.0)
+                                        corr -= share * f * t
+                                        lam_t += f * lt
+                                    lam_n = normal
+                            if ti.static(shock):     # in place: the next contact sees it
+                                x[i] += corr
+                                if ti.static(also_other):
+                                    x_other[i] += corr
+                            else:
+                                acc += corr
+                                cnt += 1.0
+                    if ti.static(friction):
+                        slip[i, k, 0] = lam_n
+                        slip[i, k, 1] = lam_t
+            if ti.static(not shock):
+                dx[i] += acc
+                dn[i] += cnt
 
 
 # Two kernels over one loop: launch arguments cost a microsecond or more each even when
@@ -156,12 +200,14 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                   phase: ti.types.ndarray(), order: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
                   rest: float, mu_s: float, mu_k: float, ux: float, uy: float, uz: float,
-                  k_scale: float, dep_step: float, omega: float, friction: ti.template(),
-                  also_other: ti.template(), serial: ti.template(),
-                  serial_apply: ti.template()):
+                  k_scale: float, dep_step: float, omega: float, slip: ti.types.ndarray(),
+                  first: ti.template(), friction: ti.template(), also_other: ti.template(),
+                  shock: ti.template(), serial: ti.template(), serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
-                  ti.Vector([ux, uy, uz]), k_scale, dep_step, x, x, x, friction, False, serial)
-    jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x, x, x, slip,
+                  first, friction, False, also_other, shock, serial)
+    if ti.static(not shock):
+        jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
 
 @kernel
@@ -171,14 +217,17 @@ def _contact_pass_sdf(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                       nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                       dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
                       mu_k: float, ux: float, uy: float, uz: float, k_scale: float,
-                      dep_step: float, omega: float, body: ti.types.ndarray(),
-                      rigid: ti.types.ndarray(), bodies: ti.types.ndarray(),
+                      dep_step: float, omega: float, slip: ti.types.ndarray(),
+                      body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+                      bodies: ti.types.ndarray(), first: ti.template(),
                       friction: ti.template(), also_other: ti.template(),
-                      serial: ti.template(), serial_apply: ti.template()):
+                      shock: ti.template(), serial: ti.template(),
+                      serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
-                  ti.Vector([ux, uy, uz]), k_scale, dep_step, body, rigid, bodies, friction,
-                  True, serial)
-    jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, body, rigid,
+                  bodies, slip, first, friction, True, also_other, shock, serial)
+    if ti.static(not shock):
+        jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
 
 @kernel
@@ -210,7 +259,8 @@ class ParticleContacts(Constraint):
     captured = True
 
     def __init__(self, radius, friction=0.3, static_friction=None, mass_scaling=1.0,
-                 max_depenetration_speed=0.1, up=(0.0, 1.0, 0.0), margin=0.1):
+                 max_depenetration_speed=0.1, up=(0.0, 1.0, 0.0), margin=0.1,
+                 shock_propagation=True):
         self.rest = 2.0 * radius
         self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
         self.mu_k = float(friction)
@@ -218,33 +268,66 @@ class ParticleContacts(Constraint):
         self.k_scale = float(mass_scaling) / self.rest
         self.max_depenetration_speed = float(max_depenetration_speed)
         self.up = tuple(float(c) for c in up)
+        self.shock_propagation = bool(shock_propagation)
+        # The sweep's order: bottom-up to within SHOCK_LEVEL x 2r (closer is side by side).
+        self.height_bin = SHOCK_LEVEL * self.rest if self.shock_propagation else None
+        self._passes = 0
 
     def attach(self, world):
         rigid = next((g for g in world.groups if g.name == "rigid"), None)
         self.sdf = rigid is not None and rigid.count > 1
         self._rigid = rigid
         self.serial = runtime.serial(world.particles.count, runtime.NEIGHBOR_PARALLEL_MIN)
+        # The sweep runs on one thread on a CPU (deterministic; it is one pass a substep);
+        # on a GPU every particle sweeps at once (reads of a neighbour may be a pass old).
+        self.serial_shock = runtime.on_cpu()
+        self.slip = None        # per neighbour slot: normal and friction displacement
 
-    def _pass(self, world, x, x_ref, x_other, mu_s, mu_k, dep_step, friction, also_other):
+    def _pass(self, world, x, x_ref, x_other, mu_s, mu_k, dep_step, friction, also_other,
+              shock, first=False):
         ps, g = world.particles, world.grid
-        args = (x, x_ref, x_other, ps.inv_mass, ps.phase, g.sorted_ids, g.nbr, g.nbr_count,
+        if self.slip is None or self.slip.shape[1] != g.max_neighbors:    # the lists grew
+            self.slip = ti.ndarray(runtime.real(), (ps.count, g.max_neighbors, 2))
+            self.slip.fill(0)
+        order = g.height_ids if shock else g.sorted_ids
+        args = (x, x_ref, x_other, ps.inv_mass, ps.phase, order, g.nbr, g.nbr_count,
                 ps.dx, ps.dn, self.rest, mu_s, mu_k, *self.up, self.k_scale, dep_step,
-                world.sor)
-        flags = (friction, also_other, self.serial, ps.serial)
+                world.sor, self.slip)
+        flags = (first, friction, also_other, shock,
+                 self.serial_shock if shock else self.serial, ps.serial)
         if self.sdf:
             r = self._rigid
             _contact_pass_sdf(*args, r.body, r.rigid, r.bodies, *flags)
         else:
             _contact_pass(*args, *flags)
 
+    # The last stabilization pass and the last iteration are shock-propagation sweeps: the
+    # Jacobi passes before them exchange momentum, the sweep then leaves no pile sinking
+    # (Jacobi alone left a 5-grain column sinking at 0.05 m/s at 3 x 2, resting yet never at
+    # rest). Which pass is the last is counted from begin_substep: the solver calls the
+    # same sequence every substep (and records it once).
+    def begin_substep(self, world, h):
+        self._passes = 0
+
+    def _last(self, world, stabilizing):
+        self._passes += 1
+        if not self.shock_propagation:
+            return False
+        n = world.stabilization_iterations if stabilizing else \
+            world.stabilization_iterations + world.iterations
+        return self._passes == n
+
     def stabilize(self, world, h):
         ps = world.particles
-        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0, 0.0, False, True)
+        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0, 0.0, False, True,
+                   self._last(world, True))
 
     def project(self, world, h):
         ps = world.particles
+        first = self._passes == world.stabilization_iterations
         self._pass(world, ps.x, ps.x_prev, ps.x_prev, self.mu_s, self.mu_k,
-                   self.max_depenetration_speed * h, True, False)
+                   self.max_depenetration_speed * h, True, False, self._last(world, False),
+                   first)
 
     def residual(self, world):
         ps, g = world.particles, world.grid
