@@ -7,11 +7,13 @@ name = "rigid_stack"
 description = "a tower of boxes standing until a ball knocks it over"
 frames = 240
 camera = dict(position=(2.2, 1.2, 2.2), lookat=(0.0, 0.6, 0.0))
+ARRIVAL = 0.6           # [s] when the ball strikes
 
 
 def build(levels=8, size=0.2, radius=0.02, substeps=8, iterations=4, **settings):
     """`levels` boxes of `size` m stacked on the floor; a 0.15 m ball (4000 kg/m^3) lobbed
-    from 1.5 m away reaches the tower's middle after about 1.2 s."""
+    from 1.5 m away strikes the tower's middle after ARRIVAL s (a flat lob: a steep one
+    only grazed down the tower's side)."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.6, **settings)
     for k in range(levels):
@@ -20,7 +22,7 @@ def build(levels=8, size=0.2, radius=0.02, substeps=8, iterations=4, **settings)
                         rotation=(np.cos(turn), 0, np.sin(turn), 0), name=f"box{k}",
                         color=[(0.85, 0.55, 0.25), (0.35, 0.55, 0.80)][k % 2])
     mid = levels * size * 0.55
-    t = 1.2                     # a lob: up and back down to the tower's middle in t seconds
+    t = ARRIVAL                 # a lob: up and back down to the tower's middle in t seconds
     scene.add_rigid(u.Sphere(0.15), (-1.5, mid, 0), density=4000.0,
                     velocity=((1.5 - size / 2 - 0.15) / t, 0.5 * 9.81 * t, 0.0), name="ball",
                     color=(0.8, 0.25, 0.25))
@@ -32,7 +34,7 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the stack"
     assert x[:, 1].min() > -1e-3, "a box below the floor"
-    if world.time < 1.0:            # before the ball arrives the tower stands
+    if world.time < ARRIVAL - 0.1:      # before the ball arrives the tower stands
         top = world.rigid_transforms()["box7"]["position"] if "box7" in world.bodies else None
         if top is not None:
             assert abs(top[0]) < 0.02, "the tower leaned before the ball arrived"

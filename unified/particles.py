@@ -19,6 +19,7 @@ GROUP_MASK = (1 << 24) - 1
 SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
 FLUID = 1 << 25            # fluid particles: the density constraint separates them, not contacts
 ROD = 1 << 26              # rod particles: neighbours within two links along the rod never collide
+GRAIN = 1 << 27            # loose particles (add_particles): piles of them get shock propagation
 ROD_SKIP = 2
 
 

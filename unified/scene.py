@@ -14,7 +14,7 @@ from .fields import ForceField
 from .forces import Aerodynamics
 from .integrators import INTEGRATORS, Springs, check_integrator
 from .checks import count, positive, vec3
-from .particles import SELF_COLLIDE
+from .particles import GRAIN, SELF_COLLIDE
 
 SOLVERS = ("jacobi", "gauss-seidel", "cg")
 
@@ -188,7 +188,8 @@ class Scene:
             inv_mass[fixed.astype(int)] = 0.0
         name = self._unique(name or kind)
         gid = len(self.handles)
-        flags = (SELF_COLLIDE if self_collide else 0) | phase_flags
+        flags = (SELF_COLLIDE if self_collide else 0) | phase_flags | \
+            (GRAIN if kind == "particles" else 0)
         handle = Handle(name, self.count, n, kind, tuple(color or PALETTE[gid % len(PALETTE)]))
         self._x.append(x)
         self._v.append(v)

@@ -17,7 +17,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID, collides_ij, jacobi_apply
+from ..particles import FLUID, GRAIN, collides_ij, jacobi_apply
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
@@ -148,7 +148,12 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         ratio = inv_mass[j] / wi * ti.exp(-scale * rise)
                         take = True
                         if ti.static(shock):
-                            if rise > SHOCK_LEVEL * rest:
+                            # Between grains only: a rigid body treated as fixed stopped a
+                            # ball that struck it dead, and a cloth stood as a wall of
+                            # particles stacked on each other.
+                            if (phase[i] & phase[j] & GRAIN) == 0:
+                                pass
+                            elif rise > SHOCK_LEVEL * rest:
                                 ratio = 0.0             # j below: fixed, i takes it all
                             elif rise < -SHOCK_LEVEL * rest:
                                 take = False            # j above: its turn comes later

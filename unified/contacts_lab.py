@@ -1,0 +1,293 @@
+"""The contact cases of issue 15 as measurements, each against its reference, for the tests
+and `unified report`; each returns a dict with the measured value, its reference and the
+milliseconds per frame it took.
+
+- tipping: a 0.1 x 0.3 x 0.1 m box on its edge, friction 0.9 (it pivots), released from
+  theta0: the time to reach 45 deg against the rigid-body equation of motion about the edge,
+  I_O theta'' = m g R sin(theta - alpha), for the body the particles make (tip_time);
+  below the tipping angle it rocks back, losing energy at every impact, and rests.
+- rolling: a solid sphere, or a capsule with its axis across the slope, on a 20 deg
+  incline with mu = 0.8: the acceleration against g sin(a) / (1 + I / (m R^2)) for the
+  particle lattice's own inertia I (5/7 g sin(a) for a uniform sphere).
+- bounce: a ball dropped onto a floor of restitution e: the rebound speed over the impact
+  speed, from the height it climbs back to.
+- repose: a loose column of grains (square, 3 x its width tall) collapsing on a floor at
+  the granular demo's settings: its final height and flank angle against mu, and how still
+  it lies.
+- stack: ten 0.2 m boxes stacked on the floor: the top box's drift over 10 s.
+"""
+import math
+import time
+
+import numpy as np
+
+from . import quaternion
+from .rigid import Box, Capsule, Sphere, _voxels
+from .scene import Scene
+
+G = 9.81
+
+
+def _timed(world, frames, each=None):
+    """Steps `frames` frames, calling each(world) after every one (False stops the run);
+    the milliseconds per frame, the first frame (it compiles) left out."""
+    world.step()
+    if each is not None and each(world) is False:
+        return float("nan")
+    t0 = time.perf_counter()
+    done = 0
+    for _ in range(frames - 1):
+        world.step()
+        done += 1
+        if each is not None and each(world) is False:
+            break
+    return 1e3 * (time.perf_counter() - t0) / max(done, 1)
+
+
+# ---------------------------------------------------------------- tipping and rocking
+def tip_time(size, radius, theta0, target=45.0, t_max=10.0):
+    """Seconds for the particle box (lattice 2r apart, each particle a ball of r) to turn
+    from theta0 to target [deg] about its bottom edge, rolling without slip on the edge's
+    rounding (radius r about the corner particle's centre): the Lagrangian equation in theta
+    with the lattice's own mass and inertia, integrated by RK4. r -> 0 gives the sharp edge,
+    I_O theta'' = m g R sin(theta - alpha). Returns (seconds, tipping angle alpha [deg])."""
+    lattice = Box(size).lattice(2 * radius)
+    m = len(lattice)
+    inertia = np.sum(lattice[:, 0] ** 2 + lattice[:, 1] ** 2) + m * (2 * radius) ** 2 / 6
+    px, py = lattice[:, 0].max(), lattice[:, 1].min()       # the corner particle
+    reach, alpha = math.hypot(px, py), math.atan2(px, -py)
+
+    def centre(t):      # the centre of mass as the edge rolls on the floor
+        return np.array([radius * t + reach * math.sin(t - alpha),
+                         radius + reach * math.cos(t - alpha)])
+
+    def mass(t, e=1e-6):
+        dc = (centre(t + e) - centre(t - e)) / (2 * e)
+        return m * dc @ dc + inertia
+
+    def accel(t, w, e=1e-6):
+        dv = m * G * (centre(t + e)[1] - centre(t - e)[1]) / (2 * e)
+        dm = (mass(t + e) - mass(t - e)) / (2 * e)
+        return (-dv - 0.5 * dm * w * w) / mass(t)
+
+    t, th, w, dt = 0.0, math.radians(theta0), 0.0, 1e-4
+    while t < t_max and math.degrees(th) < target:
+        k1 = (w, accel(th, w))
+        k2 = (w + dt / 2 * k1[1], accel(th + dt / 2 * k1[0], w + dt / 2 * k1[1]))
+        k3 = (w + dt / 2 * k2[1], accel(th + dt / 2 * k2[0], w + dt / 2 * k2[1]))
+        k4 = (w + dt * k3[1], accel(th + dt * k3[0], w + dt * k3[1]))
+        th += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        w += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        t += dt
+    return (t if math.degrees(th) >= target else None), math.degrees(alpha)
+
+
+def _tilted_box(theta0, substeps, iterations, radius, size, friction):
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations, friction=friction)
+    t = math.radians(theta0)
+    rot = np.array([[math.cos(t), math.sin(t), 0], [-math.sin(t), math.cos(t), 0], [0, 0, 1]])
+    corner = rot @ np.array([size[0] / 2, -size[1] / 2, 0])      # the +x bottom edge
+    scene.add_rigid(Box(size), -corner + [0, 5e-4, 0], rotation=rot, name="box")
+    scene.add_plane(friction=friction)
+    return scene.build()
+
+
+def _tilt(world):
+    """The box's tilt [deg] from upright, signed: + toward +x."""
+    R = quaternion.to_matrix(world.rigid_transforms()["box"]["rotation"])
+    return math.degrees(math.atan2(R[0, 1], R[1, 1]))
+
+
+def tipping(theta0=22.0, substeps=4, iterations=2, radius=0.01, size=(0.1, 0.3, 0.1),
+            friction=0.9):
+    """The time to 45 deg from theta0 (tip_time's reference) and the relative error."""
+    reference, alpha = tip_time(size, radius, theta0)
+    world = _tilted_box(theta0, substeps, iterations, radius, size, friction)
+    state = dict(prev=_tilt(world), hit=None)
+
+    def each(w):
+        a = _tilt(w)
+        if a >= 45.0:       # between the last frame and this one
+            state["hit"] = (w.frame - 1 + (45.0 - state["prev"]) / (a - state["prev"])) / 60
+            return False
+        state["prev"] = a
+    ms = _timed(world, int(60 * 3 * reference) + 1, each)
+    hit = state["hit"]
+    return dict(measured=hit, reference=reference, alpha=alpha, ms=ms,
+                error=abs(hit / reference - 1) if hit else float("inf"))
+
+
+def housner_peak(theta, size, radius):
+    """The next peak tilt [deg] of a rigid block rocking from `theta` [deg] with perfectly
+    inelastic impacts (Housner 1963): the angular speed keeps 1 - 2 m R^2 sin^2(alpha) / I_O
+    of itself at each landing, for the particle box's own inertia and tipping angle."""
+    lattice = Box(size).lattice(2 * radius)
+    m = len(lattice)
+    px, py = lattice[:, 0].max(), lattice[:, 1].min()
+    reach, alpha = math.hypot(px, py), math.atan2(px, -py)
+    i_o = np.sum(lattice[:, 0] ** 2 + lattice[:, 1] ** 2) + m * (2 * radius) ** 2 / 6 + \
+        m * reach ** 2
+    e = 1 - 2 * m * reach ** 2 * math.sin(alpha) ** 2 / i_o
+    lift = e ** 2 * (math.cos(alpha - math.radians(theta)) - math.cos(alpha))
+    return math.degrees(alpha - math.acos(math.cos(alpha) + lift))
+
+
+def rocking(theta0=12.0, substeps=4, iterations=2, radius=0.01, size=(0.1, 0.3, 0.1),
+            friction=0.9, seconds=4.0):
+    """A box released below its tipping angle: the peak |tilt| of each rock (which must
+    fall at every impact without restitution; housner_peak is the rigid-block model's), its
+    final tilt and the largest angular speed over the last half second."""
+    world = _tilted_box(theta0, substeps, iterations, radius, size, friction)
+    tilts, spins = [], []
+
+    def each(w):
+        tilts.append(_tilt(w))
+        spins.append(float(np.linalg.norm(w.rigid_transforms()["box"]["angular_velocity"])))
+    ms = _timed(world, int(60 * seconds), each)
+    signed = np.array(tilts)
+    a = np.abs(signed)
+    landed = int(np.argmax(signed < 0)) if np.any(signed < 0) else len(a)   # first landing
+    peaks = [theta0] + [float(a[k]) for k in range(max(landed, 1), len(a) - 1)
+                        if a[k] > a[k - 1] and a[k] >= a[k + 1] and a[k] > 0.05]
+    return dict(peaks=peaks, final=tilts[-1], spin=max(spins[-30:]), ms=ms,
+                housner=housner_peak(theta0, size, radius))
+
+
+# ---------------------------------------------------------------- rolling
+def rolling(shape="sphere", substeps=4, iterations=2, radius=0.01, slope=20.0,
+            friction=0.8, seconds=1.0):
+    """Acceleration down the incline against g sin(a) / (1 + I / (m R^2)) (I the lattice's
+    inertia about the rolling axis, R the surface's radius), and 5/7 g sin(a)."""
+    a = math.radians(slope)
+    normal = np.array([-math.sin(a), math.cos(a), 0.0])
+    down = np.array([-math.cos(a), -math.sin(a), 0.0])
+    if shape == "sphere":
+        body, rot, R = Sphere(0.1), None, 0.1
+    else:           # its axis (local x) turned to z, across the slope
+        body, rot, R = Capsule(0.06, 0.2), (math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0), 0.06
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations, friction=friction)
+    scene.add_rigid(body, normal * (R + 1e-4), rotation=rot, name="body")
+    scene.add_plane(normal=normal, friction=friction)
+    world = scene.build()
+    lattice = _voxels(body, 2 * radius)[0]
+    pts = lattice if rot is None else lattice @ quaternion.to_matrix(np.array(rot)).T
+    inertia = np.sum(pts[:, 0] ** 2 + pts[:, 1] ** 2) / len(pts) + (2 * radius) ** 2 / 6
+    reference = G * math.sin(a) / (1 + inertia / R ** 2)
+    xs = []
+    ms = _timed(world, int(60 * seconds),
+                lambda w: xs.append(w.rigid_transforms()["body"]["position"] @ down))
+    t = np.arange(1, len(xs) + 1) / 60.0
+    half = len(xs) // 3                 # after the first contact has settled
+    fit = np.polyfit(t[half:], np.array(xs)[half:], 2)
+    measured = 2 * fit[0]
+    return dict(measured=measured, reference=reference, ideal=5 / 7 * G * math.sin(a),
+                error=abs(measured / reference - 1), ms=ms)
+
+
+# ---------------------------------------------------------------- restitution
+def bounce(restitution, kind="rigid", substeps=4, iterations=2, height=0.5, radius=0.01):
+    """Rebound speed / impact speed of a ball (a rigid sphere of 5 cm or one particle)
+    dropped from `height` onto a plane of the given restitution, from the height it climbs
+    back to: sqrt((h_1 - R) / (h_0 - R))."""
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations)
+    if kind == "rigid":
+        R = 0.05
+        scene.add_rigid(Sphere(R), (0, height, 0), name="ball")
+    else:
+        R = radius
+        scene.add_particles(np.array([[0.0, height, 0.0]]), name="ball")
+    scene.add_plane(restitution=restitution)
+    world = scene.build()
+    heights, speeds = [], []
+
+    def each(w):
+        if kind == "rigid":
+            tr = w.rigid_transforms()["ball"]
+            heights.append(tr["position"][1])
+            speeds.append(tr["velocity"][1])
+        else:
+            heights.append(w.positions("ball")[0, 1])
+            speeds.append(w.velocities("ball")[0, 1])
+    fall = math.sqrt(2 * (height - R) / G)
+    ms = _timed(world, int(60 * (fall * (1 + 2 * max(restitution, 0.05)) + 0.2)), each)
+    up = int(np.argmax(np.array(speeds) > 0))       # the first frame going up
+    top = max(heights[up:]) if up > 0 else R
+    measured = math.sqrt(max(top - R, 0.0) / (height - R))
+    return dict(measured=measured, reference=restitution, ms=ms,
+                error=abs(measured - restitution) / max(restitution, 1e-9))
+
+
+# ---------------------------------------------------------------- granular
+def repose(friction, substeps=3, iterations=2, sor=1.5, radius=0.01, side=10, seconds=6.0):
+    """A column side x 3 side grains (2.5 r apart, jittered: a loose random packing) released
+    on a floor of the same friction: the settled pile's height, the angle of its flank (the
+    slope of its height profile between 20% and 80% of the top) and its grains' largest and
+    99th-percentile speeds at the end."""
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations, friction=friction,
+                  sor=sor, seed=1)
+    spacing = 2.5 * radius
+    width = side * spacing
+    lower = np.array([-width / 2, radius, -width / 2])
+    scene.add_particle_block(lower, lower + [width, 3 * width, width], spacing=spacing,
+                             jitter=0.4, name="sand")
+    scene.add_plane(friction=friction)
+    world = scene.build()
+    ms = _timed(world, int(60 * seconds))
+    x = world.positions()
+    speed = np.linalg.norm(world.velocities(), axis=1)
+    r, y = np.hypot(x[:, 0], x[:, 2]), x[:, 1] + radius
+    edges = np.arange(0.0, r.max() + 2 * radius, 2 * radius)
+    bins = np.digitize(r, edges)
+    centres, tops = [], []
+    for b in np.unique(bins):
+        if np.sum(bins == b) > 3:
+            centres.append(0.5 * (edges[b - 1] + edges[min(b, len(edges) - 1)]))
+            tops.append(y[bins == b].max())
+    centres, tops = np.array(centres), np.array(tops)
+    flank = (tops > 0.2 * tops.max()) & (tops < 0.8 * tops.max())
+    angle = math.degrees(math.atan(-np.polyfit(centres[flank], tops[flank], 1)[0])) \
+        if flank.sum() >= 2 else float("nan")
+    return dict(height=float(y.max()), column=3 * width, angle=angle,
+                max_speed=float(speed.max()), p99_speed=float(np.percentile(speed, 99)),
+                grains=len(x), ms=ms)
+
+
+# ---------------------------------------------------------------- stacks
+def stack(levels=10, substeps=4, iterations=2, size=0.2, radius=0.02, friction=0.6,
+          seconds=10.0, twist=0.0):
+    """`levels` boxes stacked straight (each turned by `twist` rad from the one below):
+    the top box's horizontal drift and its sinking over `seconds`."""
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations, friction=friction)
+    for k in range(levels):
+        turn = k % 2 * twist / 2
+        scene.add_rigid(Box((size, size, size)), (0, size / 2 + k * size + 1e-3, 0),
+                        rotation=(math.cos(turn), 0, math.sin(turn), 0), name=f"box{k}")
+    scene.add_plane(friction=friction)
+    world = scene.build()
+    top = f"box{levels - 1}"
+    start = world.rigid_transforms()[top]["position"].copy()
+    ms = _timed(world, int(60 * seconds))
+    end = world.rigid_transforms()[top]["position"]
+    return dict(drift=float(np.hypot(*(end - start)[[0, 2]])), sink=float(start[1] - end[1]),
+                ms=ms)
+
+
+def knocked_tower(substeps=4, iterations=2, seconds=4.0):
+    """The rigid_stack demo (8 boxes, a 0.15 m ball lobbed at the middle) at the given
+    settings: the top box's drift before the ball arrives and how far it has
+    fallen at the end (a knocked tower falls: its top ends lower than one box)."""
+    from . import demos
+    module = demos.find("rigid_stack")
+    world = demos.build_scene(module, substeps=substeps, iterations=iterations).build()
+    top = "box7"
+    start = world.rigid_transforms()[top]["position"].copy()
+    drift = []
+
+    def each(w):
+        if not drift and w.time >= module.ARRIVAL - 0.1:
+            drift.append(float(np.hypot(*(w.rigid_transforms()[top]["position"] -
+                                           start)[[0, 2]])))
+    ms = _timed(world, int(60 * seconds), each)
+    end = world.rigid_transforms()[top]["position"]
+    return dict(drift_before=drift[0], top_start=float(start[1]), top_end=float(end[1]),
+                ms=ms)
