@@ -102,8 +102,10 @@ def test_other_integrators_settle_on_the_floor(integrator):
     world.step(10)
     x = world.positions()
     assert np.linalg.norm(x - before, axis=1).max() < 0.002
-    for name in ("grains", "box"):         # resting on the plane: lowest centres at r
-        assert world.positions(name)[:, 1].min() == pytest.approx(0.02, abs=0.002)
+    # Resting on the plane: the grains' lowest centres at r, the box on its face (its
+    # particles meet the floor with their balls out to its surface), its centre at 0.05 m.
+    assert world.positions("grains")[:, 1].min() == pytest.approx(0.02, abs=0.002)
+    assert world.rigid_transforms()["box"]["position"][1] == pytest.approx(0.05, abs=0.002)
 
 
 

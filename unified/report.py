@@ -4,9 +4,10 @@ and stability limits on the lecture's orbit; a penalty spring against a projecti
 bead on a wire; the constraint solvers' residual against iterations and time on a hanging
 chain; substeps against iterations at equal cost; every demo's error against cost; the
 stiff and extreme cases of unified/stability.py; and chains and rods against their
-analytic references per solver mode (unified/stiffness.py). Discretisation errors in f64; the demo
-sweep runs in f32 in a child process. `--quick` runs everything at a reduced size (the
-test suite does) and writes to the folder given.
+analytic references per solver mode (unified/stiffness.py); contacts against the rigid-body
+equations, restitution, stacks and piles (unified/contacts_lab.py). Discretisation errors in
+f64; the demo sweep runs in f32 in a child process. `--quick` runs everything at a reduced
+size (the test suite does) and writes to the folder given.
 """
 import subprocess
 import sys
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import demos, plot, stability, stiffness, sweep
+from . import contacts_lab, demos, plot, stability, stiffness, sweep
 from .constraints.distance import DistanceConstraints
 from .integrators import INTEGRATORS, ORDER
 from .scene import Scene
@@ -390,6 +391,60 @@ def stiffness_section(quick):
     return lines
 
 
+def contacts_section(quick):
+    """Issue 15's contact cases (unified/contacts_lab.py): measured against reference, with
+    the error and ms/frame per substeps x iterations."""
+    settings = [(4, 2), (16, 4)] if quick else [(4, 2), (4, 4), (8, 4), (16, 4)]
+    lines = ["## Contacts: tipping, rolling, restitution, stacks, piles", "",
+             "unified/contacts_lab.py. A 0.1 x 0.3 x 0.1 m box tipping over its edge from 22 "
+             "deg (reference: the rigid-body equation about the edge for the particle box, "
+             "tip_time); a sphere and a capsule rolling down a 20 deg incline, mu 0.8 "
+             "(reference: g sin a / (1 + I / m R^2) for the lattice's inertia); a ball's "
+             "rebound speed over its impact speed on a floor of restitution e; the same box "
+             "released at 12 deg, which rocks back (reference: Housner's rigid block with "
+             "inelastic impacts, housner_peak); ten stacked boxes; loose columns of grains "
+             "collapsing at the granular demo's settings.", "",
+             "| case | substeps x iterations | measured | reference | error | ms/frame |",
+             "|---|---|---:|---:|---:|---:|"]
+
+    def row(case, setting, measured, reference, error, ms, fmt=".3f"):
+        shown = f"{measured:{fmt}}" if measured is not None else "did not tip"
+        lines.append(f"| {case} | {setting} | {shown} | {reference:{fmt}} | "
+                     f"{error:.1%} | {ms:.1f} |")
+    for sub, it in settings:
+        r = contacts_lab.tipping(substeps=sub, iterations=it)
+        row("tipping: s to 45 deg", f"{sub} x {it}", r["measured"],
+            r["reference"], r["error"], r["ms"])
+    for shape in ("sphere", "capsule"):
+        for sub, it in settings[:2]:
+            r = contacts_lab.rolling(shape, substeps=sub, iterations=it)
+            row(f"rolling {shape}: m/s^2", f"{sub} x {it}", r["measured"], r["reference"],
+                r["error"], r["ms"])
+    for kind in ("rigid", "particle"):
+        for e in (0.3, 0.8):
+            r = contacts_lab.bounce(e, kind)
+            row(f"bounce ({kind} ball, e = {e})", "4 x 2", r["measured"], e, r["error"],
+                r["ms"])
+    for sub, it in settings[::len(settings) - 1]:
+        r = contacts_lab.rocking(substeps=sub, iterations=it)
+        first = r["peaks"][1] if len(r["peaks"]) > 1 else 0.0
+        row("rocking: first rebound, deg", f"{sub} x {it}", first, r["housner"],
+            abs(first / r["housner"] - 1), r["ms"], ".2f")
+    r = contacts_lab.stack(seconds=2.0 if quick else 10.0)
+    lines += ["", f"Ten 0.2 m boxes at 4 x 2 for {2 if quick else 10} s: the top box drifts "
+              f"{r['drift'] * 1e3:.3f} mm and sinks {r['sink'] * 1e3:.2f} mm "
+              f"({r['ms']:.1f} ms/frame).", "",
+              "| column of grains, mu | pile height / column | flank angle [deg] | "
+              "99th-percentile speed [m/s] | max speed [m/s] | ms/frame |",
+              "|---:|---:|---:|---:|---:|---:|"]
+    for mu in ((0.2, 1.0) if quick else (0.2, 0.4, 0.6, 0.8, 1.0)):
+        r = contacts_lab.repose(mu, seconds=2.0 if quick else 6.0)
+        angle = f"{r['angle']:.0f}" if np.isfinite(r["angle"]) else "no flank"
+        lines.append(f"| {mu} | {r['height'] / r['column']:.3f} | {angle} | "
+                     f"{r['p99_speed']:.4f} | {r['max_speed']:.3f} | {r['ms']:.1f} |")
+    return lines + [""]
+
+
 def demo_section(quick):
     lines = ["## Every demo: error against cost", "",
              "`unified sweep` on each demo (f32, a child process each), over halving and "
@@ -445,6 +500,7 @@ def main(argv=None):
                 ("substeps", lambda: substeps_section(args.quick)),
                 ("stability", lambda: stability_section(args.quick)),
                 ("stiffness", lambda: stiffness_section(args.quick)),
+                ("contacts", lambda: contacts_section(args.quick)),
                 ("demos", lambda: demo_section(args.quick))]
     for label, section in sections:
         t = time.perf_counter()

@@ -292,8 +292,9 @@ class ParticleContacts(Constraint):
               shock, first=False):
         ps, g = world.particles, world.grid
         if self.slip is None or self.slip.shape[1] != g.max_neighbors:    # the lists grew
+            # No fill (this may run while recording): the first friction pass of every
+            # substep writes each slot before any pass reads it.
             self.slip = ti.ndarray(runtime.real(), (ps.count, g.max_neighbors, 2))
-            self.slip.fill(0)
         order = g.height_ids if shock else g.sorted_ids
         args = (x, x_ref, x_other, ps.inv_mass, ps.phase, order, g.nbr, g.nbr_count,
                 ps.dx, ps.dn, self.rest, mu_s, mu_k, *self.up, self.k_scale, dep_step,

@@ -1,0 +1,78 @@
+"""Contact fidelity (issue 15): rigid bodies that tip, rock and roll as the rigid-body
+equations say, restitution as a coefficient, stacks that stand, piles whose height follows
+their friction. The cases and their references are unified/contacts_lab.py."""
+import pytest
+
+from unified import contacts_lab as lab
+
+
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (4, 4)])
+def test_box_past_its_tipping_angle_falls_like_the_rigid_body_equation(substeps, iterations):
+    """From 22 deg (tipping angle 15.9 deg for the particle box) to 45 deg: the ODE about the
+    edge gives 0.340 s; measured 0.338 s at 4 x 2 and 4 x 4 (it stayed at 22 deg for 5 s at
+    32 x 8 before the rigid fit was a least-squares rigid motion)."""
+    r = lab.tipping(substeps=substeps, iterations=iterations)
+    assert r["measured"] is not None, "the box did not tip"
+    assert r["error"] < 0.15, r
+
+
+def test_tipping_error_does_not_grow_with_substeps_and_iterations():
+    coarse = lab.tipping(substeps=4, iterations=2)
+    fine = lab.tipping(substeps=16, iterations=4)
+    assert fine["error"] <= coarse["error"] + 0.005, (coarse, fine)     # 0.8% -> 0.2%
+
+
+def test_box_below_its_tipping_angle_rights_itself_and_rests():
+    """Released at 12 deg it falls back, each rebound lower than the last (no restitution:
+    every impact loses energy), and rests upright."""
+    r = lab.rocking()
+    peaks = r["peaks"]
+    assert len(peaks) >= 2, r
+    assert all(b < a for a, b in zip(peaks, peaks[1:])), peaks
+    assert abs(r["final"]) < 0.2 and r["spin"] < 0.01, r
+
+
+@pytest.mark.parametrize("shape", ["sphere", "capsule"])
+def test_round_bodies_roll_down_an_incline_without_slipping(shape):
+    """20 deg, mu 0.8: a = g sin(a) / (1 + I / (m R^2)) for the lattice's inertia (2.51 m/s^2
+    for the sphere, 2.46 for the capsule across the slope); the sphere also within 10% of a
+    uniform ball's 5/7 g sin(a) = 2.40. It crept at 0.03 m/s^2 before."""
+    r = lab.rolling(shape)
+    assert r["error"] < 0.10, r
+    if shape == "sphere":
+        assert abs(r["measured"] / r["ideal"] - 1) < 0.10, r
+
+
+@pytest.mark.parametrize("kind", ["rigid", "particle"])
+@pytest.mark.parametrize("e", [0.3, 0.8])
+def test_restitution_is_the_rebound_speed_ratio(kind, e):
+    r = lab.bounce(e, kind)
+    assert r["error"] < 0.10, r
+
+
+def test_without_restitution_a_falling_ball_does_not_bounce():
+    assert lab.bounce(0.0, "rigid")["measured"] < 0.05
+
+
+@pytest.mark.slow
+def test_ten_box_stack_stands_ten_seconds_at_the_defaults():
+    """4 x 2: the top box drifts 0.0004 mm in 10 s (it slid apart, metres, before the
+    face-on-face normals); the 2 m stack settles 7 mm into its contacts."""
+    r = lab.stack(levels=10)
+    assert r["drift"] < 1e-3 and r["sink"] < 0.01, r
+
+
+def test_a_knocked_tower_falls_and_stands_until_struck():
+    r = lab.knocked_tower()
+    assert r["drift_before"] < 1e-3, r
+    assert r["top_end"] < r["top_start"] - 0.5, r        # the top box came down
+
+
+@pytest.mark.slow
+def test_a_collapsed_pile_is_as_high_as_its_friction_holds_it():
+    """A loose column of 1536 grains at the granular demo's settings (3 x 2, sor 1.5): the
+    pile left after 6 s stands higher for each larger mu, and the steep ones lie still."""
+    runs = {mu: lab.repose(mu) for mu in (0.2, 0.4, 0.6, 0.8, 1.0)}
+    heights = [runs[mu]["height"] for mu in sorted(runs)]
+    assert all(b > a for a, b in zip(heights, heights[1:])), runs
+    assert runs[1.0]["p99_speed"] < 1e-3, runs[1.0]
