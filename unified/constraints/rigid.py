@@ -43,8 +43,9 @@ from .base import Constraint
 # VPRE and WPRE: the velocities before the solve, for restitution.
 C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, VPRE, WPRE, NCOL = (
     0, 3, 7, 10, 13, 14, 23, 32, 35, 39, 40, 41, 44, 48, 51, 54)
-# Columns of the per-body sums of a fit (_accumulate): m, m r, m r r^T, m d, m r x d.
-A_M, A_R, A_RR, A_D, A_RD, ACC = 0, 1, 4, 13, 16, 19
+# Columns of the per-body sums of a fit (_add_sample), each weighted w = m |d|: w, w r,
+# w r r^T, w d, w r x d.
+A_W, A_R, A_RR, A_D, A_RD, ACC = 0, 1, 4, 13, 16, 19
 # The fit's regularisation, relative to the moved mass: the smallest motion wins where the
 # contacts leave freedom, and two contacts a hair apart cannot turn the body by the hair's
 # width of their disagreement (at 1e-3 a sphere rolling on two nearly coincident contacts
@@ -81,28 +82,32 @@ def rotation_of(A, q, iterations: ti.template()):
 
 @ti.func
 def _add_sample(acc: ti.template(), b, m, r, d):
-    """One point r of body b, of mass m, asked to move by d: into the sums of _motion."""
+    """One point r of body b, of mass m, asked to move by d: into the sums of _motion, with
+    weight m |d|."""
+    w = m * d.norm()
     rd = r.cross(d)
-    ti.atomic_add(acc[b, A_M], m)
+    ti.atomic_add(acc[b, A_W], w)
     for k in ti.static(range(3)):
-        ti.atomic_add(acc[b, A_R + k], m * r[k])
-        ti.atomic_add(acc[b, A_D + k], m * d[k])
-        ti.atomic_add(acc[b, A_RD + k], m * rd[k])
+        ti.atomic_add(acc[b, A_R + k], w * r[k])
+        ti.atomic_add(acc[b, A_D + k], w * d[k])
+        ti.atomic_add(acc[b, A_RD + k], w * rd[k])
         for l in ti.static(range(3)):
-            ti.atomic_add(acc[b, A_RR + 3 * k + l], m * r[k] * r[l])
+            ti.atomic_add(acc[b, A_RR + 3 * k + l], w * r[k] * r[l])
 
 
 @ti.func
 def _motion(acc: ti.template(), bodies: ti.template(), b, R):
     """The rigid motion (dc, dtheta) that best carries body b's sampled points r by their d:
-    least squares, min sum m |dc + dtheta x r - d|^2, with a small regularisation
-    eps * diag(M, I) that picks the smallest motion in the body's own metric where the
-    samples leave freedom, refined REFINE times (each refinement solves for what is left,
-    b - A xi, so well-determined motions come out exact and only near-free ones stay damped).
-    One sample therefore moves its point as far as asked, split between translation and
-    rotation as a rigid body answers an impulse there (a body pivots about a contact); a face
-    pressed evenly moves as a whole."""
-    moved = acc[b, A_M]
+    weighted least squares, min sum m |d| |dc + dtheta x r - d|^2. The weight |d| lets a
+    point pushed hard outweigh many nudged a little (a ball striking a box in a stack moved
+    it barely, outvoted by the box's faces, corrected slightly up and down and asking for
+    no sideways motion). A small regularisation eps * diag(M, I) picks the smallest motion
+    in the body's own metric where the samples leave freedom; REFINE refinements (each
+    solves for what is left, b - A xi) make well-determined motions exact and keep near-free
+    ones damped. One sample therefore moves its point as far as asked, split between
+    translation and rotation as a rigid body answers an impulse there (a body pivots about
+    a contact); a face pressed evenly moves as a whole."""
+    moved = acc[b, A_W]
     one = ti.Matrix.identity(float, 3)
     S = skew(vec3_at(acc, b, A_R))
     RR = mat3_at(acc, b, A_RR)
@@ -155,7 +160,7 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
     for b in range(bodies.shape[0]):
         c = vec3_at(bodies, b, C)
         q = quat_at(bodies, b, Q)
-        moved = acc[b, A_M]
+        moved = acc[b, A_W]
         if moved > 0:      # else nothing moved it: keep the pose exactly
             dc, dtheta = _motion(acc, bodies, b, quat_to_matrix(q))
             c = c + dc
@@ -270,7 +275,7 @@ def _apply_bounce(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), serial: t
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for b in range(bodies.shape[0]):
-        if acc[b, A_M] > 0:
+        if acc[b, A_W] > 0:
             dv, dw = _motion(acc, bodies, b, quat_to_matrix(quat_at(bodies, b, Q)))
             put_at(bodies, b, V, vec3_at(bodies, b, V) + dv, 3)
             put_at(bodies, b, W, vec3_at(bodies, b, W) + dw, 3)
