@@ -8,7 +8,8 @@ milliseconds per frame it took.
   below the tipping angle it rocks back, losing energy at every impact, and rests.
 - rolling: a solid sphere, or a capsule with its axis across the slope, on a 20 deg
   incline with mu = 0.8: the acceleration against g sin(a) / (1 + I / (m R^2)) for the
-  particle lattice's own inertia I (5/7 g sin(a) for a uniform sphere).
+  body's own inertia I (constraints/rigid.py: body_inertia; 5/7 g sin(a) for a uniform
+  sphere).
 - bounce: a ball dropped onto a floor of restitution e: the rebound speed over the impact
   speed, from the height it climbs back to.
 - repose: a loose column of grains (square, 3 x its width tall) collapsing on a floor at
@@ -22,10 +23,20 @@ import time
 import numpy as np
 
 from . import quaternion
+from .constraints.rigid import body_inertia
 from .rigid import Box, Capsule, Sphere, _voxels
 from .scene import Scene
 
 G = 9.81
+
+
+def _lattice(shape, radius):
+    """The body the engine makes of `shape`: its particles' rest offsets and its inertia
+    tensor per unit mass (constraints/rigid.py: body_inertia)."""
+    lattice, phi = _voxels(shape, 2 * radius)[:2]
+    rest = lattice - lattice.mean(axis=0)
+    masses = np.full(len(rest), 1.0 / len(rest))
+    return rest, body_inertia(masses, rest, 2 * radius, max(radius, float(np.max(-phi))))
 
 
 def _timed(world, frames, each=None):
@@ -51,9 +62,9 @@ def tip_time(size, radius, theta0, target=45.0, t_max=10.0):
     rounding (radius r about the corner particle's centre): the Lagrangian equation in theta
     with the lattice's own mass and inertia, integrated by RK4. r -> 0 gives the sharp edge,
     I_O theta'' = m g R sin(theta - alpha). Returns (seconds, tipping angle alpha [deg])."""
-    lattice = Box(size).lattice(2 * radius)
+    lattice, per_mass = _lattice(Box(size), radius)
     m = len(lattice)
-    inertia = np.sum(lattice[:, 0] ** 2 + lattice[:, 1] ** 2) + m * (2 * radius) ** 2 / 6
+    inertia = m * per_mass[2, 2]            # about the edge's direction (z), per particle
     px, py = lattice[:, 0].max(), lattice[:, 1].min()       # the corner particle
     reach, alpha = math.hypot(px, py), math.atan2(px, -py)
 
@@ -121,12 +132,11 @@ def housner_peak(theta, size, radius):
     """The next peak tilt [deg] of a rigid block rocking from `theta` [deg] with perfectly
     inelastic impacts (Housner 1963): the angular speed keeps 1 - 2 m R^2 sin^2(alpha) / I_O
     of itself at each landing, for the particle box's own inertia and tipping angle."""
-    lattice = Box(size).lattice(2 * radius)
+    lattice, per_mass = _lattice(Box(size), radius)
     m = len(lattice)
     px, py = lattice[:, 0].max(), lattice[:, 1].min()
     reach, alpha = math.hypot(px, py), math.atan2(px, -py)
-    i_o = np.sum(lattice[:, 0] ** 2 + lattice[:, 1] ** 2) + m * (2 * radius) ** 2 / 6 + \
-        m * reach ** 2
+    i_o = m * per_mass[2, 2] + m * reach ** 2
     e = 1 - 2 * m * reach ** 2 * math.sin(alpha) ** 2 / i_o
     lift = e ** 2 * (math.cos(alpha - math.radians(theta)) - math.cos(alpha))
     return math.degrees(alpha - math.acos(math.cos(alpha) + lift))
@@ -169,9 +179,8 @@ def rolling(shape="sphere", substeps=4, iterations=2, radius=0.01, slope=20.0,
     scene.add_rigid(body, normal * (R + 1e-4), rotation=rot, name="body")
     scene.add_plane(normal=normal, friction=friction)
     world = scene.build()
-    lattice = _voxels(body, 2 * radius)[0]
-    pts = lattice if rot is None else lattice @ quaternion.to_matrix(np.array(rot)).T
-    inertia = np.sum(pts[:, 0] ** 2 + pts[:, 1] ** 2) / len(pts) + (2 * radius) ** 2 / 6
+    turn = np.eye(3) if rot is None else quaternion.to_matrix(np.array(rot))
+    inertia = (turn @ _lattice(body, radius)[1] @ turn.T)[2, 2]    # about z, per unit mass
     reference = G * math.sin(a) / (1 + inertia / R ** 2)
     xs = []
     ms = _timed(world, int(60 * seconds),

@@ -394,7 +394,7 @@ def stiffness_section(quick):
 def contacts_section(quick):
     """Issue 15's contact cases (unified/contacts_lab.py): measured against reference, with
     the error and ms/frame per substeps x iterations."""
-    settings = [(4, 2), (16, 4)] if quick else [(4, 2), (4, 4), (8, 4), (16, 4)]
+    settings = [(4, 2)] if quick else [(4, 2), (4, 4), (8, 4), (16, 4)]
     lines = ["## Contacts: tipping, rolling, restitution, stacks, piles", "",
              "unified/contacts_lab.py. A 0.1 x 0.3 x 0.1 m box tipping over its edge from 22 "
              "deg (reference: the rigid-body equation about the edge for the particle box, "
@@ -421,24 +421,24 @@ def contacts_section(quick):
             row(f"rolling {shape}: m/s^2", f"{sub} x {it}", r["measured"], r["reference"],
                 r["error"], r["ms"])
     for kind in ("rigid", "particle"):
-        for e in (0.3, 0.8):
+        for e in ((0.8,) if quick else (0.3, 0.8)):
             r = contacts_lab.bounce(e, kind)
             row(f"bounce ({kind} ball, e = {e})", "4 x 2", r["measured"], e, r["error"],
                 r["ms"])
-    for sub, it in settings[::len(settings) - 1]:
-        r = contacts_lab.rocking(substeps=sub, iterations=it)
+    for sub, it in sorted({settings[0], settings[-1]}):
+        r = contacts_lab.rocking(substeps=sub, iterations=it, seconds=1.5 if quick else 4.0)
         first = r["peaks"][1] if len(r["peaks"]) > 1 else 0.0
         row("rocking: first rebound, deg", f"{sub} x {it}", first, r["housner"],
             abs(first / r["housner"] - 1), r["ms"], ".2f")
-    r = contacts_lab.stack(seconds=2.0 if quick else 10.0)
-    lines += ["", f"Ten 0.2 m boxes at 4 x 2 for {2 if quick else 10} s: the top box drifts "
+    r = contacts_lab.stack(seconds=1.0 if quick else 10.0)
+    lines += ["", f"Ten 0.2 m boxes at 4 x 2 for {1 if quick else 10} s: the top box drifts "
               f"{r['drift'] * 1e3:.3f} mm and sinks {r['sink'] * 1e3:.2f} mm "
               f"({r['ms']:.1f} ms/frame).", "",
               "| column of grains, mu | pile height / column | flank angle [deg] | "
               "99th-percentile speed [m/s] | max speed [m/s] | ms/frame |",
               "|---:|---:|---:|---:|---:|---:|"]
     for mu in ((0.2, 1.0) if quick else (0.2, 0.4, 0.6, 0.8, 1.0)):
-        r = contacts_lab.repose(mu, seconds=2.0 if quick else 6.0)
+        r = contacts_lab.repose(mu, side=6 if quick else 10, seconds=1.5 if quick else 12.0)
         angle = f"{r['angle']:.0f}" if np.isfinite(r["angle"]) else "no flank"
         lines.append(f"| {mu} | {r['height'] / r['column']:.3f} | {angle} | "
                      f"{r['p99_speed']:.4f} | {r['max_speed']:.3f} | {r['ms']:.1f} |")

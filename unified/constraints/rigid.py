@@ -14,8 +14,8 @@ singular clusters, where an SVD-based decomposition can flip.
 Each body carries its own velocity v and angular velocity omega. After the stabilization passes
 (the `after_stabilize` hook) the group fits every body to its start positions (so overlap
 pushed apart there adds no velocity), then predicts it as a rigid body: v += h g,
-omega += h I^-1 (-omega x I omega) (torque-free precession, I = R I0 R^T), c += h v,
-q += h/2 (0, omega) q; particles are set to their goals. Positions solved by the other groups
+c += h v, q turned by h omega, then omega = I^-1 L with the angular momentum L kept
+(torque-free precession, I = R I0 R^T); particles are set to their goals. Positions solved by the other groups
 are fitted back each iteration: the rotation from all particles, the translation from the mean
 correction of the particles another group moved since the last fit (the plain mean over all
 particles would dilute a contact by the body's particle count, so stacks would sink into each
@@ -174,15 +174,18 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
             v = vec3_at(bodies, b, V) * keep + h * gravity[0]      # as the particles (solver.py)
             w = vec3_at(bodies, b, W) * keep
             R = quat_to_matrix(q)
-            I = R @ mat3_at(bodies, b, I0) @ R.transpose()
-            I_inv = R @ mat3_at(bodies, b, I0INV) @ R.transpose()
-            w -= h * (I_inv @ w.cross(I @ w))          # torque-free precession
+            momentum = R @ mat3_at(bodies, b, I0) @ R.transpose() @ w
             # Written once each (no rebinding of c and q here: Taichi 1.7 lost a second
             # assignment to them inside this static branch).
             c_next = c + h * v
             q_next = unit(quat_mul(rotation_quat(h * w), q))  # exact: no loss of spin
+            # Torque-free precession: the angular momentum is kept and the spin follows the
+            # turned inertia, w = I(q_next)^-1 L. The explicit w -= h I^-1 (w x I w) blew up
+            # a thin body (a capsule one particle thick) spun about its long axis.
+            R_next = quat_to_matrix(q_next)
+            w_next = R_next @ mat3_at(bodies, b, I0INV) @ R_next.transpose() @ momentum
             put_at(bodies, b, V, v, 3)
-            put_at(bodies, b, W, w, 3)
+            put_at(bodies, b, W, w_next, 3)
             put_at(bodies, b, STEP, c_next - c, 3)
             put_at(bodies, b, QP, q_next, 4)
             put_at(bodies, b, C, c_next, 3)
@@ -316,6 +319,20 @@ def polar_rotations(matrices):
     return out.to_numpy()
 
 
+def body_inertia(masses, rest, cell, thickness):
+    """The inertia tensor about the centre of mass of particles (masses, rest offsets), each
+    a cube of side `cell`, with every principal moment at least that of a solid ball of
+    radius `thickness` (the deepest particle's depth): colliders meet the body with balls
+    out to its surface, and a body one particle thick (a thin capsule is a line of them)
+    would otherwise spin up without bound about its own axis under friction at its surface."""
+    m = masses.sum()
+    inertia = np.einsum("i,ij->", masses, rest ** 2) * np.eye(3) - \
+        np.einsum("i,ij,ik->jk", masses, rest, rest) + m * cell ** 2 / 6 * np.eye(3)
+    moments, axes = np.linalg.eigh(inertia)
+    moments = np.maximum(moments, 0.4 * m * thickness ** 2)
+    return (axes * moments) @ axes.T
+
+
 class ShapeMatching(Constraint):
     """Every rigid body of the scene (see the module docstring). sleep_speed [m/s]: 0 (off)
     or the speed under which a body at rest for 30 substeps is frozen until pushed."""
@@ -330,11 +347,10 @@ class ShapeMatching(Constraint):
 
     def add_body(self, start, rest, sdf, masses, position, quat, velocity, omega, size, cell):
         """A body of particles start.. with rest offsets (k, 3) [m] in its frame, signed
-        distances, gradients and face normals (k, 13), masses (k,) [kg]; each particle is a cube of side
-        `cell` [m] for the inertia."""
+        distances, gradients and face normals (k, 13), masses (k,) [kg]; each particle is a
+        cube of side `cell` [m] for the inertia (body_inertia)."""
         m = masses.sum()
-        inertia = np.einsum("i,ij->", masses, rest ** 2) * np.eye(3) - \
-            np.einsum("i,ij,ik->jk", masses, rest, rest) + m * cell ** 2 / 6 * np.eye(3)
+        inertia = body_inertia(masses, rest, cell, max(cell / 2, float(np.max(-sdf[:, 0]))))
         self.bodies_host.append(dict(start=start, rest=rest, sdf=sdf, mass=m,
                                      inertia=inertia, position=position, quat=quat,
                                      velocity=velocity, omega=omega, size=size))
