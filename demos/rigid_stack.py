@@ -10,7 +10,7 @@ camera = dict(position=(2.2, 1.2, 2.2), lookat=(0.0, 0.6, 0.0))
 ARRIVAL = 0.6           # [s] when the ball strikes
 
 
-def build(levels=8, size=0.2, radius=0.02, substeps=8, iterations=4, **settings):
+def build(levels=8, size=0.2, radius=0.02, substeps=4, iterations=2, **settings):
     """`levels` boxes of `size` m stacked on the floor; a 0.15 m ball (4000 kg/m^3) lobbed
     from 1.5 m away strikes the tower's middle after ARRIVAL s (a flat lob: a steep one
     only grazed down the tower's side)."""
