@@ -195,6 +195,14 @@ def _sort_by_height(x: ti.types.ndarray(), bin_count: ti.types.ndarray(),
     _scatter(particle_bin, cursor, height_ids, serial_scatter)
 
 
+def _sort_arrays(keys, count):
+    """The arrays of a counting sort of `count` items on `keys` keys: per key its count, its
+    start (keys + 1), a cursor; the scan's block sums; per item its key; the sorted ids."""
+    return (ti.ndarray(ti.i32, keys), ti.ndarray(ti.i32, keys + 1), ti.ndarray(ti.i32, keys),
+            ti.ndarray(ti.i32, math.ceil(keys / SCAN_BLOCK)), ti.ndarray(ti.i32, count),
+            ti.ndarray(ti.i32, count))
+
+
 class NeighborGrid:
     """Uniform grid over [lower, upper] with cells no smaller than `radius` [m].
 
@@ -218,12 +226,8 @@ class NeighborGrid:
         self.cell_count_total = n_cells = int(np.prod(self.dims))
         self.max_neighbors = int(max_neighbors)
         self.count = count
-        self.cell_count = ti.ndarray(ti.i32, n_cells)
-        self.cell_start = ti.ndarray(ti.i32, n_cells + 1)
-        self.cursor = ti.ndarray(ti.i32, n_cells)
-        self.block_sum = ti.ndarray(ti.i32, math.ceil(n_cells / SCAN_BLOCK))
-        self.particle_cell = ti.ndarray(ti.i32, count)
-        self.sorted_ids = ti.ndarray(ti.i32, count)
+        (self.cell_count, self.cell_start, self.cursor, self.block_sum, self.particle_cell,
+         self.sorted_ids) = _sort_arrays(n_cells, count)
         self.nbr = ti.ndarray(ti.i32, (count, self.max_neighbors))
         self.nbr_count = ti.ndarray(ti.i32, count)
         self.cut_counts = ti.ndarray(ti.i32, 2)      # particles cut short, longest list needed (read by the stats)
@@ -243,12 +247,8 @@ class NeighborGrid:
         if height_bin is not None:
             n_bins = int(min(np.ceil(extent[1] / height_bin), MAX_CELLS))
             self._height = (float(lower[1]), n_bins / extent[1], n_bins)
-            self.bin_count = ti.ndarray(ti.i32, n_bins)
-            self.bin_start = ti.ndarray(ti.i32, n_bins + 1)
-            self.bin_cursor = ti.ndarray(ti.i32, n_bins)
-            self.bin_block_sum = ti.ndarray(ti.i32, math.ceil(n_bins / SCAN_BLOCK))
-            self.particle_bin = ti.ndarray(ti.i32, count)
-            self.height_ids = ti.ndarray(ti.i32, count)
+            (self.bin_count, self.bin_start, self.bin_cursor, self.bin_block_sum,
+             self.particle_bin, self.height_ids) = _sort_arrays(n_bins, count)
             self.serial_bins = runtime.serial(n_bins, 4 * runtime.PARALLEL_MIN)
 
     def build(self, x):
