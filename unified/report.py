@@ -399,7 +399,7 @@ def contacts_section(quick):
              "unified/contacts_lab.py. A 0.1 x 0.3 x 0.1 m box tipping over its edge from 22 "
              "deg (reference: the rigid-body equation about the edge for the particle box, "
              "tip_time); a sphere and a capsule rolling down a 20 deg incline, mu 0.8 "
-             "(reference: g sin a / (1 + I / m R^2) for the lattice's inertia); a ball's "
+             "(reference: g sin a / (1 + I / m R^2) for the body's own inertia); a ball's "
              "rebound speed over its impact speed on a floor of restitution e; the same box "
              "released at 12 deg, which rocks back (reference: Housner's rigid block with "
              "inelastic impacts, housner_peak); ten stacked boxes; loose columns of grains "
