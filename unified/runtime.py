@@ -96,5 +96,4 @@ def on_cpu():
 def serial(n, limit=None):
     """Whether a loop over n items should run serially on this runtime (a kernel template
     flag, so each kernel compiles at most twice); limit: PARALLEL_MIN unless given."""
-    ensure_init()
-    return _state["arch"] == "cpu" and n < (PARALLEL_MIN if limit is None else limit)
+    return on_cpu() and n < (PARALLEL_MIN if limit is None else limit)

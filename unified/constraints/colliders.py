@@ -100,8 +100,9 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                     # union of these balls is the shape, so a sphere rolls on its surface, not
                     # on the corners of its particle lattice.
                     radius = ti.max(r, -rigid[i, PHI])
-                    turn = quat_to_matrix(quat_at(bodies, b, Q0)) @ \
-                        quat_to_matrix(quat_at(bodies, b, Q)).transpose()
+                    if ti.static(friction):     # only friction needs the turn
+                        turn = quat_to_matrix(quat_at(bodies, b, Q0)) @ \
+                            quat_to_matrix(quat_at(bodies, b, Q)).transpose()
             for c in range(sh.shape[0]):
                 kind, a, bb, s, mat = _shape(sh, c)
                 normals, pens = _contacts_of(kind, a, bb, s, x[i], x_ref[i], radius, friction)

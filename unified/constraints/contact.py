@@ -151,12 +151,11 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                             # Between grains only: a rigid body treated as fixed stopped a
                             # ball that struck it dead, and a cloth stood as a wall of
                             # particles stacked on each other.
-                            if (phase[i] & phase[j] & GRAIN) == 0:
-                                pass
-                            elif rise > SHOCK_LEVEL * rest:
-                                ratio = 0.0             # j below: fixed, i takes it all
-                            elif rise < -SHOCK_LEVEL * rest:
-                                take = False            # j above: its turn comes later
+                            if (phase[i] & phase[j] & GRAIN) != 0:
+                                if rise > SHOCK_LEVEL * rest:
+                                    ratio = 0.0         # j below: fixed, i takes it all
+                                elif rise < -SHOCK_LEVEL * rest:
+                                    take = False        # j above: its turn comes later
                         if take:
                             share = 1.0 / (1.0 + ratio)
                             depth = ti.max(pen, 0.0)
