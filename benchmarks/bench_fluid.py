@@ -78,8 +78,8 @@ def kernel_table(n=20000, repeats=20):
                 grid.radius, grid.cut_counts, grid.serial_lists)), candidates),
             ("whole grid build", timed(lambda: grid.build(ps.x)), candidates),
             ("lambda pass", timed(lambda: F._lambdas(*args, g.rho, g.lam, g.serial)), pairs),
-            ("correction pass", timed(lambda: F._corrections(*args, g.lam, ps.dx, ps.dn, 1.0,
-                                                             g.serial)), pairs),
+            ("correction pass", timed(lambda: F._corrections(*args, g.lam, ps.dx, ps.dn,
+                                                             ps.push, 1.0, g.serial)), pairs),
             ("velocity fields", timed(lambda: F._velocity_fields(*vel, g.serial)), pairs),
             ("velocity forces", timed(lambda: F._velocity_forces(*vel, 1 / 120, g.serial)),
              pairs)]

@@ -313,22 +313,18 @@ def _still_tank(substeps, width=10, layers=10, d=0.01, seconds=1.5, **options):
 
 
 @pytest.mark.slow
-def test_still_tank_density_does_not_depend_on_the_step():
+def test_still_tank_density_and_height_do_not_depend_on_the_step():
     """A 10-layer tank at 2 to 32 substeps (4 iterations): interior density within 3% of
-    rest at every step (measured +2.4% at 2, within 0.4% from 4 to 32), and the column's
-    height the same within 3% from 4 to 32 substeps. Before s_corr was scaled with the step
-    the tank stood 12% and 32% below its rest density at 16 and 32 substeps, 1.48 times its
-    height: the artificial pressure pushed by a fixed amount every pass. (Against the rest
-    height the column stands about 0.9: boundary particles at the walls pack closer, the
-    walls not counting in their density; not fixed.)"""
-    heights = {}
+    rest and the column within 3% of its rest height at every step (measured +2.1% and
+    0.979 at 2 substeps, within 0.4% and 0.999-1.002 from 4 to 32). Before s_corr was scaled
+    with the step the tank stood 12% and 32% below its rest density at 16 and 32 substeps,
+    1.48 times its height; before the walls counted in the density it stood 0.9 of its
+    height at every step (particles at the walls packed closer)."""
     for substeps in (2, 4, 8, 16, 32):
         mean, height, world = _still_tank(substeps)
         assert abs(mean) < 0.03, (substeps, mean)
+        assert abs(height / 0.1 - 1) < 0.03, (substeps, height)
         assert world.stats()["max_speed"] < 0.1
-        heights[substeps] = height
-    ref = heights[4]
-    assert all(abs(heights[s] / ref - 1) < 0.03 for s in (8, 16, 32)), heights
 
 
 def test_density_error_reports_expansion_too():
@@ -341,3 +337,86 @@ def test_density_error_reports_expansion_too():
     assert res["density_error_signed"] < -0.01
     assert res["density_error_mean"] > 0.01
     assert res["compression_mean"] < 0.01
+
+
+def floating_boxes(substeps, densities=(300.0, 500.0, 800.0), size=0.08, depth=0.12,
+                   seconds=2.5):
+    """Rigid boxes in a row in one tank, each let go with its centre at the surface;
+    returns each one's submerged fraction (the water level minus the box's bottom, over its
+    height), averaged over the last 0.5 s. The level: the mean height of the top layer of
+    particles away from the boxes, plus r (it agrees with the level their count gives
+    within 0.3 mm)."""
+    d = 0.01
+    gap = 2.0 * size
+    side_x, side_z = gap * len(densities), gap
+    scene = u.Scene(radius=d / 2, substeps=substeps)
+    centres = np.array([[gap * (k + 0.5), depth, side_z / 2] for k in range(len(densities))])
+
+    def outside_boxes(p):
+        near = [np.all(np.abs(p - c) < size / 2 + d / 2, axis=1) for c in centres]
+        return ~np.any(near, axis=0)
+
+    scene.add_fluid_block((0, 0, 0), (side_x, depth, side_z), name="water",
+                          inside=outside_boxes)
+    for k, (c, rho) in enumerate(zip(centres, densities)):
+        scene.add_rigid(u.Box((size, size, size)), c, density=rho, name=f"box{k}")
+    scene.add_box_container((0, 0, 0), (side_x, 0.4, side_z), friction=0.0)
+    world = scene.build()
+    world.step(int(60 * (seconds - 0.5)))
+    fractions = []
+    for _ in range(5):
+        world.step(6)
+        x = world.positions("water")
+        apart = np.abs(x[:, None, :] - centres[None])[:, :, [0, 2]].max(axis=2).min(axis=1)
+        far = x[apart > 0.75 * size, 1]
+        level = np.sort(far)[-int(len(far) * d / depth):].mean() + d / 2
+        bodies = world.rigid_transforms()
+        fractions.append([(level - bodies[f"box{k}"]["position"][1] + size / 2) / size
+                          for k in range(len(densities))])
+    return np.mean(fractions, axis=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("substeps", [4, 8])
+def test_rigid_boxes_float_at_their_density(substeps):
+    """Archimedes: 8 cm boxes of density 300, 500 and 800 float with rho / rho_water of
+    them under water, at the defaults and at twice the substeps, within 0.05 (measured
+    0.345, 0.512, 0.809 at 4 substeps; 0.345, 0.511, 0.813 at 8). Before, the fluid's
+    pressure moved a body as if it weighed only the particles it touched (contacts and the
+    fit of targets): a 0.1 m box of 500 kg/m^3 floated 0.04 submerged."""
+    densities = (300.0, 500.0, 800.0)
+    fractions = floating_boxes(substeps, densities)
+    expected = np.array(densities) / 1000.0
+    assert np.all(np.abs(fractions - expected) < 0.05), (fractions, expected)
+
+
+def test_pressure_grows_linearly_with_depth_as_rho_g_h():
+    """Hydrostatics in a still 16-layer tank: the pressure each substep applies (lambda,
+    summed over the substep; mean per layer) grows linearly with depth, with the slope that
+    holds each layer up against gravity: d lambda / dy = g h^2 / (omega K), K = sum_j
+    |c_j| dy_j^2 over the rest lattice (c_j: the spiky gradient's factor, V grad W =
+    c_j d_j), the lattice form of dp/dy = -rho g (measured within 2.4%)."""
+    from unified.constraints.fluid import rest_lattice, spiky_grad_np
+    d, width, layers, substeps = 0.01, 12, 16, 4
+    scene = u.Scene(substeps=substeps, radius=d / 2)
+    side = width * d
+    scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
+    scene.add_fluid_block((0, 0, 0), (side, layers * d, side), name="water")
+    world = scene.build()
+    world.step(90)
+    fluid = world.group("fluid")
+    x, lam = world.positions(), fluid.lam.to_numpy()
+    inside = np.all((x[:, [0, 2]] > 2 * d) & (x[:, [0, 2]] < side - 2 * d), axis=1) & \
+        (x[:, 1] > 2 * d) & (x[:, 1] < (layers - 3) * d)
+    layer = np.round(x[inside, 1] / d)
+    y = np.array([x[inside, 1][layer == k].mean() for k in np.unique(layer)])
+    p = np.array([lam[inside][layer == k].mean() for k in np.unique(layer)])
+    slope, offset = np.polyfit(y, p, 1)
+    r2 = 1 - ((p - slope * y - offset) ** 2).sum() / ((p - p.mean()) ** 2).sum()
+    lattice = rest_lattice(d, fluid.h)
+    grads = fluid.volume * spiky_grad_np(-lattice, fluid.h)     # c_j d_j, d_j = -offset
+    K = float((grads[:, 1] * lattice[:, 1]).sum())
+    h = world.dt / substeps
+    expected = G * h * h / (world.sor * K)
+    assert r2 > 0.98, r2
+    assert slope == pytest.approx(expected, rel=0.1), (slope, expected)

@@ -4,6 +4,9 @@ Arrays are Taichi ndarrays rather than fields: kernels that take ndarrays compil
 process and are shared by every World (fields would recompile each kernel per World).
 Shapes: x, x_prev, v, dx, step are (n, 3) [m, m, m/s, m, m]; inv_mass (n,) [1/kg], 0 =
 pinned; phase (n,) int32 = group id | flags; dn (n,) the Jacobi correction counts.
+push (n, 3) [m]: the displacements the fluid's pressure gives rigid particles as their own
+masses' share (momentum, not a target): their body sums them as impulses. Only a scene with
+both fluid and rigid bodies has it (else one row, never read).
 step is the substep's predicted displacement as stored (x - x_prev after the prediction): the
 velocity update v += (x - x_prev - step) / h then adds only what the corrections moved, so a
 particle no group touches keeps its velocity exactly in f32 (v = (x - x_prev) / h in absolute
@@ -20,6 +23,7 @@ SELF_COLLIDE = 1 << 24     # particles of this group collide with each other
 FLUID = 1 << 25            # fluid particles: the density constraint separates them, not contacts
 ROD = 1 << 26              # rod particles: neighbours within two links along the rod never collide
 GRAIN = 1 << 27            # loose particles (add_particles): piles of them get shock propagation
+RIGID = 1 << 28            # particles of a rigid body: the fluid's pressure pushes them (push)
 ROD_SKIP = 2
 
 
@@ -27,10 +31,13 @@ ROD_SKIP = 2
 def collides(phase_i, phase_j):
     """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged;
     two fluid particles never meet through contacts (their density constraint keeps them
-    apart)."""
+    apart), nor fluid and a rigid body's particles (the density keeps the fluid out, and
+    its pressure moves the body by momentum, where a contact would move it as a target)."""
     same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
-    both_fluid = (phase_i & phase_j & FLUID) != 0
-    return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not both_fluid
+    either = phase_i | phase_j
+    by_density = (phase_i & phase_j & FLUID) != 0 or ((either & FLUID) != 0 and
+                                                      (either & RIGID) != 0)
+    return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not by_density
 
 
 @ti.func
@@ -95,6 +102,8 @@ class ParticleSet:
         self.dn = ti.ndarray(real, n)
         self.inv_mass = ti.ndarray(real, n)
         self.phase = ti.ndarray(ti.i32, n)
+        pushed = np.any(phase & RIGID) and np.any(phase & FLUID)
+        self.push = ti.Vector.ndarray(3, real, n if pushed else 1)
         npr = runtime.np_real()
         self._initial = (x.astype(npr), v.astype(npr))
         self.inv_mass.from_numpy(inv_mass.astype(npr))
@@ -109,6 +118,7 @@ class ParticleSet:
         self.dx.fill(0)
         self.step.fill(0)
         self.dn.fill(0)
+        self.push.fill(0)
 
     def set_initial(self, start, x):
         """Replace the initial positions of particles start.. (emitters park theirs at build)."""

@@ -17,6 +17,7 @@ from .checks import positive, vec3
 from . import geometry
 from .quaternion import from_rotation, to_matrix as quaternion_matrix
 from .constraints.rigid import ShapeMatching
+from .particles import RIGID
 
 
 def _positive(value, what):
@@ -243,7 +244,7 @@ def add_rigid(scene, shape, position, rotation=None, density=None, mass=None, ve
     x = position + rest @ R.T
     handle = scene.add_particles(x, velocities=v + np.cross(w, x - position), mass=masses,
                                  name=name or "rigid", self_collide=False, color=color,
-                                 kind="rigid")
+                                 kind="rigid", phase_flags=RIGID)
     group = rigid_group(scene)
     mesh = shape.mesh()
     size = float(np.linalg.norm(rest.max(0) - rest.min(0)) + d)

@@ -7,7 +7,7 @@ import taichi as ti
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
-from .particles import FLUID, GROUP_MASK, SELF_COLLIDE, ParticleSet, vector_arg
+from .particles import FLUID, GROUP_MASK, RIGID, SELF_COLLIDE, ParticleSet, vector_arg
 from .fields import Gravity
 from .integrators import Integrator
 from .solver import Solver
@@ -78,11 +78,13 @@ class World:
 
     @staticmethod
     def _may_collide(phase):
-        solid = (phase & FLUID) == 0        # fluid never meets fluid through contacts
+        # Fluid never meets fluid nor rigid bodies through contacts (particles.collides).
+        solid = (phase & FLUID) == 0
         if len(phase) < 2 or not np.any(solid):
             return False
-        groups = np.unique(phase & GROUP_MASK)
-        return len(groups) > 1 or bool(np.any(phase[solid] & SELF_COLLIDE))
+        fluid_meets = np.any(phase & FLUID) and np.any(solid & ((phase & RIGID) == 0))
+        return len(np.unique(phase[solid] & GROUP_MASK)) > 1 or bool(fluid_meets) or \
+            bool(np.any(phase[solid] & SELF_COLLIDE))
 
     def active_groups(self):
         return [g for g in self.groups if g.enabled]

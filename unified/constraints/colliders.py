@@ -25,7 +25,7 @@ PLANE, BOX, SPHERE = 0, 1, 2
 
 
 @ti.func
-def _contacts_of(kind, a, b, s, xi, x0, r, sweep: ti.template()):
+def collider_contacts(kind, a, b, s, xi, x0, r, sweep: ti.template()):
     """Up to three (normal, penetration) pairs of one collider for one particle. With
     `sweep`, x0 is where the particle started the substep, and a sphere it crossed
     (passing through, or beyond its centre) stops it at the tangent plane where it entered:
@@ -73,7 +73,7 @@ def _contacts_of(kind, a, b, s, xi, x0, r, sweep: ti.template()):
 
 
 @ti.func
-def _shape(sh: ti.template(), c):
+def collider_shape(sh: ti.template(), c):
     """Row c of the packed shapes: kind, a (3), b (3), s, static and dynamic friction,
     restitution (one array keeps the launch arguments few)."""
     return (ti.cast(sh[c, 0], ti.i32), ti.Vector([sh[c, 1], sh[c, 2], sh[c, 3]]),
@@ -104,8 +104,9 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         turn = quat_to_matrix(quat_at(bodies, b, Q0)) @ \
                             quat_to_matrix(quat_at(bodies, b, Q)).transpose()
             for c in range(sh.shape[0]):
-                kind, a, bb, s, mat = _shape(sh, c)
-                normals, pens = _contacts_of(kind, a, bb, s, x[i], x_ref[i], radius, friction)
+                kind, a, bb, s, mat = collider_shape(sh, c)
+                normals, pens = collider_contacts(kind, a, bb, s, x[i], x_ref[i], radius,
+                                                  friction)
                 for m in ti.static(range(3)):
                     pen = pens[m]
                     if pen > 0:
@@ -160,10 +161,10 @@ def _restitute(x: ti.types.ndarray(), v: ti.types.ndarray(), v_pre: ti.types.nda
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
             for c in range(sh.shape[0]):
-                kind, a, b, s, mat = _shape(sh, c)
+                kind, a, b, s, mat = collider_shape(sh, c)
                 e = mat[2]
                 if e > 0:
-                    normals, pens = _contacts_of(kind, a, b, s, x[i], x[i], r, False)
+                    normals, pens = collider_contacts(kind, a, b, s, x[i], x[i], r, False)
                     for m in ti.static(range(3)):
                         if pens[m] > -1e-3 * r:
                             n = normals[m, :]
@@ -181,10 +182,20 @@ def _max_penetration(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
     for i in range(x.shape[0]):
         if inv_mass[i] > 0:
             for c in range(sh.shape[0]):
-                kind, a, b, s, mat = _shape(sh, c)
-                _, pens = _contacts_of(kind, a, b, s, x[i], x[i], r, False)
+                kind, a, b, s, mat = collider_shape(sh, c)
+                _, pens = collider_contacts(kind, a, b, s, x[i], x[i], r, False)
                 ti.atomic_max(worst, pens.max())
     return worst
+
+
+def packed_shapes(shapes):
+    """The colliders as rows of one array (collider_shape reads them); at least one row, so
+    a scene without colliders can pass it too (with a count of 0)."""
+    rows = [[sh["kind"], *sh["a"], *sh["b"], sh["s"], sh["static_friction"], sh["friction"],
+             sh["restitution"]] for sh in shapes] or [[0.0] * 11]
+    packed = ti.ndarray(runtime.real(), (len(rows), 11))
+    packed.from_numpy(np.array(rows, dtype=runtime.np_real()))
+    return packed
 
 
 class Colliders(Constraint):
@@ -198,13 +209,10 @@ class Colliders(Constraint):
         self.radius = float(radius)
         self.gravity = float(np.linalg.norm(gravity))
         self.bouncy = any(sh["restitution"] > 0 for sh in shapes)
+        self.sh = packed_shapes(shapes)
 
     def attach(self, world):
-        real, npr = runtime.real(), runtime.np_real()
-        rows = [[sh["kind"], *sh["a"], *sh["b"], sh["s"], sh["static_friction"], sh["friction"],
-                 sh["restitution"]] for sh in self.shapes]
-        self.sh = ti.ndarray(real, (len(rows), 11))
-        self.sh.from_numpy(np.array(rows, dtype=npr))
+        real = runtime.real()
         self.serial = runtime.serial(world.particles.count)
         self._inv_mass = world.particles.inv_mass
         self._rigid = next((g for g in world.groups if g.name == "rigid"), None)

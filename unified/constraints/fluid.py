@@ -10,9 +10,10 @@ s_j = 1 for fluid neighbours, `solid_weight` for solid ones (sec. 7.1 of the 201
 count in the density, so fluid neither sticks to nor leaks through them). The constraint moves
 solid neighbours too, each by its inverse mass relative to a fluid particle's (w_j / w_fluid
 in the denominator and in dx_j = (w_j / w_fluid) s_j sum_i lambda_i grad_j C_i): the fluid's
-pressure acts on solids, so the coupling is two-way and buoyancy follows the mass ratio. The constraint is unilateral
-(C_i = max(C_i, 0)): it only pushes particles apart, and cohesion is added explicitly, so the
-free surface does not clump. With the spiky kernel gradient grad W:
+pressure acts on solids, so the coupling is two-way and buoyancy follows the mass ratio (a
+rigid particle's body hardly gives, so its w_j is left out of the denominator). The
+constraint is unilateral (C_i = max(C_i, 0)): it only pushes particles apart, and cohesion
+is added explicitly, so the free surface does not clump. With the spiky kernel gradient grad W:
     lambda_i = -C_i / (sum_k |grad_k C_i|^2 + eps),
 (grad_k C_i is taken with the spiky kernel, as in the paper: it is the exact gradient of the
 same sum with the spiky kernel in place of poly6, and does not vanish as particles meet),
@@ -25,6 +26,17 @@ is a displacement added at every pass, so it is also scaled with the step (scorr
 unscaled, a still tank stood 32% below its rest density at 32 substeps.
 The stats' density errors are two-way, over interior particles (FluidDensity.density_report):
 an expanded fluid is not reported as exact.
+
+Walls count in the density too (the boundary of Akinci et al. 2012, as a continued lattice):
+a particle within h of a collider adds the density of the rest lattice continued beyond the
+wall (wall_table, by its distance to it) and its gradient, and the wall pushes back by
+lambda_i; without them fluid at walls packed closer and a still tank stood 0.9 of its
+height. (Two walls at a corner each add their half-space, so a corner counts its quarter
+twice.) Rigid particles take the fluid's pressure as momentum (ParticleSet.push, summed by
+their body as impulses, not fitted as targets), and fluid meets them only through the
+density, not through particle contacts: otherwise a box floated as if it weighed only its
+touched particles (a 500 kg/m^3 box 0.04 submerged). Part of the pressure is carried from
+substep to substep (WARM_START), so deep water needs less compression to stand.
 
 At the velocity level (end_substep), from the velocities v = (x - x_prev) / h:
   XSPH viscosity   v_i += c V sum_j (v_j - v_i) W_ij
@@ -42,13 +54,20 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID, jacobi_apply
+from ..particles import FLUID, RIGID, jacobi_apply
 from .base import Constraint
+from .colliders import collider_contacts, collider_shape, packed_shapes
 
 H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is given (scorr_scale)
 # Layout of the packed parameter array (one launch argument instead of a dozen).
 (P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
- P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_COUNT) = range(15)
+ P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_WALLS, P_COUNT) = range(16)
+# The fraction of the last substep's pressure (its summed lambdas) applied again at the next
+# substep's first pass. A still 30-layer tank at the defaults: 0 -> 11% compression at the
+# floor, 0.5 -> 6.1%, 0.65 -> single particles thrown out (28% expanded), 1 -> the tank
+# blew apart (the pressure that pushed particles apart is in their velocity already).
+WARM_START = 0.5
+WALL_SAMPLES = 64       # rows of the wall-density table over distances 0..h
 
 
 def poly6_np(r, h):
@@ -69,6 +88,28 @@ def rest_lattice(spacing, h):
     ax = np.arange(-k, k + 1) * spacing
     pts = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
     return pts[np.linalg.norm(pts, axis=1) < h]
+
+
+def wall_table(spacing, h, volume, samples=WALL_SAMPLES, shifts=4):
+    """(samples + 1, 2): for a particle at distance s = k h / samples from a flat wall, the
+    density V sum W_poly6 of the rest lattice continued beyond the wall (its first layer
+    spacing / 2 behind the wall, where a particle touching the wall sees its mirror image),
+    and that density's gradient along the wall's normal, with the spiky kernel as for
+    particles (negative: it grows towards the wall). Averaged over `shifts`^2 offsets of the
+    lattice along the wall. A particle resting on a wall thus has the rest density, not the
+    half of it that made fluid at walls pack closer (a still tank stood 0.9 of its height)."""
+    k = int(math.ceil(h / spacing))
+    ij = np.arange(-k - 1, k + 2) * spacing
+    layers = spacing / 2 + np.arange(k + 1) * spacing
+    table = np.zeros((samples + 1, 2))
+    for row, dist in enumerate(np.linspace(0.0, h, samples + 1)):
+        for u in np.arange(shifts) / shifts * spacing:
+            for v in np.arange(shifts) / shifts * spacing:
+                a, b, y = np.meshgrid(ij + u, ij + v, -(dist + layers), indexing="ij")
+                pts = np.stack([a, y, b], axis=-1).reshape(-1, 3)    # wall normal: +y
+                table[row, 0] += volume * poly6_np(np.linalg.norm(pts, axis=1), h).sum()
+                table[row, 1] += volume * spiky_grad_np(-pts, h)[:, 1].sum()
+    return table / shifts ** 2
 
 
 @ti.func
@@ -109,12 +150,35 @@ def _neighbor_kind(phase_j, w_j):
 
 
 @ti.func
+def _walls(sh: ti.template(), wall: ti.template(), prm: ti.template(), p):
+    """The density and its gradient that the colliders' walls within h add to a particle
+    at p: the rest lattice continued beyond each wall (WallDensity's table, by the
+    distance to the wall; the walls do not move, so they add to grad_i C_i only)."""
+    h = prm[P_H]
+    rho = 0.0
+    grad = ti.Vector([0.0, 0.0, 0.0])
+    for c in range(ti.cast(prm[P_WALLS], ti.i32)):
+        kind, a, b, s, _mat = collider_shape(sh, c)
+        normals, pens = collider_contacts(kind, a, b, s, p, p, h, False)
+        for m in ti.static(range(3)):
+            if pens[m] > 0:
+                u = ti.min(ti.max(1.0 - pens[m] / h, 0.0), 1.0) * WALL_SAMPLES
+                k = ti.min(ti.cast(u, ti.i32), WALL_SAMPLES - 1)
+                f = u - k
+                rho += prm[P_SOLID] * ((1 - f) * wall[k, 0] + f * wall[k + 1, 0])
+                grad += prm[P_SOLID] * ((1 - f) * wall[k, 1] + f * wall[k + 1, 1]) * \
+                    normals[m, :]
+    return rho, grad
+
+
+@ti.func
 def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
-                  nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(), i):
+                  nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
+                  sh: ti.template(), wall: ti.template(), i):
     """rho_i / rho0, grad_i C_i, sum_j |grad_j C_i|^2 and the neighbour count within h."""
     p = x[i]
-    rho = _poly6(0.0, prm)
-    grad_i = ti.Vector([0.0, 0.0, 0.0])
+    rho, grad_i = _walls(sh, wall, prm, p)
+    rho += _poly6(0.0, prm)
     sum2 = 0.0
     count = 0
     h2 = prm[P_H] * prm[P_H]
@@ -132,7 +196,9 @@ def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(
                 grad_i += s * g
                 if kind == 1:
                     sum2 += g.norm_sqr()
-                else:   # a solid moves too, by its mass relative to a fluid particle's
+                elif (phase[j] & RIGID) == 0:
+                    # a solid moves too, by its mass relative to a fluid particle's (a rigid
+                    # particle's body, far heavier than a particle of water, hardly gives)
                     sum2 += inv_mass[j] * prm[P_MASS] * s * s * g.norm_sqr()
                 count += 1
     return rho, grad_i, sum2, count
@@ -141,22 +207,32 @@ def _density_sums(x: ti.template(), phase: ti.template(), inv_mass: ti.template(
 @ti.func
 def _lambda_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
                  nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
-                 rho: ti.template(), lam: ti.template(), serial: ti.template()):
+                 sh: ti.template(), wall: ti.template(), rho: ti.template(), lam: ti.template(),
+                 dlam: ti.template(), fresh: ti.template(), serial: ti.template()):
+    """lambda_i of the unilateral constraint, dlam = -max(C_i, 0) / (sum |grad C_i|^2 + eps),
+    summed into lam for the next substep's warm start. `fresh`: lam = that lambda alone
+    (for tests)."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         if _active_fluid(phase[i], inv_mass[i]):
-            r, grad_i, sum2, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
-            C = ti.max(r - 1.0, 0.0)
+            r, grad_i, sum2, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, sh,
+                                                wall, i)
             rho[i] = r
-            lam[i] = -C / (sum2 + grad_i.norm_sqr() + prm[P_EPS])
+            step = -(r - 1.0) / (sum2 + grad_i.norm_sqr() + prm[P_EPS])
+            if ti.static(fresh):
+                lam[i] = ti.min(step, 0.0)
+            else:
+                dlam[i] = ti.min(step, 0.0)
+                lam[i] += dlam[i]
 
 
 @ti.func
 def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
                      nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
-                     lam: ti.template(), dx: ti.template(), dn: ti.template(),
-                     scorr_scale, serial: ti.template()):
+                     sh: ti.template(), wall: ti.template(), lam: ti.template(),
+                     dx: ti.template(), dn: ti.template(), push: ti.template(), scorr_scale,
+                     serial: ti.template()):
     h2 = prm[P_H] * prm[P_H]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -167,6 +243,9 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
             p = x[i]
             li = lam[i]
             acc = ti.Vector([0.0, 0.0, 0.0])
+            if fluid_i:         # the walls push back by the same lambda
+                _rho_w, grad_w = _walls(sh, wall, prm, p)
+                acc += li * grad_w
             touched = False
             for k in range(nbr_count[i]):
                 j = nbr[i, k]
@@ -194,7 +273,9 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
                             # (grad_j C_i), scaled by its mass relative to the fluid's.
                             acc += w * prm[P_MASS] * prm[P_SOLID] * lam[j] * g
                             touched = True
-            if fluid_i or touched:
+            if (phase[i] & RIGID) != 0:
+                push[i] += acc      # momentum for its body to sum (ShapeMatching)
+            elif fluid_i or touched:
                 dx[i] += acc
                 dn[i] += 1.0
 
@@ -202,31 +283,44 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
 @kernel
 def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-             rho: ti.types.ndarray(), lam: ti.types.ndarray(), serial: ti.template()):
-    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, rho, lam, serial)
+             sh: ti.types.ndarray(), wall: ti.types.ndarray(), rho: ti.types.ndarray(),
+             lam: ti.types.ndarray(), serial: ti.template()):
+    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, rho, lam, lam, True,
+                 serial)
 
 
 @kernel
 def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-                 lam: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
+                 sh: ti.types.ndarray(), wall: ti.types.ndarray(), lam: ti.types.ndarray(),
+                 dx: ti.types.ndarray(), dn: ti.types.ndarray(), push: ti.types.ndarray(),
                  scorr_scale: float, serial: ti.template()):
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, scorr_scale,
-                     serial)
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
+                     scorr_scale, serial)
 
 
 @kernel
 def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
                   inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-                  rho: ti.types.ndarray(), lam: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), omega: float, scorr_scale: float,
-                  serial: ti.template(), serial_apply: ti.template()):
-    """One density iteration in one launch: every lambda, then every correction, then the
-    Jacobi apply (a kernel's top-level loops run one after the other)."""
-    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, rho, lam, serial)
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, lam, dx, dn, scorr_scale,
-                     serial)
+                  sh: ti.types.ndarray(), wall: ti.types.ndarray(), rho: ti.types.ndarray(),
+                  lam: ti.types.ndarray(), dlam: ti.types.ndarray(), dx: ti.types.ndarray(),
+                  dn: ti.types.ndarray(), push: ti.types.ndarray(), omega: float,
+                  scorr_scale: float, warm: ti.template(), serial: ti.template(),
+                  serial_apply: ti.template()):
+    """One density iteration in one launch (a kernel's top-level loops run one after the
+    other): with `warm` (the substep's first), WARM_START of the pressure the last substep
+    summed, applied again; then every lambda, every correction and the Jacobi apply."""
+    if ti.static(warm):
+        for i in range(x.shape[0]):
+            lam[i] *= WARM_START
+        _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
+                         0.0, serial)
+        jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
+    _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, rho, lam, dlam, False,
+                 serial)
+    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, dlam, dx, dn, push,
+                     scorr_scale, serial)
     jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
 
 
@@ -316,6 +410,7 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
 @kernel
 def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+            sh: ti.types.ndarray(), wall: ti.types.ndarray(),
             one_sided: float, out: ti.types.ndarray()):
     """out = (max |e|, sum |e|, sum e, count) over interior particles (|grad_i C_i| under
     `one_sided`: a particle at the surface or a wall has its neighbours on one side, and
@@ -326,7 +421,7 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
     c_max, c_sum, n, nb_sum, nb_max = 0.0, 0.0, 0, 0, 0
     for i in range(x.shape[0]):
         if _active_fluid(phase[i], inv_mass[i]):
-            r, g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+            r, g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, i)
             e = r - 1.0
             ti.atomic_max(c_max, ti.max(e, 0.0))
             c_sum += ti.max(e, 0.0)
@@ -345,10 +440,11 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
 @kernel
 def _inspect(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+             sh: ti.types.ndarray(), wall: ti.types.ndarray(),
              i: ti.i32, grads: ti.types.ndarray(), out: ti.types.ndarray()):
     """grad_k C_i for k = i (row 0) and each neighbour (rows 1..); out = (C_i with poly6,
     unclamped; the same density with the spiky kernel, whose exact gradient grads is)."""
-    r, grad_i, _s, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, i)
+    r, grad_i, _s, _n = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, i)
     grads[0] = grad_i
     h = prm[P_H]
     spiky = -prm[P_SPIKY] / 3.0 * h * h * h
@@ -419,6 +515,7 @@ class FluidDensity(Constraint):
         prm[P_AKINCI] = self.rest_density * self.volume * 32.0 / (math.pi * h ** 9)
         prm[P_MASS] = self.rest_density * self.spacing ** 3     # a fluid particle [kg]
         self._prm_host = prm
+        self._wall_table = wall_table(self.spacing, h, self.volume)
         self.velocity_pass = viscosity > 0 or vorticity > 0 or cohesion > 0 or \
             surface_tension > 0
 
@@ -426,11 +523,16 @@ class FluidDensity(Constraint):
         n = world.particles.count
         real = runtime.real()
         self.prm = ti.ndarray(real, P_COUNT)
-        self.prm.from_numpy(self._prm_host.astype(runtime.np_real()))
+        prm = self._prm_host.copy()
+        prm[P_WALLS] = len(world.colliders)
+        self.prm.from_numpy(prm.astype(runtime.np_real()))
+        self.walls = packed_shapes(world.colliders)
+        self.wall_table = ti.ndarray(real, self._wall_table.shape)
+        self.wall_table.from_numpy(self._wall_table.astype(runtime.np_real()))
         self.rho = ti.ndarray(real, n)
         self.lam = ti.ndarray(real, n)
-        self.rho.fill(1.0)
-        self.lam.fill(0.0)
+        self.dlam = ti.ndarray(real, n)
+        self.reset(world)
         if self.velocity_pass:
             self.omega = ti.Vector.ndarray(3, real, n)
             self.normal = ti.Vector.ndarray(3, real, n)
@@ -440,13 +542,24 @@ class FluidDensity(Constraint):
 
     def _args(self, world):
         ps, g = world.particles, world.grid
-        return ps.x, ps.phase, ps.inv_mass, g.nbr, g.nbr_count, self.prm
+        return ps.x, ps.phase, ps.inv_mass, g.nbr, g.nbr_count, self.prm, self.walls, \
+            self.wall_table
+
+    # Warm start: lambda is summed over the substep and WARM_START of it applied again at the
+    # next substep's first pass, so part of deep water's standing pressure is carried over
+    # instead of rebuilt each substep from a fresh compression (which grows with depth: 11%
+    # at the floor of 30 layers at the defaults without it). Which pass is the first is
+    # counted from begin_substep.
+    def begin_substep(self, world, h):
+        self._passes = 0
 
     def project(self, world, h):
         ps = world.particles
-        args = self._args(world)
-        _density_pass(*args, self.rho, self.lam, ps.dx, ps.dn, world.sor,
-                      self.scorr_scale(h, world.iterations), self.serial, ps.serial)
+        warm = self._passes == 0
+        self._passes += 1
+        _density_pass(*self._args(world), self.rho, self.lam, self.dlam, ps.dx, ps.dn,
+                      ps.push, world.sor, self.scorr_scale(h, world.iterations), warm,
+                      self.serial, ps.serial)
 
     @staticmethod
     def scorr_scale(h, iterations):
@@ -471,8 +584,14 @@ class FluidDensity(Constraint):
     def reset(self, world):
         self.rho.fill(1.0)
         self.lam.fill(0.0)
+        self.dlam.fill(0.0)
+        self._passes = 0
 
-    INTERIOR = 0.25     # interior: |grad_i C_i| under this fraction of a half-space's
+    # Interior: |grad_i C_i| under this fraction of a half-space's. The walls count in the
+    # density, so a particle at a wall is balanced and counts; 0.25 also let in particles a
+    # layer or two below the free surface (in a still tank 0.2 m deep, 85% of all particles
+    # and up to 5.5% light), 0.1 keeps 60% and those within 2.3%.
+    INTERIOR = 0.1
 
     def density_report(self, world):
         """Fresh from the current positions (the neighbour lists of the last grid build).

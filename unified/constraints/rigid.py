@@ -44,8 +44,9 @@ from .base import Constraint
 C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, VPRE, WPRE, NCOL = (
     0, 3, 7, 10, 13, 14, 23, 32, 35, 39, 40, 41, 44, 48, 51, 54)
 # Columns of the per-body sums of a fit (_add_sample), each weighted w = m |d|: w, w r,
-# w r r^T, w d, w r x d.
-A_W, A_R, A_RR, A_D, A_RD, ACC = 0, 1, 4, 13, 16, 19
+# w r r^T, w d, w r x d; then the momentum the fluid's pressure gave it, sum m p and
+# sum m r x p (p: the particles' pushes).
+A_W, A_R, A_RR, A_D, A_RD, A_P, A_L, ACC = 0, 1, 4, 13, 16, 19, 22, 25
 # The fit's regularisation, relative to the moved mass: the smallest motion wins where the
 # contacts leave freedom, and two contacts a hair apart cannot turn the body by the hair's
 # width of their disagreement (at 1e-3 a sphere rolling on two nearly coincident contacts
@@ -129,13 +130,16 @@ def _motion(acc: ti.template(), bodies: ti.template(), b, R):
 @kernel
 def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
                 rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
-                noise: float, serial: ti.template()):
+                push: ti.types.ndarray(), noise: float, serial: ti.template()):
     """Per body, over the particles other groups moved since the last fit (by d = x - g, g
     = c + R r0 its goal), the sums for the body's least-squares motion (_fit): m, m r,
     m r r^T, m d and m r x d, where r = R r0 or, where a collider touched the particle, the
     contact point on its ball (its lever), so friction turns the body as it should. A
     particle counts as moved only beyond the round-off of its position (noise * |x|): a free
-    body far from the origin is not refitted to the rounding of its own goals."""
+    body far from the origin is not refitted to the rounding of its own goals. Pushes (the
+    fluid's pressure as a particle's share of momentum, in `push` where the scene has fluid)
+    add up as impulses m p and r x m p instead, and are cleared."""
+    pushed = push.shape[0] == x.shape[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -145,8 +149,16 @@ def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.ty
             d = x[i] - vec3_at(bodies, b, C) - goal
             r = goal + vec3_at(rigid, i, LEVER)      # where the correction acts
             put_at(rigid, i, LEVER, ti.Vector([0.0, 0.0, 0.0]), 3)
+            m = 1.0 / inv_mass[i]
             if d.norm() > ti.max(1e-6 * bodies[b, SIZE], noise * x[i].norm()):
-                _add_sample(acc, b, 1.0 / inv_mass[i], r, d)
+                _add_sample(acc, b, m, r, d)
+            if pushed and push[i].norm() > 0:
+                p = m * push[i]
+                lp = goal.cross(p)
+                for k in ti.static(range(3)):
+                    ti.atomic_add(acc[b, A_P + k], p[k])
+                    ti.atomic_add(acc[b, A_L + k], lp[k])
+                push[i] = ti.Vector([0.0, 0.0, 0.0])
 
 
 @kernel
@@ -161,8 +173,20 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
         c = vec3_at(bodies, b, C)
         q = quat_at(bodies, b, Q)
         moved = acc[b, A_W]
+        R = quat_to_matrix(q)
+        dc = ti.Vector([0.0, 0.0, 0.0])
+        dtheta = ti.Vector([0.0, 0.0, 0.0])
         if moved > 0:      # else nothing moved it: keep the pose exactly
-            dc, dtheta = _motion(acc, bodies, b, quat_to_matrix(q))
+            dc, dtheta = _motion(acc, bodies, b, R)
+        # The pushes' momentum moves the body as a whole: dc = P / M, dtheta = I^-1 L (a
+        # body that fitted them as targets would answer the water as if it weighed only the
+        # particles touching it, and float far too high).
+        p, lp = vec3_at(acc, b, A_P), vec3_at(acc, b, A_L)
+        pushed = p.norm() + lp.norm() > 0
+        if pushed:
+            dc += p / bodies[b, MASS]
+            dtheta += R @ mat3_at(bodies, b, I0INV) @ R.transpose() @ lp
+        if moved > 0 or pushed:
             c = c + dc
             q = unit(quat_mul(rotation_quat(dtheta), q))
         for k in ti.static(range(ACC)):
@@ -402,7 +426,7 @@ class ShapeMatching(Constraint):
 
     def _fit_to(self, world, x, predict=False, h=0.0):
         ps = world.particles
-        _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc,
+        _accumulate(x, ps.inv_mass, self.body, self.rigid, self.bodies, self.acc, ps.push,
                     ROUNDING * float(np.finfo(runtime.np_real()).eps), self.serial)
         _fit(self.bodies, self.acc, world.gravity_vec, h, world.damping, predict,
              self.serial_bodies)
