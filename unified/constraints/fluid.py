@@ -63,8 +63,9 @@ H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is giv
 (P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
  P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_WALLS, P_COUNT) = range(16)
 # The fraction of the last substep's pressure (its summed lambdas) applied again at the next
-# substep's first pass. A still 30-layer tank at the defaults: 0 -> 11% compression at the
-# floor, 0.5 -> 6.1%, 0.65 -> single particles thrown out (28% expanded), 1 -> the tank
+# substep's first pass, at the reference step H_REF and longer (warm_start scales it down
+# for shorter steps). A still 30-layer tank at the defaults: 0 -> 11% compression at the
+# floor, 0.5 -> 6.6%, 0.65 -> single particles thrown out (28% expanded), 1 -> the tank
 # blew apart (the pressure that pushed particles apart is in their velocity already).
 WARM_START = 0.5
 WALL_SAMPLES = 64       # rows of the wall-density table over distances 0..h
@@ -306,14 +307,16 @@ def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
                   sh: ti.types.ndarray(), wall: ti.types.ndarray(), rho: ti.types.ndarray(),
                   lam: ti.types.ndarray(), dlam: ti.types.ndarray(), dx: ti.types.ndarray(),
                   dn: ti.types.ndarray(), push: ti.types.ndarray(), omega: float,
-                  scorr_scale: float, warm: ti.template(), serial: ti.template(),
+                  scorr_scale: float, warm_start: float, warm: ti.template(),
+                  serial: ti.template(),
                   serial_apply: ti.template()):
     """One density iteration in one launch (a kernel's top-level loops run one after the
-    other): with `warm` (the substep's first), WARM_START of the pressure the last substep
-    summed, applied again; then every lambda, every correction and the Jacobi apply."""
+    other): with `warm` (the substep's first), warm_start times the pressure the last
+    substep summed, applied again; then every lambda, every correction and the Jacobi
+    apply."""
     if ti.static(warm):
         for i in range(x.shape[0]):
-            lam[i] *= WARM_START
+            lam[i] *= warm_start
         _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
                          0.0, serial)
         jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
@@ -558,8 +561,16 @@ class FluidDensity(Constraint):
         warm = self._passes == 0
         self._passes += 1
         _density_pass(*self._args(world), self.rho, self.lam, self.dlam, ps.dx, ps.dn,
-                      ps.push, world.sor, self.scorr_scale(h, world.iterations), warm,
-                      self.serial, ps.serial)
+                      ps.push, world.sor, self.scorr_scale(h, world.iterations),
+                      self.warm_start(h), warm, self.serial, ps.serial)
+
+    @staticmethod
+    def warm_start(h):
+        """WARM_START at the reference step and longer, scaled by (h / h_ref)^2 below it: the
+        compression it saves shrinks as h^2, while the carried pressure keeps pushing fluid
+        that has since expanded (0.5 at every step ran a dam break's front 47% ahead of
+        Martin & Moyce's at 16 substeps early on, 20% at T = 2.5; 23% and 9% without)."""
+        return WARM_START * min(1.0, (h / H_REF) ** 2)
 
     @staticmethod
     def scorr_scale(h, iterations):
