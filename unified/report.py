@@ -58,7 +58,7 @@ def orbit_section(quick, figures):
             exact = np.array([np.cos(0.3 * w * T), np.sin(0.3 * w * T), 0.0])
             errors.append(float(np.linalg.norm(world.positions("p")[1] - exact)))
         order = float(np.mean(np.log2(np.array(errors[:-1]) / np.array(errors[1:]))))
-        long_steps = 2000 if quick else 10000
+        long_steps = 500 if quick else 10000
         world, _ = _orbit(name, long_steps, long_steps * T / 100)
         e0 = world.solver_impl.energy()
         world.step(1)
@@ -80,7 +80,7 @@ def orbit_section(quick, figures):
              "symmetry point of the orbit, where errors of opposite sign cancel); the order "
              f"is the mean slope over h = 0.3 T / {steps_list}.", "",
              "| integrator | order (theory) | order (measured) | error at the finest h | "
-             f"energy after {2000 if quick else 10000} steps of T/100 / E0 | largest stable h "
+             f"energy after {500 if quick else 10000} steps of T/100 / E0 | largest stable h "
              "[s] (search) | theory |", "|---|---:|---:|---:|---:|---:|---|"]
     for name, th, order, err, drift, h_max in rows:
         lines.append(f"| {name} | {th} | {order:.2f} | {err:.2e} | {drift:.3g} | "
@@ -184,13 +184,13 @@ def _largest_stable_step(name, make_world, lo, hi, bisections, fmt, slack=0.0):
 def _chain_stable_step(name, quick):
     """The chain over 100 steps (its energy may start near zero: 10 J of slack)."""
     return _largest_stable_step(name, lambda h: _spring_chain(name, 100, 100 * h), 1e-4, 0.1,
-                                6 if quick else 12, ".2e", slack=10.0)
+                                3 if quick else 12, ".2e", slack=10.0)
 
 
 def stable_step(name, quick):
     """The orbit over 200 steps."""
     return _largest_stable_step(name, lambda h: _orbit(name, 200, 200 * h)[0], 0.01, 10.0,
-                                6 if quick else 14, ".3f")
+                                3 if quick else 14, ".3f")
 
 
 def bead_section(quick):
@@ -454,7 +454,7 @@ def demo_section(quick):
     for name in sorted(demos.available()):
         module = demos.find(name)
         base = module.build()
-        subs = sorted({max(1, base.substeps // 2), base.substeps}) if quick else \
+        subs = [base.substeps] if quick else \
             sorted({max(1, base.substeps // 2), base.substeps, 2 * base.substeps})
         its = sorted({1, base.iterations})
         cmd = [sys.executable, "-m", "unified", "sweep", name, "--frames",
