@@ -3,7 +3,7 @@
     python benchmarks/bench_deep_water.py [--warm 0.5] [--write]
 
 A 12 x 12 x 30 block of water (1 cm spacing, 4320 particles) settles for 2 s in a box that
-fits it; then 30 frames are timed. Per setting: the interior density error (max and mean
+fits it; then 30 frames are timed (the least of three blocks of 10). Per setting: the interior density error (max and mean
 |rho / rho0 - 1|, FluidDensity.density_report), the column's height over its rest height
 (the mean of the top layer plus r, over 0.3 m) and ms/frame; * marks the Pareto front of max
 error against ms/frame. --warm sets the warm start (constraints/fluid.py WARM_START) before
@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 import unified as u  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 
-SETTINGS = [(4, 2), (4, 4), (4, 8), (8, 2), (8, 4), (16, 2), (16, 4)]
+SETTINGS = [(4, 2), (4, 4), (4, 8), (8, 2), (8, 4), (16, 2)]
 WIDTH, LAYERS, D = 12, 30, 0.01
 
 
@@ -37,9 +37,12 @@ def tank(substeps, iterations):
 def measure(substeps, iterations):
     world = tank(substeps, iterations)
     world.step(120)
-    t0 = time.perf_counter()
-    world.step(30)
-    ms = 1e3 * (time.perf_counter() - t0) / 30
+    blocks = []
+    for _ in range(3):          # the least of three blocks of 10 frames: timings here jitter
+        t0 = time.perf_counter()
+        world.step(10)
+        blocks.append(1e3 * (time.perf_counter() - t0) / 10)
+    ms = min(blocks)
     res = world.stats()["residuals"]["fluid"]
     height = np.sort(world.positions()[:, 1])[-WIDTH * WIDTH:].mean() + D / 2
     return res["density_error_max"], res["density_error_mean"], height / (LAYERS * D), ms
