@@ -1,11 +1,13 @@
 """Position-based fluids: incompressibility, the constraint's derivatives, dam-break speed,
-vorticity and viscosity, surface tension, buoyancy, emitters and bad input."""
+vorticity and viscosity, surface tension, buoyancy, emitters and bad input. The issue 16
+cases and their references are unified/fluid_lab.py."""
 import math
 
 import numpy as np
 import pytest
 
 import unified as u
+from unified import fluid_lab as lab
 
 G = 9.81
 
@@ -113,29 +115,6 @@ def test_dam_break_front_speed_mass_and_containment():
     assert mass == pytest.approx(n0 * 1000.0 * 0.02 ** 3, rel=1e-5)
 
 
-# Martin & Moyce 1952 (Phil. Trans. R. Soc. A 244, 312-324), Fig. 3: the surge front of a
-# collapsing column n^2 = H / a = 2, a = 2.25 in, as Z = x / a against T = t sqrt(2 g / a)
-# (the points as digitised in PySPH's examples/db_exp_data.py).
-MARTIN_MOYCE_T = np.array([0.832, 1.219, 1.997, 2.547, 3.345, 4.034])
-MARTIN_MOYCE_Z = np.array([1.217, 1.474, 2.292, 2.995, 4.134, 4.944])
-
-
-def surge_front(substeps, a=0.2, radius=0.01):
-    """Z = (front + r) / a of the column a wide, 2a high, at Martin & Moyce's T (front: the
-    third farthest particle, so a stray drop does not count)."""
-    scene = u.Scene(radius=radius, substeps=substeps)
-    scene.add_fluid_block((0, 0, 0), (a, 2 * a, 0.1), name="water")
-    scene.add_box_container((0, 0, 0), (1.2, 0.8, 0.1), friction=0.0)
-    world = scene.build()
-    times, fronts = [0.0], [a]
-    for _ in range(40):
-        world.step()
-        times.append(world.time)
-        fronts.append(np.sort(world.positions()[:, 0])[-3] + radius)
-    T = np.array(times) * math.sqrt(2 * G / a)
-    return np.interp(MARTIN_MOYCE_T, T, np.array(fronts) / a)
-
-
 def test_surge_front_follows_martin_and_moyce_once_the_surge_runs():
     """From T = 2 on (the front beyond 2.5 a) the front is within 10% of Martin & Moyce's at
     2, 4 and 8 substeps (measured at most 7.8%, 6.5%, 9.3%). Not yet at 16 substeps (up to
@@ -144,9 +123,8 @@ def test_surge_front_follows_martin_and_moyce_once_the_surge_runs():
     fluid with no floor friction, faster as the step shrinks; the experiment's gate took
     time to lift)."""
     for substeps in (2, 4, 8):
-        Z = surge_front(substeps)
-        error = np.abs(Z / MARTIN_MOYCE_Z - 1)[MARTIN_MOYCE_T >= 2]
-        assert error.max() < 0.10, (substeps, Z)
+        r = lab.surge_front(substeps)
+        assert r["late"] < 0.10, (substeps, r["Z"])
 
 
 def stirred_tank_energy(**fluid):
@@ -329,25 +307,6 @@ def test_all_fluid_shares_one_set_of_options():
     assert len([g for g in scene.groups if g.name == "fluid"]) == 1
 
 
-def _still_tank(substeps, width=10, layers=10, d=0.01, seconds=1.5, **options):
-    """A tank of width x width x layers particles (spacing d) filling a box, settled."""
-    scene = u.Scene(substeps=substeps, radius=d / 2)
-    side = width * d
-    scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
-    scene.add_fluid_block((0, 0, 0), (side, layers * d, side), spacing=d, name="water",
-                          **options)
-    world = scene.build()
-    world.step(int(60 * seconds))
-    fluid = world.group("fluid")
-    fluid.update_lambdas(world)
-    x, rho = world.positions(), fluid.rho.to_numpy()
-    top = x[:, 1].max()
-    inside = (x[:, 1] < top - 2 * d) & np.all((x[:, [0, 2]] > 2 * d) &
-                                              (x[:, [0, 2]] < side - 2 * d), axis=1)
-    height = np.sort(x[:, 1])[-width * width:].mean() + d / 2
-    return float(np.mean(rho[inside] - 1)), height, world
-
-
 @pytest.mark.slow
 def test_still_tank_density_and_height_do_not_depend_on_the_step():
     """A 10-layer tank at 2 to 32 substeps (4 iterations): interior density within 3% of
@@ -357,10 +316,10 @@ def test_still_tank_density_and_height_do_not_depend_on_the_step():
     1.48 times its height; before the walls counted in the density it stood 0.9 of its
     height at every step (particles at the walls packed closer)."""
     for substeps in (2, 4, 8, 16, 32):
-        mean, height, world = _still_tank(substeps)
-        assert abs(mean) < 0.03, (substeps, mean)
-        assert abs(height / 0.1 - 1) < 0.03, (substeps, height)
-        assert world.stats()["max_speed"] < 0.1
+        r = lab.still_tank(substeps)
+        assert abs(r["signed"]) < 0.03, (substeps, r["signed"])
+        assert abs(r["height"] - 1) < 0.03, (substeps, r["height"])
+        assert r["max_speed"] < 0.1
 
 
 def test_density_error_reports_expansion_too():
@@ -368,48 +327,11 @@ def test_density_error_reports_expansion_too():
     counted only compression (the constraint is unilateral), report it: the interior's
     signed mean is negative and its mean |error| is not zero, while the compression stays
     near zero."""
-    _, _, world = _still_tank(4, seconds=1.0, artificial_pressure=(1.0, 4, 0.2))
+    world = lab.still_tank(4, seconds=1.0, artificial_pressure=(1.0, 4, 0.2))["world"]
     res = world.stats()["residuals"]["fluid"]
     assert res["density_error_signed"] < -0.01
     assert res["density_error_mean"] > 0.01
     assert res["compression_mean"] < 0.01
-
-
-def floating_boxes(substeps, densities=(300.0, 500.0, 800.0), size=0.08, depth=0.12,
-                   seconds=2.5):
-    """Rigid boxes in a row in one tank, each let go with its centre at the surface;
-    returns each one's submerged fraction (the water level minus the box's bottom, over its
-    height), averaged over the last 0.5 s. The level: the mean height of the top layer of
-    particles away from the boxes, plus r (it agrees with the level their count gives
-    within 0.3 mm)."""
-    d = 0.01
-    gap = 2.0 * size
-    side_x, side_z = gap * len(densities), gap
-    scene = u.Scene(radius=d / 2, substeps=substeps)
-    centres = np.array([[gap * (k + 0.5), depth, side_z / 2] for k in range(len(densities))])
-
-    def outside_boxes(p):
-        near = [np.all(np.abs(p - c) < size / 2 + d / 2, axis=1) for c in centres]
-        return ~np.any(near, axis=0)
-
-    scene.add_fluid_block((0, 0, 0), (side_x, depth, side_z), name="water",
-                          inside=outside_boxes)
-    for k, (c, rho) in enumerate(zip(centres, densities)):
-        scene.add_rigid(u.Box((size, size, size)), c, density=rho, name=f"box{k}")
-    scene.add_box_container((0, 0, 0), (side_x, 0.4, side_z), friction=0.0)
-    world = scene.build()
-    world.step(int(60 * (seconds - 0.5)))
-    fractions = []
-    for _ in range(5):
-        world.step(6)
-        x = world.positions("water")
-        apart = np.abs(x[:, None, :] - centres[None])[:, :, [0, 2]].max(axis=2).min(axis=1)
-        far = x[apart > 0.75 * size, 1]
-        level = np.sort(far)[-int(len(far) * d / depth):].mean() + d / 2
-        bodies = world.rigid_transforms()
-        fractions.append([(level - bodies[f"box{k}"]["position"][1] + size / 2) / size
-                          for k in range(len(densities))])
-    return np.mean(fractions, axis=0)
 
 
 @pytest.mark.slow
@@ -420,10 +342,8 @@ def test_rigid_boxes_float_at_their_density(substeps):
     0.345, 0.512, 0.809 at 4 substeps; 0.345, 0.511, 0.813 at 8). Before, the fluid's
     pressure moved a body as if it weighed only the particles it touched (contacts and the
     fit of targets): a 0.1 m box of 500 kg/m^3 floated 0.04 submerged."""
-    densities = (300.0, 500.0, 800.0)
-    fractions = floating_boxes(substeps, densities)
-    expected = np.array(densities) / 1000.0
-    assert np.all(np.abs(fractions - expected) < 0.05), (fractions, expected)
+    r = lab.floating_boxes(substeps)
+    assert r["error"] < 0.05, (r["fractions"], r["expected"])
 
 
 def test_deep_water_density_grows_linearly_with_depth():
@@ -432,27 +352,7 @@ def test_deep_water_density_grows_linearly_with_depth():
     of 5 layers: the fit explains most of it (R^2 > 0.8; measured 0.90, K = 1.2e5 Pa), and the
     interior stays within 2% on average and 8% at worst (measured 1.5% and 6.8%: the
     issue's 3% at worst is not reached; 11% before the warm start)."""
-    d, width, layers = 0.01, 12, 30
-    scene = u.Scene(radius=d / 2)
-    side = width * d
-    scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
-    scene.add_fluid_block((0, 0, 0), (side, layers * d, side), name="water")
-    world = scene.build()
-    world.step(120)
-    res = world.stats()["residuals"]["fluid"]
-    assert res["density_error_mean"] < 0.02 and res["density_error_max"] < 0.08, res
-    fluid = world.group("fluid")
-    fluid.update_lambdas(world)
-    x, rho = world.positions(), fluid.rho.to_numpy()
-    top = np.sort(x[:, 1])[-width * width:].mean() + d / 2
-    inside = np.all((x[:, [0, 2]] > 2 * d) & (x[:, [0, 2]] < side - 2 * d), axis=1) & \
-        (x[:, 1] > 2 * d) & (x[:, 1] < top - 3 * d)
-    depth, e = top - x[inside, 1], rho[inside] - 1
-    band = np.floor(depth / (5 * d))
-    D = np.array([depth[band == k].mean() for k in np.unique(band)])
-    E = np.array([e[band == k].mean() for k in np.unique(band)])
-    slope, offset = np.polyfit(D, E, 1)
-    r2 = 1 - ((E - slope * D - offset) ** 2).sum() / ((E - E.mean()) ** 2).sum()
-    K = 1000.0 * G / slope                  # Pa
-    assert r2 > 0.8, (r2, D, E)
-    assert 3e4 < K < 1e6, K
+    r = lab.deep_tank()
+    assert r["mean"] < 0.02 and r["max"] < 0.08, r
+    assert r["r2"] > 0.8, r
+    assert 3e4 < r["K"] < 1e6, r

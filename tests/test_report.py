@@ -11,6 +11,7 @@ def test_report_writes_every_section_table_and_figure(tmp_path):
                     "## Substeps against iterations at equal cost",
                     "## Stability on stiff and extreme cases",
                     "## Contacts: tipping, rolling, restitution, stacks, piles",
+                    "## Fluids: still and deep tanks, dam break, floating boxes",
                     "## Every demo: error against cost"):
         assert heading in text, heading
     for figure in ("orbit_error_vs_h", "orbit_error_vs_time", "solvers_vs_iterations",

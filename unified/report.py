@@ -5,7 +5,8 @@ bead on a wire; the constraint solvers' residual against iterations and time on 
 chain; substeps against iterations at equal cost; every demo's error against cost; the
 stiff and extreme cases of unified/stability.py; and chains and rods against their
 analytic references per solver mode (unified/stiffness.py); contacts against the rigid-body
-equations, restitution, stacks and piles (unified/contacts_lab.py). Discretisation errors in
+equations, restitution, stacks and piles (unified/contacts_lab.py); fluids against rest,
+published dam-break data and Archimedes (unified/fluid_lab.py). Discretisation errors in
 f64; the demo sweep runs in f32 in a child process. `--quick` runs everything at a reduced
 size (the test suite does) and writes to the folder given.
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import contacts_lab, demos, plot, stability, stiffness, sweep
+from . import contacts_lab, demos, fluid_lab, plot, stability, stiffness, sweep
 from .constraints.distance import DistanceConstraints
 from .integrators import INTEGRATORS, ORDER
 from .scene import Scene
@@ -445,6 +446,46 @@ def contacts_section(quick):
     return lines + [""]
 
 
+def fluid_section(quick):
+    """Issue 16's fluid cases (unified/fluid_lab.py): each against its reference, with the
+    error and ms/frame per substeps x iterations; * marks each case's Pareto-best settings
+    (no other setting both cheaper and more accurate)."""
+    settings = [(4, 4)] if quick else [(2, 4), (4, 2), (4, 4), (4, 8), (8, 4), (16, 4)]
+    lines = ["## Fluids: still and deep tanks, dam break, floating boxes", "",
+             "unified/fluid_lab.py. A still tank 10 layers deep (1 cm): its interior density "
+             "and its height against rest; the same 30 layers deep: its worst interior "
+             "density error (the issue asks 3%); a water column collapsing (n^2 = 2) against "
+             "Martin & Moyce 1952's surge front from T = 2 on; 8 cm rigid boxes of 300, 500, "
+             "800 kg/m^3 floating: their submerged fractions against Archimedes (the worst "
+             "of the three). * marks each case's Pareto-best settings.", "",
+             "| case | substeps x iterations | measured | reference | error | ms/frame |",
+             "|---|---|---:|---:|---:|---:|"]
+    cases = []
+    for sub, it in settings:
+        r = fluid_lab.still_tank(sub, it)
+        cases.append(("still tank: height / rest", (sub, it), r["height"], 1.0,
+                      abs(r["height"] - 1), r["ms"]))
+        cases.append(("still tank: interior rho / rho0", (sub, it), 1 + r["signed"], 1.0,
+                      abs(r["signed"]), r["ms"]))
+        r = fluid_lab.deep_tank(sub, it)
+        cases.append(("30 layers: worst interior rho / rho0 - 1", (sub, it), r["max"], 0.0,
+                      r["max"], r["ms"]))
+        r = fluid_lab.surge_front(sub, it)
+        cases.append(("dam break: surge front, worst from T = 2", (sub, it), r["late"], 0.0,
+                      r["late"], r["ms"]))
+    for sub, it in ([(4, 4)] if quick else [(4, 4), (8, 4)]):
+        r = fluid_lab.floating_boxes(sub, it, seconds=1.5 if quick else 2.5)
+        cases.append(("floating boxes: worst submerged fraction error", (sub, it),
+                      r["error"], 0.0, r["error"], r["ms"]))
+    for name, setting, measured, reference, error, ms in cases:
+        rivals = [c for c in cases if c[0] == name and c[1] != setting]
+        best = not any(c[4] <= error and c[5] < ms or c[4] < error and c[5] <= ms
+                       for c in rivals)
+        lines.append(f"| {name} | {setting[0]} x {setting[1]}{' *' if best else ''} | "
+                     f"{measured:.3f} | {reference:.3f} | {error:.1%} | {ms:.1f} |")
+    return lines + [""]
+
+
 def demo_section(quick):
     lines = ["## Every demo: error against cost", "",
              "`unified sweep` on each demo (f32, a child process each), over halving and "
@@ -501,6 +542,7 @@ def main(argv=None):
                 ("stability", lambda: stability_section(args.quick)),
                 ("stiffness", lambda: stiffness_section(args.quick)),
                 ("contacts", lambda: contacts_section(args.quick)),
+                ("fluids", lambda: fluid_section(args.quick)),
                 ("demos", lambda: demo_section(args.quick))]
     for label, section in sections:
         t = time.perf_counter()
