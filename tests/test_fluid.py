@@ -117,12 +117,11 @@ def test_dam_break_front_speed_mass_and_containment():
 
 def test_surge_front_follows_martin_and_moyce_once_the_surge_runs():
     """From T = 2 on (the front beyond 2.5 a) the front is within 10% of Martin & Moyce's at
-    2, 4 and 8 substeps (measured at most 7.8%, 6.5%, 9.3%). Not yet at 16 substeps (up to
-    15% ahead at T = 2.5), nor earlier at any step: the simulated front leads the
-    experiment by 11-16% at T = 0.8-1.2 at 2 to 8 substeps and 29% at 16 (an inviscid
-    fluid with no floor friction, faster as the step shrinks; the experiment's gate took
-    time to lift)."""
-    for substeps in (2, 4, 8):
+    2, 4, 8 and 16 substeps (measured at most 7.8%, 6.5%, 9.3%, 8.9%). Not earlier: the
+    simulated front leads the experiment by 11-16% at T = 0.8-1.2 at 2 to 8 substeps and
+    23% at 16 (an inviscid fluid with no floor friction, faster as the step shrinks; the
+    experiment's gate took time to lift)."""
+    for substeps in (2, 4, 8, 16):
         r = lab.surge_front(substeps)
         assert r["late"] < 0.10, (substeps, r["Z"])
 

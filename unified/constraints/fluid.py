@@ -307,16 +307,16 @@ def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
                   sh: ti.types.ndarray(), wall: ti.types.ndarray(), rho: ti.types.ndarray(),
                   lam: ti.types.ndarray(), dlam: ti.types.ndarray(), dx: ti.types.ndarray(),
                   dn: ti.types.ndarray(), push: ti.types.ndarray(), omega: float,
-                  scorr_scale: float, warm_start: float, warm: ti.template(),
-                  serial: ti.template(),
-                  serial_apply: ti.template()):
+                  scorr_scale: float, warm_start: float, first: ti.template(),
+                  warm: ti.template(), serial: ti.template(), serial_apply: ti.template()):
     """One density iteration in one launch (a kernel's top-level loops run one after the
-    other): with `warm` (the substep's first), warm_start times the pressure the last
-    substep summed, applied again; then every lambda, every correction and the Jacobi
-    apply."""
-    if ti.static(warm):
+    other): with `first` (the substep's first), the last substep's summed pressure times
+    warm_start starts this one's sum, and with `warm` it is applied again; then every
+    lambda, every correction and the Jacobi apply."""
+    if ti.static(first):
         for i in range(x.shape[0]):
             lam[i] *= warm_start
+    if ti.static(warm):
         _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
                          0.0, serial)
         jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
@@ -558,11 +558,17 @@ class FluidDensity(Constraint):
 
     def project(self, world, h):
         ps = world.particles
-        warm = self._passes == 0
+        first = self._passes == 0
         self._passes += 1
+        # Below 0.05 (16 substeps and more) the warm pass is not worth its launch: a 30-layer
+        # tank at 16 x 2 compresses 1.9% without it, 1.8% with (bench_deep_water.py).
+        warm_start = self.warm_start(h) if first else 1.0
+        warm = first and warm_start >= 0.05
+        if first and not warm:
+            warm_start = 0.0
         _density_pass(*self._args(world), self.rho, self.lam, self.dlam, ps.dx, ps.dn,
                       ps.push, world.sor, self.scorr_scale(h, world.iterations),
-                      self.warm_start(h), warm, self.serial, ps.serial)
+                      warm_start, first, warm, self.serial, ps.serial)
 
     @staticmethod
     def warm_start(h):
