@@ -2,12 +2,12 @@
 
     python benchmarks/bench_deep_water.py [--warm 0.5] [--write]
 
-A 12 x 12 x 30 block of water (1 cm spacing, 4320 particles) settles for 2 s in a box that
-fits it; then 30 frames are timed (the least of three blocks of 10). Per setting: the interior density error (max and mean
-|rho / rho0 - 1|, FluidDensity.density_report), the column's height over its rest height
-(the mean of the top layer plus r, over 0.3 m) and ms/frame; * marks the Pareto front of max
-error against ms/frame. --warm sets the warm start (constraints/fluid.py WARM_START) before
-anything compiles: 0 is plain PBF.
+A 12 x 12 x 30 block of water (1 cm spacing, 4320 particles; unified/fluid_lab.py: tank)
+settles for 2 s in a box that fits it; then 30 frames are timed (the least of three blocks
+of 10). Per setting: the interior density error (max and mean |rho / rho0 - 1|,
+FluidDensity.density_report), the column's height over its rest height (the mean of the top
+layer plus r, over 0.3 m) and ms/frame; * marks the Pareto front of max error against
+ms/frame. --warm sets the warm start (constraints/fluid.py WARM_START): 0 is plain PBF.
 """
 import argparse
 import sys
@@ -20,22 +20,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
+from unified import fluid_lab  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 
 SETTINGS = [(4, 2), (4, 4), (4, 8), (8, 2), (8, 4), (16, 2)]
 WIDTH, LAYERS, D = 12, 30, 0.01
 
 
-def tank(substeps, iterations):
-    scene = u.Scene(radius=D / 2, substeps=substeps, iterations=iterations)
-    side = WIDTH * D
-    scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
-    scene.add_fluid_block((0, 0, 0), (side, LAYERS * D, side), name="water")
-    return scene.build()
-
-
 def measure(substeps, iterations):
-    world = tank(substeps, iterations)
+    world = fluid_lab.tank(substeps, iterations, WIDTH, LAYERS, D)
     world.step(120)
     blocks = []
     for _ in range(3):          # the least of three blocks of 10 frames: timings here jitter

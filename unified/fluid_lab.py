@@ -33,7 +33,8 @@ def _timed(world, frames):
     return 1e3 * (time.perf_counter() - t0) / max(frames - 1, 1)
 
 
-def _tank(substeps, iterations, width, layers, d, **options):
+def tank(substeps, iterations, width, layers, d, **options):
+    """A box that fits a block of width x width x layers fluid particles (spacing d)."""
     scene = Scene(substeps=substeps, iterations=iterations, radius=d / 2)
     side = width * d
     scene.add_box_container((0, 0, 0), (side, 1.0, side), friction=0.0)
@@ -46,7 +47,7 @@ def still_tank(substeps, iterations=None, width=10, layers=10, d=0.01, seconds=1
                **options):
     """signed: the mean rho / rho0 - 1 of particles 2 spacings inside the walls and below the
     top; height: the top layer's mean plus r over the rest height layers * d."""
-    world = _tank(substeps, iterations, width, layers, d, **options)
+    world = tank(substeps, iterations, width, layers, d, **options)
     ms = _timed(world, int(60 * seconds))
     fluid = world.group("fluid")
     fluid.update_lambdas(world)
@@ -62,7 +63,7 @@ def still_tank(substeps, iterations=None, width=10, layers=10, d=0.01, seconds=1
 def deep_tank(substeps=4, iterations=None, width=12, layers=30, d=0.01, seconds=2.0):
     """The stats' interior errors, and the least-squares line of the density over depth in
     bands of 5 layers: its R^2 and the bulk modulus K [Pa] its slope gives."""
-    world = _tank(substeps, iterations, width, layers, d)
+    world = tank(substeps, iterations, width, layers, d)
     ms = _timed(world, int(60 * seconds))
     res = world.stats()["residuals"]["fluid"]
     fluid = world.group("fluid")

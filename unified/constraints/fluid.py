@@ -68,6 +68,7 @@ H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is giv
 # floor, 0.5 -> 6.6%, 0.65 -> single particles thrown out (28% expanded), 1 -> the tank
 # blew apart (the pressure that pushed particles apart is in their velocity already).
 WARM_START = 0.5
+WARM_MIN = 0.05
 WALL_SAMPLES = 64       # rows of the wall-density table over distances 0..h
 
 
@@ -560,15 +561,10 @@ class FluidDensity(Constraint):
         ps = world.particles
         first = self._passes == 0
         self._passes += 1
-        # Below 0.05 (16 substeps and more) the warm pass is not worth its launch: a 30-layer
-        # tank at 16 x 2 compresses 1.9% without it, 1.8% with (bench_deep_water.py).
-        warm_start = self.warm_start(h) if first else 1.0
-        warm = first and warm_start >= 0.05
-        if first and not warm:
-            warm_start = 0.0
+        warm_start = self.warm_start(h)
         _density_pass(*self._args(world), self.rho, self.lam, self.dlam, ps.dx, ps.dn,
                       ps.push, world.sor, self.scorr_scale(h, world.iterations),
-                      warm_start, first, warm, self.serial, ps.serial)
+                      warm_start, first, first and warm_start > 0, self.serial, ps.serial)
 
     @staticmethod
     def warm_start(h):
@@ -576,7 +572,10 @@ class FluidDensity(Constraint):
         compression it saves shrinks as h^2, while the carried pressure keeps pushing fluid
         that has since expanded (0.5 at every step ran a dam break's front 47% ahead of
         Martin & Moyce's at 16 substeps early on, 20% at T = 2.5; 23% and 9% without)."""
-        return WARM_START * min(1.0, (h / H_REF) ** 2)
+        factor = WARM_START * min(1.0, (h / H_REF) ** 2)
+        # Below WARM_MIN (16 substeps and more) the warm pass is not worth its launch: a
+        # 30-layer tank at 16 x 2 compresses 1.9% without it, 1.8% with (bench_deep_water.py).
+        return factor if factor >= WARM_MIN else 0.0
 
     @staticmethod
     def scorr_scale(h, iterations):

@@ -15,15 +15,17 @@ Each body carries its own velocity v and angular velocity omega. After the stabi
 (the `after_stabilize` hook) the group fits every body to its start positions (so overlap
 pushed apart there adds no velocity), then predicts it as a rigid body: v += h g,
 c += h v, q turned by h omega, then omega = I^-1 L with the angular momentum L kept
-(torque-free precession, I = R I0 R^T); particles are set to their goals. Positions solved by the other groups
-are fitted back each iteration: the rotation from all particles, the translation from the mean
-correction of the particles another group moved since the last fit (the plain mean over all
-particles would dilute a contact by the body's particle count, so stacks would sink into each
-other and need hundreds of iterations). At the end of the substep v += (c - c_pred) / h and
-omega += 2 log(q q_pred^-1) / h: the predicted velocities plus what the corrections moved, so a
-free body keeps its velocity and angular velocity exactly, in f32 too (no loss from the
-linear particle prediction, none from the round-off of c and q). The group runs after the colliders, last in each iteration, so a step
-ends with every body exactly rigid.
+(torque-free precession, I = R I0 R^T); particles are set to their goals. Positions
+solved by the other groups are fitted back each iteration: the least-squares rigid motion
+that carries the particles another group moved since the last fit by their corrections
+(_motion; the plain mean over all particles would dilute a contact by the body's particle
+count, so stacks would sink into each other and need hundreds of iterations), plus the
+momentum the fluid's pressure gave it (pushes, summed as impulses). At the end of the substep
+v += (c - c_pred) / h and omega += 2 log(q q_pred^-1) / h: the predicted velocities plus what
+the corrections moved, so a free body keeps its velocity and angular velocity exactly, in
+f32 too (no loss from the linear particle prediction, none from the round-off of c and q).
+The group runs after the colliders, last in each iteration, so a step ends with every body
+exactly rigid.
 
 Particles of one body never collide with each other (each body is its own phase group);
 contacts between bodies use the signed distance each particle stores (contact.py).
