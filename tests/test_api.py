@@ -111,3 +111,20 @@ def test_reset_returns_to_the_initial_state():
     world.step(5)
     world.reset()
     assert world.frame == 0 and np.allclose(world.positions(), x0)
+
+
+def test_frame_observers_see_every_frame_and_keep_notes():
+    """Scene.on_frame: called after each frame's stats, in order; world.notes starts empty
+    and is cleared by reset; a non-callable is refused naming it."""
+    scene = small_scene()
+    scene.on_frame(lambda w: w.notes.setdefault("frames", []).append(w.frame))
+    scene.on_frame(lambda w: w.notes.__setitem__("lowest", w.positions()[:, 1].min()))
+    world = scene.build()
+    assert world.notes == {}
+    world.step(3)
+    assert world.notes["frames"] == [1, 2, 3]
+    assert world.notes["lowest"] == pytest.approx(world.positions()[:, 1].min())
+    world.reset()
+    assert world.notes == {}
+    with pytest.raises(ValueError, match="on_frame"):
+        scene.on_frame("not a function")

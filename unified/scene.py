@@ -112,6 +112,7 @@ class Scene:
         self.check_nan, self.name = check_nan, name
         self.integrator, self.newton_iterations = integrator, newton_iterations
         self.force_fields, self.springs = [], []
+        self.frame_observers = []
         self.rng = np.random.default_rng(runtime.seed() if seed is None else seed)
         self._validate_settings()
         self._x, self._v, self._inv_mass, self._phase = [], [], [], []
@@ -394,6 +395,14 @@ class Scene:
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 
     # ---------------------------------------------------------------- forces
+    def on_frame(self, observer):
+        """Call observer(world) after every frame (after its stats): for measuring what a
+        run does as it goes, e.g. a splash's highest crown. It may keep what it measures in
+        world.notes, a dict that starts empty; it must not move particles."""
+        if not callable(observer):
+            raise ValueError(f"on_frame({observer!r}): expected a function of the world")
+        self.frame_observers.append(observer)
+
     def add_force(self, field):
         """A force field (unified.fields: Gravity, Wind, Drag, Vortex, Attractor, Turbulence,
         or a ForceField of your own) acting on every particle of a force-driven scene."""

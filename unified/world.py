@@ -32,6 +32,7 @@ class World:
         self.bodies = dict(scene.handles)
         self.bounds = scene.bounds()
         self.colliders = list(scene.colliders)
+        self.observers, self.notes = list(scene.frame_observers), {}    # Scene.on_frame
 
         groups, last = [], []
         if scene.colliders:
@@ -120,6 +121,8 @@ class World:
                     f"frame {self.frame}: {stats['nan_count']} particle(s) became NaN or Inf, "
                     f"first in group {self.group_of(first_bad)!r} (particle {first_bad}); try "
                     f"more substeps, more compliance, or check the inputs")
+            for observe in self.observers:
+                observe(self)
         return self.stats()
 
     def _grow_neighbors(self):
@@ -189,5 +192,6 @@ class World:
         for g in self.groups:
             g.reset(self)
         self.frame, self.time, self._last_stats = 0, 0.0, None
+        self.notes = {}
         if self.integrator is not None:
             self.solver_impl.integrator.time = 0.0
