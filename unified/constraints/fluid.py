@@ -79,8 +79,8 @@ def poly6_np(r, h):
 
 def spiky_grad_np(d, h):
     r = np.linalg.norm(d, axis=-1, keepdims=True)
-    coef = np.where((r > 0) & (r < h), -45.0 / (math.pi * h ** 6) * (h - r) ** 2
-                    / np.maximum(r, 1e-300), 0.0)
+    safe = np.where(r > 0, r, 1.0)      # r = 0 (the particle itself) has no gradient
+    coef = np.where((r > 0) & (r < h), -45.0 / (math.pi * h ** 6) * (h - r) ** 2 / safe, 0.0)
     return coef * d
 
 
