@@ -97,3 +97,36 @@ def test_the_showcase_runs_its_default_frames_and_keeps_its_claims():
         world.step()
         if frame % 40 == 39:
             module.check(world)
+
+
+@pytest.mark.slow
+def test_fluid_drop_splashes_a_crown_that_breaks_into_drops_and_settles():
+    """fluid_drop at its defaults: a 6 cm ball hitting a 2.4 cm film at 3 m/s raises a crown
+    all around the impact (in each of 8 sectors a quarter of the lifted water is more than
+    half the ball's radius up; measured 6.1 cm at 5 substeps, 6.3 at 10), the spray flies
+    as drops (median 94% of airborne particles with two neighbours within 1.5 spacings),
+    and by 2 s the water is back in the film: the demo's check asserts all three. With
+    cohesion and surface tension a tenth as strong, the spray flies as single particles."""
+    module = demos.find("fluid_drop")
+    world = module.build().build()
+    world.step(125)
+    module.check(world)
+    assert world.notes["crown_height"] > 0.03
+    weak = module.build(cohesion=0.02, surface_tension=0.05).build()
+    weak.step(20)
+    assert np.median(weak.notes["in_drops"]) < 0.8 < np.median(world.notes["in_drops"][:3])
+
+
+@pytest.mark.slow
+def test_fluid_cloth_holds_its_water_as_a_level_pool():
+    """fluid_cloth for its 240 frames: every 60 frames its check holds (no more than 1% of
+    the water below the hammock, more than 95% in it, a sag over 10 cm and deeper than the
+    empty sheet's), and once the pour has settled the pool's surface is level: the highest
+    particle of each 2.8 cm column varies by less than half a spacing (measured 2.3 mm)."""
+    module = demos.find("fluid_cloth")
+    world = module.build().build()
+    for frame in range(module.frames):
+        world.step()
+        if frame % 60 == 59:
+            module.check(world)
+    assert world.time > world.notes["poured"] + 0.7        # the level-surface check ran
