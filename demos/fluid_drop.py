@@ -49,15 +49,15 @@ def build(radius=0.004, pool=0.4, depth=0.024, ball=0.06, impact_speed=3.0, subs
     return scene
 
 
-def _in_drops(air, spacing):
+def _in_drops(air, spacing, sample=256):
     """Fraction of airborne particles with at least two others within 1.5 spacings (held in
-    a drop, not flying alone); pairwise in chunks (a few thousand particles at most)."""
+    a drop, not flying alone), over every k-th of them (at most `sample`: it runs each other
+    frame of the splash and must not cost more than the frame)."""
     if len(air) < 3:
         return 0.0
-    held = np.zeros(len(air), dtype=bool)
-    for s in range(0, len(air), 512):
-        d = np.linalg.norm(air[s:s + 512, None] - air[None], axis=2)
-        held[s:s + 512] = (d < 1.5 * spacing).sum(axis=1) >= 3     # itself and two others
+    probe = air[::max(1, len(air) // sample)]
+    d = np.linalg.norm(probe[:, None] - air[None], axis=2)
+    held = (d < 1.5 * spacing).sum(axis=1) >= 3        # itself and two others
     return float(held.mean())
 
 
