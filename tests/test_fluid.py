@@ -355,3 +355,18 @@ def test_deep_water_density_grows_linearly_with_depth():
     assert r["mean"] < 0.02 and r["max"] < 0.08, r
     assert r["r2"] > 0.8, r
     assert 3e4 < r["K"] < 1e6, r
+
+
+def test_sweep_headline_error_of_a_fluid_is_its_density_error():
+    """`unified sweep` scores a scene by its groups' headline residuals: for fluid that is
+    density_error_max (the sweep scored every fluid demo 0 before, as it looked only for
+    "max_..." keys). A block dropped onto the floor compresses: the headline is its error."""
+    from unified.sweep import headline_error
+    scene = u.Scene(radius=0.01, substeps=2)
+    scene.add_fluid_block((0, 0.1, 0), (0.1, 0.2, 0.1), velocity=(0, -2, 0))
+    scene.add_box_container((0, 0, 0), (0.1, 0.4, 0.1), friction=0.0)
+    world = scene.build()
+    world.step(8)
+    res = world.stats()["residuals"]["fluid"]
+    assert res["density_error_max"] > 0.01
+    assert headline_error(world) >= res["density_error_max"]

@@ -3,7 +3,7 @@ iterations (and integrators, for force-driven scenes), with the Pareto-best sett
 
 The error of a run is the scene's own measure when its file defines `error(world)` (lower is
 better), else the largest of its groups' headline residuals (each group's first "max_..."
-number in the stats: max strain, max penetration, max density error, ...), at the last
+or "..._max" number in the stats: max strain, max penetration, max density error, ...), at the last
 frame.
 Cost is the wall time per frame, rendering excluded, after one untimed frame (kernels
 compile).
@@ -17,12 +17,14 @@ from .demos import build_scene
 
 
 def headline_error(world):
-    """The largest headline residual over the groups: each group's first "max_..." number
-    (max strain, max penetration, max density error, ...); groups without one are left out."""
+    """The largest headline residual over the groups: each group's first "max_..." or
+    "..._max" number (max strain, max penetration, the fluid's density_error_max, ...);
+    groups without one are left out."""
     worst = 0.0
     for residual in world.stats()["residuals"].values():
         for key, value in residual.items():
-            if key.startswith("max_") and isinstance(value, (int, float)):
+            if (key.startswith("max_") or key.endswith("_max")) and \
+                    isinstance(value, (int, float)):
                 worst = max(worst, abs(float(value)) if np.isfinite(value) else np.inf)
                 break
     return worst
