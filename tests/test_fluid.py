@@ -370,3 +370,30 @@ def test_sweep_headline_error_of_a_fluid_is_its_density_error():
     res = world.stats()["residuals"]["fluid"]
     assert res["density_error_max"] > 0.01
     assert headline_error(world) >= res["density_error_max"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 24])
+def test_dam_break_at_one_substep_does_not_gain_energy(dt):
+    """The dam_break demo (12k particles) asked for one substep per frame: the fluid runs
+    at least two substeps of 1/120 s and as many as keep its fastest particle within a kernel
+    radius per substep (World.frame_substeps), so its kinetic plus potential energy never
+    exceeds the start's over 3 s. Before, one substep of 1/60 s gained 179 J of 282; with
+    the travel limit alone (no 1/120 s cap) 84 J at 1/60 s and 579 J at 1/24 s."""
+    from unified import demos
+    module = demos.find("dam_break")
+    scene = module.build(substeps=1)
+    scene.dt = dt
+    world = scene.build()
+    mass = 1.0 / world.particles.inv_mass.to_numpy()
+
+    def energy():
+        x, v = world.positions(), world.velocities()
+        return float(np.sum(mass * 9.81 * x[:, 1]) + 0.5 * np.sum(mass * (v * v).sum(axis=1)))
+
+    start, used = energy(), []
+    for _ in range(int(round(3.0 / dt))):
+        used.append(world.step()["substeps"])
+        assert energy() < start + 1e-3 * start, (world.frame, energy() - start)
+    assert min(used) >= math.ceil(dt * 120 - 1e-6)
+    module.check(world)

@@ -103,16 +103,18 @@ class World:
         was made with check_nan=False)."""
         if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 0:
             raise ValueError(f"frames={frames!r}: expected an integer >= 0")
-        h = self.dt / self.substeps
         for _ in range(int(frames)):
+            substeps = self.frame_substeps()
+            h = self.dt / substeps
             t0 = time.perf_counter()
-            for _ in range(self.substeps):
+            for _ in range(substeps):
                 self.solver_impl.substep(h)
             ti.sync()
             wall = time.perf_counter() - t0
             self.frame += 1
             self.time += self.dt
             stats, first_bad = frame_stats(self, wall)
+            stats["substeps"] = substeps
             self._last_stats = stats
             if stats.get("neighbor_overflow"):
                 self._grow_neighbors()
@@ -124,6 +126,29 @@ class World:
             for observe in self.observers:
                 observe(self)
         return self.stats()
+
+    MAX_SUBSTEPS = 64       # frame_substeps never asks for more
+
+    def frame_substeps(self):
+        """`substeps`, or more where a group limits the substep (the fluid: max_step, twice
+        its reference step 1/240 s) or how far a particle may travel in one (travel_limit,
+        the fluid's kernel radius): enough that the fastest particle (its speed at the last
+        frame plus what gravity adds over this one) stays within it. The frame's stats
+        report the count used."""
+        limits = [g.travel_limit for g in self.groups if getattr(g, "travel_limit", None)]
+        if not limits:
+            return self.substeps
+        longest = min(g.max_step for g in self.groups if getattr(g, "max_step", None))
+        if self._last_stats is not None:
+            speed = float(self._last_stats["max_speed"])
+        else:
+            speed = float(np.sqrt((self.particles.v.to_numpy() ** 2).sum(axis=1).max()))
+        speed = speed + float(np.linalg.norm(self.gravity)) * self.dt
+        if not np.isfinite(speed):
+            return self.substeps
+        need = max(int(np.ceil(speed * self.dt / min(limits))),
+                   int(np.ceil(self.dt / longest * (1 - 1e-6))))
+        return max(self.substeps, min(need, self.MAX_SUBSTEPS))
 
     def _grow_neighbors(self):
         """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for

@@ -488,6 +488,15 @@ class FluidDensity(Constraint):
         self.rest_density = float(rest_density)
         self.h = h = float(smoothing) * self.spacing
         self.neighbor_radius = h
+        # A substep may move a fluid particle at most one kernel radius: its neighbour list
+        # (built each substep, radius h) misses particles it would reach beyond that, and
+        # the overlaps it then resolves at once throw particles (a dam break at one substep
+        # doubled its energy). World.step subdivides frames that would go faster. And a
+        # substep is at most twice the reference step: at 1/60 s a dam break's column
+        # over-compresses at its floor in one step and the correction throws it (+84 J of
+        # 282 even with the travel limit); at 1/120 s it loses energy as it should.
+        self.travel_limit = h
+        self.max_step = 2 * H_REF
         lattice = rest_lattice(self.spacing, h)
         self.volume = 1.0 / float(poly6_np(np.linalg.norm(lattice, axis=1), h).sum())
         self.rest_neighbors = len(lattice) - 1
