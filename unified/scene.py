@@ -394,7 +394,6 @@ class Scene:
         return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 
-    # ---------------------------------------------------------------- forces
     def on_frame(self, observer):
         """Call observer(world) after every frame (after its stats): for measuring what a
         run does as it goes, e.g. a splash's highest crown. It may keep what it measures in
@@ -403,6 +402,7 @@ class Scene:
             raise ValueError(f"on_frame({observer!r}): expected a function of the world")
         self.frame_observers.append(observer)
 
+    # ---------------------------------------------------------------- forces
     def add_force(self, field):
         """A force field (unified.fields: Gravity, Wind, Drag, Vortex, Attractor, Turbulence,
         or a ForceField of your own) acting on every particle of a force-driven scene."""

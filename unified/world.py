@@ -138,7 +138,8 @@ class World:
         limits = [g.travel_limit for g in self.groups if getattr(g, "travel_limit", None)]
         if not limits:
             return self.substeps
-        longest = min(g.max_step for g in self.groups if getattr(g, "max_step", None))
+        longest = min([g.max_step for g in self.groups if getattr(g, "max_step", None)],
+                      default=np.inf)
         if self._last_stats is not None:
             speed = float(self._last_stats["max_speed"])
         else:
