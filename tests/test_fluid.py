@@ -397,3 +397,21 @@ def test_dam_break_at_one_substep_does_not_gain_energy(dt):
         assert energy() < start + 1e-3 * start, (world.frame, energy() - start)
     assert min(used) >= math.ceil(dt * 120 - 1e-6)
     module.check(world)
+
+
+def test_a_lone_particle_is_not_interior_fluid():
+    """density_error_max is over interior particles; a lone drop has no density gradient
+    either, but it is not interior (it read rho / rho0 - 1 = -0.81 and set every fluid
+    demo's error): a block with one particle still falling above it reports what the same
+    block alone reports."""
+    errors = []
+    for lone in (False, True):
+        scene = u.Scene(radius=0.01, substeps=4)
+        scene.add_fluid_block((0, 0, 0), (0.1, 0.1, 0.1))
+        if lone:
+            scene.add_fluid_block((0.04, 0.5, 0.04), (0.06, 0.52, 0.06))    # one particle
+        scene.add_box_container((0, 0, 0), (0.1, 1.0, 0.1), friction=0.0)
+        world = scene.build()
+        world.step(12)
+        errors.append(world.stats()["residuals"]["fluid"]["density_error_max"])
+    assert errors[0] < 0.2 and abs(errors[1] - errors[0]) < 1e-3, errors

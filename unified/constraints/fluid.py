@@ -415,10 +415,11 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
 def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
             sh: ti.types.ndarray(), wall: ti.types.ndarray(),
-            one_sided: float, out: ti.types.ndarray()):
+            one_sided: float, few: ti.i32, out: ti.types.ndarray()):
     """out = (max |e|, sum |e|, sum e, count) over interior particles (|grad_i C_i| under
     `one_sided`: a particle at the surface or a wall has its neighbours on one side, and
-    the unilateral constraint lets it be light or squeezed), then
+    the unilateral constraint lets it be light or squeezed; and more than `few`
+    neighbours: a lone particle or a small drop has no gradient either), then
     (max compression, sum of compression, count) over all fluid, neighbours sum and max;
     e = rho / rho0 - 1."""
     a_max, a_sum, s_sum, n_in = 0.0, 0.0, 0.0, 0
@@ -432,7 +433,7 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
             n += 1
             nb_sum += count
             ti.atomic_max(nb_max, count)
-            if g.norm() < one_sided:
+            if g.norm() < one_sided and count > few:
                 ti.atomic_max(a_max, ti.abs(e))
                 a_sum += ti.abs(e)
                 s_sum += e
@@ -612,10 +613,12 @@ class FluidDensity(Constraint):
         self.dlam.fill(0.0)
         self._passes = 0
 
-    # Interior: |grad_i C_i| under this fraction of a half-space's. The walls count in the
-    # density, so a particle at a wall is balanced and counts; 0.25 also let in particles a
-    # layer or two below the free surface (in a still tank 0.2 m deep, 85% of all particles
-    # and up to 5.5% light), 0.1 keeps 60% and those within 2.3%.
+    # Interior: more than a quarter of the rest neighbours (spray and drops of a few
+    # particles are not: a lone one reads rho / rho0 - 1 = -0.81, and every fluid demo's
+    # sweep error was that), and |grad_i C_i| under this fraction of a half-space's. The
+    # walls count in the density, so a particle at a wall is balanced and counts; 0.25 also
+    # let in particles a layer or two below the free surface (in a still tank 0.2 m deep,
+    # 85% of all particles and up to 5.5% light), 0.1 keeps 60% and those within 2.3%.
     INTERIOR = 0.1
 
     def density_report(self, world):
@@ -623,7 +626,8 @@ class FluidDensity(Constraint):
         density_error_max / _mean: |rho / rho0 - 1| over interior particles, compression
         and expansion alike; density_error_signed: its signed mean (negative: expanded);
         compression_max / _mean: the constraint's own (unilateral) error over all fluid."""
-        _report(*self._args(world), self.INTERIOR * self.half_space_gradient, self._out)
+        _report(*self._args(world), self.INTERIOR * self.half_space_gradient,
+                self.rest_neighbors // 4, self._out)
         a_max, a_sum, s_sum, n_in, c_max, c_sum, n, nb_sum, nb_max = \
             self._out.to_numpy().tolist()
         n, n_in = max(int(n), 1), max(int(n_in), 1)
