@@ -21,6 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
 from unified import fluid_lab  # noqa: E402
+from unified.sweep import pareto  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 
 SETTINGS = [(4, 2), (4, 4), (4, 8), (8, 2), (8, 4), (16, 2)]
@@ -51,13 +52,12 @@ def main(argv=None):
         fluid.WARM_START = args.warm
     u.init(arch="cpu")
     rows = [(s, i, *measure(s, i)) for s, i in SETTINGS]
-    front = [r for r in rows if not any(o[2] <= r[2] and o[5] < r[5] or
-                                        o[2] < r[2] and o[5] <= r[5] for o in rows)]
+    marked = pareto([dict(error=r[2], ms=r[5]) for r in rows])
     lines = [f"{machine()}; warm start {fluid.WARM_START}", "",
              "| substeps x iterations | max interior error | mean | height / rest | ms/frame |",
              "|---|---|---|---|---|"]
-    for r in rows:
-        mark = " *" if r in front else ""
+    for r, m in zip(rows, marked):
+        mark = " *" if m["pareto"] else ""
         lines.append(f"| {r[0]}x{r[1]}{mark} | {100 * r[2]:.1f}% | {100 * r[3]:.2f}% | "
                      f"{r[4]:.3f} | {r[5]:.1f} |")
     publish(lines, f"DEEP_WATER_{fluid.WARM_START:g}", args.write)

@@ -67,9 +67,10 @@ def _watch(world, layout):
     of it; the lowest sector counts, so that one jet is not a crown), the fraction of
     the spray held in drops while the splash flies, and how much water is still in the air."""
     n, spacing = world.notes, 2 * world.radius
-    n["layout"] = layout
+    n.setdefault("layout", layout)
     centre, ball = layout["centre"], layout["ball"]
-    film = world.positions("film")
+    x = world.positions()       # one copy a frame, the film sliced from it
+    film = x[world.bodies["film"].slice]
     lifted = film[film[:, 1] > layout["lifted"]]
     r = np.hypot(lifted[:, 0] - centre[0], lifted[:, 2] - centre[2])
     ring = lifted[(r > 0.5 * ball) & (r < 3 * ball)]
@@ -81,7 +82,6 @@ def _watch(world, layout):
                 for k in range(SECTORS)]
         crown = max(float(min(tops)) - layout["film_top"], 0.0)
     n["crown_height"] = max(n.get("crown_height", 0.0), crown)
-    x = world.positions()
     air = x[x[:, 1] > layout["air"]]
     n["airborne"] = len(air) / len(x)
     if len(air) >= 100 and world.frame % 2 == 0:      # the splash: enough spray to judge

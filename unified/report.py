@@ -477,12 +477,14 @@ def fluid_section(quick):
         r = fluid_lab.floating_boxes(sub, it, seconds=1.5 if quick else 2.5)
         cases.append(("floating boxes: worst submerged fraction error", (sub, it),
                       r["error"], 0.0, r["error"], r["ms"]))
-    for name, setting, measured, reference, error, ms in cases:
-        rivals = [c for c in cases if c[0] == name and c[1] != setting]
-        best = not any(c[4] <= error and c[5] < ms or c[4] < error and c[5] <= ms
-                       for c in rivals)
-        lines.append(f"| {name} | {setting[0]} x {setting[1]}{' *' if best else ''} | "
-                     f"{measured:.3f} | {reference:.3f} | {error:.1%} | {ms:.1f} |")
+    rows = [dict(case=c[0], setting=c[1], measured=c[2], reference=c[3], error=c[4], ms=c[5])
+            for c in cases]
+    for name in dict.fromkeys(r["case"] for r in rows):     # each case's front on its own
+        sweep.pareto([r for r in rows if r["case"] == name])
+    for r in rows:
+        (sub, it), mark = r["setting"], " *" if r["pareto"] else ""
+        lines.append(f"| {r['case']} | {sub} x {it}{mark} | {r['measured']:.3f} | "
+                     f"{r['reference']:.3f} | {r['error']:.1%} | {r['ms']:.1f} |")
     return lines + [""]
 
 

@@ -62,6 +62,11 @@ class World:
             predict = Integrator(self, scene.integrator, fields, scene.springs,
                                  scene.newton_iterations)
         self.solver_impl = Solver(self, predict)
+        # frame_substeps' limits: the groups' own, fixed for the world's life
+        limits = [g.travel_limit for g in self.groups if getattr(g, "travel_limit", None)]
+        self._travel_limit = min(limits) if limits else None
+        self._longest_step = min([g.max_step for g in self.groups
+                                  if getattr(g, "max_step", None)], default=np.inf)
         self.compiled = True    # False: launch every kernel from Python (solver.py)
         self.frame, self.time = 0, 0.0
         for g in self.groups:
@@ -135,11 +140,8 @@ class World:
         the fluid's kernel radius): enough that the fastest particle (its speed at the last
         frame plus what gravity adds over this one) stays within it. The frame's stats
         report the count used."""
-        limits = [g.travel_limit for g in self.groups if getattr(g, "travel_limit", None)]
-        if not limits:
+        if self._travel_limit is None:
             return self.substeps
-        longest = min([g.max_step for g in self.groups if getattr(g, "max_step", None)],
-                      default=np.inf)
         if self._last_stats is not None:
             speed = float(self._last_stats["max_speed"])
         else:
@@ -147,8 +149,8 @@ class World:
         speed = speed + float(np.linalg.norm(self.gravity)) * self.dt
         if not np.isfinite(speed):
             return self.substeps
-        need = max(int(np.ceil(speed * self.dt / min(limits))),
-                   int(np.ceil(self.dt / longest * (1 - 1e-6))))
+        need = max(int(np.ceil(speed * self.dt / self._travel_limit)),
+                   int(np.ceil(self.dt / self._longest_step * (1 - 1e-6))))
         return max(self.substeps, min(need, self.MAX_SUBSTEPS))
 
     def _grow_neighbors(self):
