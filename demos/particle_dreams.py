@@ -16,9 +16,23 @@ FOUNTAINS = [((-0.9, 0.05, 0.0), (0.95, 0.45, 0.2)), ((0.9, 0.05, 0.0), (0.3, 0.
              ((0.0, 0.05, -0.9), (0.95, 0.85, 0.35))]
 
 
+@ti.func
+def _uniform(i, life, k, seed):
+    """A number in [0, 1) hashed from particle i, its life count and the draw k (PCG hash,
+    O'Neill 2014): the same every run and after World.load, where ti.random's state would
+    neither be saved nor repeat."""
+    h = ti.u32(i) * ti.u32(0x9E3779B1) ^ ti.u32(life) * ti.u32(0x85EBCA77) ^ \
+        ti.u32(k * 0x632BE5AB + seed)
+    h = h * ti.u32(747796405) + ti.u32(2891336453)
+    h = ((h >> ((h >> ti.u32(28)) + ti.u32(4))) ^ h) * ti.u32(277803737)
+    h = (h >> ti.u32(22)) ^ h
+    return ti.f32(h >> ti.u32(8)) / 16777216.0
+
+
 @ti.kernel
 def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray(),
-             source: ti.types.ndarray(), lifetime: float, speed: float, h: float):
+             lives: ti.types.ndarray(), source: ti.types.ndarray(), lifetime: float,
+             speed: float, h: float, seed: ti.i32):
     """Age every particle by h. Before its birth (age < 0) it waits, held still, high above
     the scene; one past its lifetime starts again at its fountain."""
     for i in range(x.shape[0]):
@@ -29,9 +43,11 @@ def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray
         elif age[i] > lifetime or age[i] < h:          # recycled, or just born
             if age[i] > lifetime:
                 age[i] -= lifetime
+            lives[i] += 1
             x[i] = ti.Vector([source[i, 0], source[i, 1], source[i, 2]])
-            spread = ti.Vector([ti.random() - 0.5, 0.0, ti.random() - 0.5]) * 0.6
-            v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * ti.random())
+            r = ti.Vector([_uniform(i, lives[i], k, seed) for k in ti.static(range(3))])
+            spread = ti.Vector([r[0] - 0.5, 0.0, r[1] - 0.5]) * 0.6
+            v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * r[2])
 
 
 class Lifetimes(u.Constraint):
@@ -45,10 +61,12 @@ class Lifetimes(u.Constraint):
         self.lifetime, self.speed = float(lifetime), float(speed)
         # Births staggered over the first lifetime, so the flow is steady from then on.
         self.ages = -rng.uniform(0, lifetime, len(self.sources))
+        self.seed = int(rng.integers(1 << 30))
 
     def attach(self, world):
         from unified import runtime
         self.age = ti.ndarray(runtime.real(), len(self.sources))
+        self.lives = ti.ndarray(ti.i32, len(self.sources))
         self.source = ti.ndarray(runtime.real(), (len(self.sources), 3))
         self.source.from_numpy(self.sources.astype(runtime.np_real()))
         self.reset(world)
@@ -56,10 +74,12 @@ class Lifetimes(u.Constraint):
     def reset(self, world):
         from unified import runtime
         self.age.from_numpy(self.ages.astype(runtime.np_real()))
+        self.lives.fill(0)
 
     def end_substep(self, world, h):
         ps = world.particles
-        _recycle(ps.x, ps.v, self.age, self.source, self.lifetime, self.speed, h)
+        _recycle(ps.x, ps.v, self.age, self.lives, self.source, self.lifetime, self.speed, h,
+                 self.seed)
 
     def residual(self, world):
         return {"oldest": float(self.age.to_numpy().max())}

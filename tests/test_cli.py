@@ -9,15 +9,55 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, run_python
 
 
-def test_list_shows_demos_with_descriptions():
+def test_list_shows_demos_with_frames_length_and_descriptions():
     out = run_cli("list")
     assert out.returncode == 0, out.stderr
-    lines = {line.split()[0]: line for line in out.stdout.splitlines() if line.strip()}
+    lines = {line.split()[0]: line.split() for line in out.stdout.splitlines() if line.strip()}
     assert "granular" in lines and "chain" in lines
-    assert len(lines["granular"].split()) > 3
+    from unified import demos
+    for name in ("granular", "orbit"):      # orbit steps 1/60 s too, from its build()'s dt
+        module = demos.find(name)
+        assert lines[name][1] == str(module.frames)
+        assert lines[name][2] == f"{module.frames / 60:.1f}s"
+        assert " ".join(lines[name][3:]) == module.description
+
+
+def test_describe_lists_settings_bodies_and_groups():
+    out = run_cli("run", "rope", "--describe")
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    from unified import demos
+    module = demos.find("rope")
+    assert f"frames: {module.frames}" in text and "substeps x" in text
+    world = demos.build_scene(module).build()
+    for name, h in world.bodies.items():
+        assert f"{name}" in text and f"{h.count} particles" in text
+    for g in world.groups:
+        assert g.name in text
+    assert "build() parameters" in text
+
+
+def test_headless_without_an_output_says_where_it_writes_and_render_image(tmp_path):
+    out = run_cli("run", "chain", "--headless", "--frames", 2, "--res", "160x96",
+                  cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "writing chain.mp4" in out.stderr and (tmp_path / "chain.mp4").stat().st_size > 0
+    # World.render_image: the frame as an array, for notebooks
+    r = run_python("import numpy as np, unified as u\n"
+                   "from unified import demos\n"
+                   "u.init()\n"
+                   "w = demos.build_scene(demos.find('rigid_pile')).build()\n"
+                   "a = w.render_image(res=(200, 120))\n"
+                   "w.step(20)\n"
+                   "b = w.render_image(res=(200, 120))\n"
+                   "print(*a.shape, a.dtype, a.std() > 5, (a != b).any(axis=2).mean())")
+    assert r.returncode == 0, r.stderr
+    h, w, c, dtype, drawn, changed = r.stdout.split()[-6:]
+    assert (h, w, c, dtype, drawn) == ("120", "200", "3", "uint8", "True")
+    assert float(changed) > 0.01      # the bodies fell: the second image differs
 
 
 def test_version():

@@ -18,6 +18,7 @@ from .constraints.base import Constraint, ScalarConstraint
 from .constraints.cloth import ramp
 from .constraints.distance import DistanceConstraints
 from .demos import ASSET_DIR
+from .export import Exporter
 from .fields import Attractor, Drag, ForceField, Gravity, Turbulence, Vortex, Wind
 from .geometry import TriangleMesh, icosphere, load_obj
 from .integrators import INTEGRATORS
@@ -26,11 +27,13 @@ from .rigid import Box, Capsule, Sphere
 from .rod import helix, straight_rod
 from .runtime import init
 from .scene import Handle, Scene
+from .state import StateError
 from .stats import SimulationError
 from .world import World
 
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
-           "DistanceConstraints", "SimulationError", "Box", "Sphere", "Capsule",
+           "DistanceConstraints", "SimulationError", "StateError", "Exporter", "Box",
+           "Sphere", "Capsule",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
            "Turbulence", "INTEGRATORS", "ASSET_DIR", "kernel", "__version__"]

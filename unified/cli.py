@@ -4,6 +4,7 @@ Bad input exits with status 2 and one line naming the bad value; a simulation th
 (NaN, a failed check) exits 1; an interrupted capture still closes its video.
 """
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -49,32 +50,76 @@ def _resolution(text):
 
 def _parser():
     p = argparse.ArgumentParser(prog="unified", description="Unified particle physics demos.")
+    arch_help = ("where to simulate (default cpu): gpu picks CUDA, else Vulkan, whichever "
+                 "this machine has; cuda or vulkan asks for one; an arch that is missing "
+                 "is an error, never a silent fallback")
     p.add_argument("--version", action="version", version=f"unified {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    ls = sub.add_parser("list", help="list the demo scenes")
+    ls = sub.add_parser("list", help="list the demo scenes, their frames and length")
     ls.add_argument("--path", help="list the scene files in this folder instead")
-    run = sub.add_parser("run", help="run a demo (a window if there is a display, else capture)")
+    run = sub.add_parser(
+        "run", help="run a demo (a window if there is a display, else capture)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="window controls: drag with the left mouse button to orbit, with the right "
+        "(or + and -) to zoom;\n  space pauses, R resets, S saves a screenshot, Esc quits")
     run.add_argument("scene", help="a demo name (see `unified list`) or a scene file .py")
     run.add_argument("--frames", type=_nonneg_int, help="frames to run (default: the demo's)")
-    run.add_argument("--headless", action="store_true", help="no window: capture frames")
+    run.add_argument("--headless", action="store_true",
+                     help="no window: capture frames (to --out, --video, or if neither is "
+                     "given NAME.mp4 in this folder)")
     run.add_argument("--no-render", action="store_true",
                      help="simulate only: no window, no capture, no GGUI or Vulkan")
-    run.add_argument("--out", help="write PNG frames DIR/frame_00000.png, ...")
-    run.add_argument("--video", help="write a video, MP4 or GIF by extension")
-    run.add_argument("--res", type=_resolution, default=(1280, 720), help="WxH (1280x720)")
-    run.add_argument("--fps", type=_pos_int, default=30, help="video frame rate (30)")
-    run.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"])
-    run.add_argument("--precision", default="f32", choices=["f32", "f64"])
-    run.add_argument("--substeps", type=_pos_int, help="override the scene's substeps")
-    run.add_argument("--iterations", type=_pos_int, help="override the scene's iterations")
+    run.add_argument("--out", metavar="DIR",
+                     help="write PNG frames DIR/frame_00000.png, ... (default: none)")
+    run.add_argument("--video", metavar="FILE",
+                     help="write a video, MP4 or GIF by extension (default: none; NAME.mp4 "
+                     "when headless without --out)")
+    run.add_argument("--res", type=_resolution, default=(1280, 720),
+                     help="image size WxH (default 1280x720)")
+    run.add_argument("--fps", type=_pos_int, default=30, help="video frame rate (default 30)")
+    run.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
+                     help=arch_help)
+    run.add_argument("--precision", default="f32", choices=["f32", "f64"],
+                     help="float type of every particle array (default f32)")
+    run.add_argument("--substeps", type=_pos_int,
+                     help="override the scene's substeps (default: the scene's, "
+                     "`--describe` shows it)")
+    run.add_argument("--iterations", type=_pos_int,
+                     help="override the scene's iterations (default: the scene's)")
     run.add_argument("--integrator", help="a force-driven scene's integrator: one of "
-                     "forward_euler, symplectic_euler, verlet, rk4, backward_euler, newmark")
-    run.add_argument("--seed", type=_nonneg_int, help="random seed (jitter, ti.random)")
-    run.add_argument("--stats", help="write per-frame stats as JSON Lines to this file")
+                     "forward_euler, symplectic_euler, verlet, rk4, backward_euler, newmark "
+                     "(default: the scene's)")
+    run.add_argument("--seed", type=_nonneg_int,
+                     help="random seed of the scenes' jitter and ti.random (default: none, "
+                     "so jittered starts differ from run to run)")
+    run.add_argument("--stats", metavar="FILE",
+                     help="write per-frame stats as JSON Lines to this file (default: none)")
     run.add_argument("--check", action="store_true",
                      help="after the run, assert the demo's physical claims (exit 1 if not)")
     run.add_argument("--path", help="folder to look for the scene in (default: demos/)")
-    sw = sub.add_parser("sweep", help="a scene's error against ms per frame over settings")
+    run.add_argument("--export", metavar="DIR",
+                     help="write each frame's particles (DIR/particles.npz), meshes "
+                     "(DIR/meshes/frame_00000.obj ...) and, with --export-formats usd, a "
+                     "USD stage (DIR/scene.usd); docs/EXPORT.md says what is in them")
+    run.add_argument("--export-formats", default="npz,obj", metavar="LIST",
+                     help="comma-separated, of npz, obj, usd (default: npz,obj; usd needs "
+                     "pip install 'unified[usd]')")
+    run.add_argument("--save-state", metavar="FILE",
+                     help="at the end (or on Ctrl-C, after the frame in progress) write the "
+                     "world's state to FILE (.npz), to go on from with --resume")
+    run.add_argument("--resume", metavar="FILE",
+                     help="start from a state written by --save-state (the same scene); "
+                     "--frames then counts the frames run from there")
+    run.add_argument("--describe", action="store_true",
+                     help="print the scene's settings, bodies and constraint groups, and exit")
+    sw = sub.add_parser(
+        "sweep", help="a scene's error against ms per frame over settings",
+        description="Run a scene at each setting of substeps x iterations (x integrators) and "
+        "print its error against its cost, the Pareto-best settings marked. The error is the "
+        "scene file's own error(world) if it has one (lower is better), else the largest of "
+        "its constraint groups' headline residuals at the last frame (max strain, max "
+        "penetration, the fluid's max density error, ...). The cost is the wall time per "
+        "frame, simulation only, after one untimed frame.")
     sw.add_argument("scene", help="a demo name or a scene file .py")
     sw.add_argument("--substeps", type=_int_list, default=[1, 2, 4, 8],
                     help="comma-separated substeps (1,2,4,8)")
@@ -84,11 +129,18 @@ def _parser():
                     help="comma-separated integrators (force-driven scenes only)")
     sw.add_argument("--frames", type=_pos_int, default=30, help="frames per run (30)")
     sw.add_argument("--csv", help="also write the rows to this CSV file")
-    sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"])
-    sw.add_argument("--precision", default="f32", choices=["f32", "f64"])
+    sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
+                    help=arch_help)
+    sw.add_argument("--precision", default="f32", choices=["f32", "f64"],
+                    help="float type (default f32)")
     sw.add_argument("--path", help="folder to look for the scene in (default: demos/)")
-    rep = sub.add_parser("report", help="regenerate docs/REPORT.md (accuracy, stability)")
-    rep.add_argument("--quick", action="store_true", help="reduced sizes (for the tests)")
+    rep = sub.add_parser(
+        "report", help="regenerate docs/REPORT.md (accuracy, stability)",
+        description="Regenerate docs/REPORT.md and its figures: every group's error against "
+        "run time, the stability sweeps and the demos' errors. Takes about 15 minutes on a "
+        "2-core laptop CPU (--quick: about 3).")
+    rep.add_argument("--quick", action="store_true",
+                     help="reduced sizes (for the tests; about 3 minutes)")
     rep.add_argument("--out", help="folder for REPORT.md and its figures (default docs/)")
     return p
 
@@ -157,13 +209,28 @@ def cmd_list(args):
     found = demos.available(args.path)
     if not found:
         print(f"no scene files in {args.path or demos.DEMO_DIR}")
+    if found:
+        print(f"{'scene':<20} {'frames':>6} {'length':>7}  description")
     for name, path in found.items():
         try:
-            desc = demos.load(path).description
+            module = demos.load(path)
+            desc, frames = module.description, module.frames
+            length = f"{frames * _frame_length(module):6.1f}s"
         except demos.SceneFileError as e:
-            desc = f"(broken: {e})"
-        print(f"{name:<20} {desc}")
+            desc, frames, length = f"(broken: {e})", "", ""
+        print(f"{name:<20} {frames:>6} {length:>7}  {desc}")
     return 0
+
+
+def _frame_length(module):
+    """A scene file's dt [s]: its build()'s dt default, else the Scene's."""
+    import inspect
+    from .scene import Scene
+    for f in (module.build, Scene.__init__):
+        p = inspect.signature(f).parameters.get("dt")
+        if p is not None and isinstance(p.default, (int, float)):
+            return float(p.default)
+    return 1 / 60
 
 
 def cmd_run(args):
@@ -175,8 +242,18 @@ def cmd_run(args):
     if args.no_render and (args.out or args.video):
         raise UsageError("--no-render cannot be combined with --out or --video")
     module = demos.find(args.scene, args.path)
-    if headless and not args.no_render and not (args.out or args.video):
+    if args.describe:
+        u.init(arch=args.arch, precision=args.precision, seed=args.seed)
+        print(describe(module, demos.build_scene(module).build()))
+        return 0
+    formats = _export_formats(args)
+    resume = _read_state_header(args.resume, module) if args.resume else None
+    if args.save_state:
+        _writable_file(args.save_state, "--save-state")
+    if headless and not args.no_render and not (args.out or args.video) and not args.describe:
         args.video = f"{module.name}.mp4"
+        print(f"unified: no display and no --out or --video: writing {args.video}",
+              file=sys.stderr)
     if args.frames == 0 and (args.out or args.video):
         raise UsageError("--frames 0: nothing to capture; give 1 or more frames (or "
                          "--no-render to only build the scene)")
@@ -208,23 +285,43 @@ def cmd_run(args):
                              f"force-driven one (it has no integrator to replace)")
         scene.integrator = args.integrator
     world = scene.build()
+    if resume is not None:
+        world.load(args.resume)
+        if args.substeps:                   # the command line's settings win over the file's
+            world.substeps = args.substeps
+        if args.iterations:
+            world.iterations = args.iterations
+        print(f"{module.name}: resumed from {args.resume} at frame {world.frame}, "
+              f"t = {world.time:.2f} s", file=sys.stderr)
     frames = module.frames if args.frames is None else args.frames
 
     from .stats import StatsWriter
     writer = StatsWriter(args.stats) if args.stats else None
+    exporter = None
+    if args.export:
+        from .export import Exporter
+        exporter = Exporter(world, args.export, formats)
+    per_frame = _per_frame(world, writer, exporter)
     try:
         if args.no_render:
-            _simulate(world, frames, writer)
+            _simulate(world, frames, per_frame, guard=bool(args.save_state))
         elif headless:
-            _capture(world, module, frames, args, writer)
+            _capture(world, module, frames, args, per_frame)
         else:
             from .render import interactive
             interactive(world, args.res, getattr(module, "camera", None),
                         title=f"unified: {module.name}", max_frames=args.frames,
-                        stats_writer=writer)
+                        on_frame=per_frame)
     finally:
         if writer:
             writer.close()
+        if exporter:
+            exporter.close()
+            print(f"exported {exporter.count} frames to "
+                  f"{', '.join(str(p) for p in exporter.paths())}", file=sys.stderr)
+        if args.save_state and world.frame > 0:
+            print(f"saved the state at frame {world.frame} to {world.save(args.save_state)}",
+                  file=sys.stderr)
     s = world.stats()
     print(f"{module.name}: {world.frame} frames, {s['particles']} particles, "
           f"t = {world.time:.2f} s, max speed {s['max_speed']:.3g} m/s")
@@ -240,18 +337,105 @@ def cmd_run(args):
     return 0
 
 
-def _simulate(world, frames, writer):
-    from .capture import ProgressBar
-    bar = ProgressBar(frames)
-    for f in range(frames):
-        world.step()
+def _export_formats(args):
+    from .export import parse_formats, usd_available
+    try:
+        formats = parse_formats(args.export_formats)
+    except ValueError as e:
+        raise UsageError(f"--export-formats: {e}") from None
+    if args.export:
+        if "usd" in formats and not usd_available():
+            raise UsageError("--export-formats usd: needs Pixar's usd-core; pip install "
+                             "'unified[usd]' (or leave usd out)")
+        if Path(args.export).is_file():
+            raise UsageError(f"--export {args.export}: is a file; give a folder")
+        try:
+            Path(args.export).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise UsageError(f"--export {args.export}: cannot create folder ({e.strerror})") \
+                from None
+    return formats
+
+
+def _read_state_header(path, module):
+    from .state import StateError, read_header
+    try:
+        header = read_header(path)
+    except StateError as e:
+        raise UsageError(f"--resume: {e}") from None
+    if header["scene"] != module.name:
+        raise UsageError(f"--resume {path}: a state of scene {header['scene']!r}, not "
+                         f"{module.name!r}")
+    return header
+
+
+def _writable_file(path, option):
+    if Path(path).is_dir():
+        raise UsageError(f"{option} {path}: is a folder; give a file name")
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        open(path, "a").close()
+    except OSError as e:
+        raise UsageError(f"{option} {path}: cannot write ({e.strerror})") from None
+
+
+def describe(module, world):
+    """What `unified run NAME --describe` prints: the scene's settings, bodies and groups."""
+    import inspect
+    from .constraints.base import ScalarConstraint
+    lines = [f"{module.name}: {getattr(module, 'description', '')}",
+             f"  file: {module.path}",
+             f"  frames: {module.frames} ({module.frames * world.dt:.1f} s at dt = "
+             f"{world.dt:.4g} s)",
+             f"  step: {world.substeps} substeps x {world.iterations} iterations, solver "
+             f"{world.solver}, particle radius {world.radius:g} m, gravity "
+             f"{tuple(float(g) for g in world.gravity)}"]
+    params = [p for p in inspect.signature(module.build).parameters.values()
+              if p.default is not inspect.Parameter.empty]
+    if params:
+        lines.append("  build() parameters (defaults): " +
+                     ", ".join(f"{p.name}={p.default!r}" for p in params))
+    lines.append(f"  bodies ({len(world.bodies)}, {world.particles.count} particles):")
+    for h in world.bodies.values():
+        lines.append(f"    {h.name:<20} {h.kind:<10} {h.count:>7} particles")
+    lines.append("  constraint groups, in solve order:")
+    for g in world.groups:
+        n = g.count if isinstance(g, ScalarConstraint) else None
+        lines.append(f"    {g.name:<28} {type(g).__name__}" +
+                     (f", {n} constraints" if n is not None else ""))
+    return "\n".join(lines)
+
+
+def _per_frame(world, writer, exporter):
+    """What runs after each frame: the stats line and the export's frame."""
+    def after_frame():
         if writer:
             writer.write(world.stats())
-        bar.update(f + 1)
-    bar.close()
+        if exporter:
+            exporter.write()
+    return after_frame
 
 
-def _capture(world, module, frames, args, writer):
+def _simulate(world, frames, per_frame, guard=False):
+    """guard: Ctrl-C takes effect between frames (a state saved on it is a whole frame's)."""
+    from .capture import ProgressBar, deferred_interrupts
+    bar = ProgressBar(frames)
+    try:
+        for f in range(frames):
+            with deferred_interrupts() if guard else _nothing():
+                world.step()
+                per_frame()
+            bar.update(f + 1)
+    finally:
+        bar.close()
+
+
+@contextlib.contextmanager
+def _nothing():
+    yield
+
+
+def _capture(world, module, frames, args, per_frame):
     from .capture import FrameSink, ProgressBar, deferred_interrupts
     from .render import Renderer
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
@@ -262,12 +446,11 @@ def _capture(world, module, frames, args, writer):
         with sink:
             try:
                 for f in range(frames):
-                    world.step()
-                    image = r.frame()
-                    with deferred_interrupts():     # a frame and its stats line, or neither
+                    with deferred_interrupts():     # a frame, its stats line and its
+                        world.step()                # export, or none of them
+                        image = r.frame()
                         sink.write(image)
-                        if writer:
-                            writer.write(world.stats())
+                        per_frame()
                     bar.update(f + 1)
             finally:
                 bar.close()
@@ -309,6 +492,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("unified: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:             # `unified list | head`: the reader has gone
+        sys.stderr.close()
+        return 0
     except Exception as e:
         from .render import RenderError
         if isinstance(e, RenderError):

@@ -215,6 +215,10 @@ class NeighborGrid:
             raise ValueError(f"radius={radius!r}: the neighbour radius must be positive")
         lower = np.asarray(lower, dtype=float)
         upper = np.maximum(np.asarray(upper, dtype=float), lower + radius)
+        # What made it (World.save keeps it: a grid placed elsewhere orders the lists, and so
+        # the float sums over them, differently)
+        self.placement = dict(lower=lower.tolist(), upper=upper.tolist(), radius=float(radius),
+                              height_bin=height_bin)
         cell = float(radius)
         extent = upper - lower
         while np.prod(np.ceil(extent / cell)) > MAX_CELLS:

@@ -426,9 +426,10 @@ class Renderer:
 
 
 def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames=None,
-                stats_writer=None):
+                on_frame=None):
     """A real-time window: drag with the left mouse button to orbit, with the right to zoom
-    (or +/-), space pauses, R resets, S saves a screenshot, Esc quits."""
+    (or +/-), space pauses, R resets, S saves a screenshot, Esc quits. on_frame() runs after
+    each frame's step (the command line's stats line and export)."""
     r = Renderer(world, res, camera, show_window=True, title=title)
     win = r.window
     last, paused, shots, fps = None, False, 0, 0.0
@@ -461,8 +462,8 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
             last = cursor
             if not paused:
                 world.step()
-                if stats_writer:
-                    stats_writer.write(world.stats())
+                if on_frame:
+                    on_frame()
             now = time.perf_counter()
             fps = 0.9 * fps + 0.1 / max(now - t_last, 1e-6)
             t_last = now

@@ -214,6 +214,50 @@ class World:
                              velocity=v[h.rigid_body], angular_velocity=w[h.rigid_body])
                 for h in self.bodies.values() if h.rigid_body is not None}
 
+    def save(self, path):
+        """Write the state the next step needs to `path` (.npz); state.py says what is in it.
+        Returns the path written."""
+        from . import state
+        return state.save(self, path)
+
+    def load(self, path):
+        """Set this world to a state written by save(), from a world built from the same
+        scene: stepping on from it repeats the original's steps (bit for bit on the CPU for
+        scenes that run serially, state.py). Returns the file's header."""
+        from . import state
+        return state.load(self, path)
+
+    def export(self, folder, frames=0, formats=("npz", "obj")):
+        """Write the current state and then `frames` more frames, each after its step, to
+        `folder` in `formats` (of "npz", "obj", "usd"; export.py says what each holds).
+        Returns the paths written. For your own loop use unified.Exporter."""
+        from .export import Exporter
+        if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 0:
+            raise ValueError(f"frames={frames!r}: expected an integer >= 0")
+        with Exporter(self, folder, formats) as out:
+            out.write()
+            for _ in range(int(frames)):
+                self.step()
+                out.write()
+        return out.paths()
+
+    def render_image(self, res=(1280, 720), camera=None):
+        """The current state drawn offscreen, as a uint8 array (height, width, 3): for
+        imageio.imwrite, or matplotlib's imshow in a notebook. camera: dict(position,
+        lookat[, up, fov]) (default: the scene's bounds framed). The renderer is kept for
+        the next call with the same res and camera (a GGUI window is slow to make)."""
+        from .render import Renderer
+        res = tuple(int(v) for v in res)
+        key = (res, repr(camera))
+        r = getattr(self, "_image_renderer", None)
+        if r is None or r[0] != key:
+            if r is not None:
+                r[1].close()
+            renderer = Renderer(self, res, camera, show_window=False)
+            renderer.warm_up()
+            self._image_renderer = r = (key, renderer)
+        return r[1].frame()
+
     def reset(self):
         """Back to the initial state (frame 0)."""
         self.particles.reset()
