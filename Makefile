@@ -13,7 +13,7 @@ setup: $(STAMP) vulkan
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip 'setuptools>=77'
-	$(BIN)/pip install -q -e '.[test,usd]'
+	$(BIN)/pip install -q -e '.[test,usd,plot,ray]'
 	touch $(STAMP)
 
 # GGUI needs a Vulkan driver; Mesa's software one (lavapipe) serves on machines without a GPU.

@@ -237,8 +237,10 @@ def test_demos_capture_headless_frames(tmp_path, name):
 def test_sweep_prints_a_row_per_setting_and_marks_the_pareto_front(tmp_path):
     import csv
     out = run_cli("sweep", "chain", "--substeps", "1,4", "--iterations", "1,3", "--frames", 4,
-                  "--csv", tmp_path / "s.csv")
+                  "--csv", tmp_path / "s.csv", "--plot", tmp_path / "s.png")
     assert out.returncode == 0, out.stderr
+    import imageio.v3 as iio
+    assert iio.imread(tmp_path / "s.png").shape[:2] == (480, 720)     # the figure
     rows = [line for line in out.stdout.splitlines() if line.startswith("-")]
     assert len(rows) == 4 and any(r.rstrip().endswith("*") for r in rows)
     with open(tmp_path / "s.csv") as f:
@@ -254,6 +256,9 @@ def test_sweep_prints_a_row_per_setting_and_marks_the_pareto_front(tmp_path):
 
 @pytest.mark.parametrize("args, needle", [
     (["sweep", "chain", "--substeps", "0,2"], "substeps"),
+    (["sweep", "chain", "--plot", "s.jpg"], "--plot"),
+    (["batch", "chain", "--param", "stiffnes=1,2"], "stiffnes"),
+    (["batch", "chain", "--param", "links"], "--param"),
     (["sweep", "chain", "--integrators", "rk4"], "position-based"),
     (["sweep", "orbit", "--integrators", "leapfrog"], "leapfrog"),
     (["run", "orbit", "--integrator", "leapfrog", "--no-render"], "leapfrog"),
@@ -261,3 +266,31 @@ def test_sweep_prints_a_row_per_setting_and_marks_the_pareto_front(tmp_path):
 def test_bad_sweep_and_integrator_arguments_exit_2(args, needle):
     out = run_cli(*args)
     assert out.returncode == 2 and needle in out.stderr and "Traceback" not in out.stderr
+
+
+def test_progress_on_a_terminal_is_a_rich_bar_and_ends_with_a_summary():
+    """A terminal gets rich's bar (count, rate, ETA) with notes above it; a pipe gets a plain
+    line per 10% (the tests above); both end with the summary line."""
+    import io
+    from unified.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    stream = Terminal()
+    bar = Progress(4, label="frames", stream=stream)
+    assert bar._rich is not None
+    for k in range(4):
+        bar.update(k + 1)
+    bar.note("a note")
+    bar.close()
+    text = stream.getvalue()
+    assert "4/4" in text and "a note" in text and "ETA" in text
+    assert "frames: 4 in " in text.rstrip().splitlines()[-1]
+    plain = io.StringIO()
+    bar = Progress(20, stream=plain)
+    for k in range(20):
+        bar.update(k + 1)
+    bar.close()
+    lines = plain.getvalue().splitlines()
+    assert len(lines) == 12 and lines[-2].startswith("frames 20/20") and "frames/s" in lines[-1]

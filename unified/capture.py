@@ -1,4 +1,4 @@
-"""Frames to PNG files, MP4 or GIF through imageio, safe on interruption, with progress.
+"""Frames to PNG files, MP4 or GIF through imageio, safe on interruption.
 
 MP4 is written as fragmented MP4 (moov atom first, one fragment per keyframe), so a capture
 cut short, even by a kill, leaves a playable file of the frames done; on Ctrl-C or an
@@ -7,9 +7,7 @@ exception the writer is closed normally. GIF frames are kept and written on clos
 import contextlib
 import os
 import signal
-import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -109,36 +107,3 @@ class FrameSink:
     def __exit__(self, *exc):
         self.close()
         return False
-
-
-class ProgressBar:
-    """`frames 12/100 [###.......] 4.1 frames/s ETA 21s` on stderr; redrawn in place on a
-    terminal, a line every 10% otherwise (logs, CI)."""
-
-    def __init__(self, total, label="frames", stream=None, width=28):
-        self.total, self.label, self.width = max(int(total), 1), label, width
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t0, self.done, self._last_decile = time.perf_counter(), 0, -1
-
-    def update(self, done):
-        self.done = done
-        elapsed = time.perf_counter() - self.t0
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (self.total - done) / rate if rate > 0 else float("inf")
-        filled = int(self.width * done / self.total)
-        line = (f"{self.label} {done}/{self.total} [{'#' * filled}{'.' * (self.width - filled)}]"
-                f" {rate:.1f} frames/s ETA {eta:.0f}s" if eta != float("inf") else
-                f"{self.label} {done}/{self.total}")
-        if self.tty:
-            self.stream.write("\r" + line)
-            self.stream.flush()
-        elif done * 10 // self.total != self._last_decile:
-            self._last_decile = done * 10 // self.total
-            self.stream.write(line + "\n")
-            self.stream.flush()
-
-    def close(self):
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()

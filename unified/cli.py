@@ -129,11 +129,55 @@ def _parser():
                     help="comma-separated integrators (force-driven scenes only)")
     sw.add_argument("--frames", type=_pos_int, default=30, help="frames per run (30)")
     sw.add_argument("--csv", help="also write the rows to this CSV file")
+    sw.add_argument("--plot", metavar="FILE.png",
+                    help="also draw error against ms per frame, the Pareto front marked "
+                    "(needs matplotlib: pip install 'unified[plot]')")
     sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
                     help=arch_help)
     sw.add_argument("--precision", default="f32", choices=["f32", "f64"],
                     help="float type (default f32)")
     sw.add_argument("--path", help="folder to look for the scene in (default: demos/)")
+    sw.add_argument("--jobs", type=_pos_int, default=1,
+                    help="settings run at once, each in its own process (default 1: jobs "
+                    "side by side share the cores, and the sweep's point is their timings)")
+    sw.add_argument("--ray", metavar="ADDRESS",
+                    help="run the settings as Ray tasks: 'local', or a cluster's address "
+                    "(needs pip install 'unified[ray]'; docs/BATCH.md)")
+    bt = sub.add_parser(
+        "batch", help="many runs of a scene over parameters and seeds, in parallel",
+        description="Run a scene at every combination of --param values and seeds, each "
+        "job in its own process: a local pool by default, Ray tasks with --ray. A failed "
+        "job is retried once and reported; the others go on. One CSV row per job: its "
+        "settings, seed, status, attempts, ms/frame, error and last-frame stats.")
+    bt.add_argument("scene", help="a demo name or a scene file .py")
+    bt.add_argument("--param", action="append", default=[], metavar="NAME=VALUES",
+                    help="a build() parameter and its values: LOW:HIGH:COUNT (evenly "
+                    "spaced) or A,B,C; repeat for a grid (default: none, the scene's "
+                    "defaults)")
+    bt.add_argument("--seeds", type=_pos_int, default=1,
+                    help="seeds per setting, from --first-seed up (default 1)")
+    bt.add_argument("--first-seed", type=_nonneg_int, default=0, help="default 0")
+    bt.add_argument("--frames", type=_pos_int, help="frames per job (default: the demo's)")
+    bt.add_argument("--jobs", type=_pos_int,
+                    help=f"jobs at once on this machine (default: its {os.cpu_count()} CPUs)")
+    bt.add_argument("--ray", metavar="ADDRESS",
+                    help="run on Ray: 'local', or a cluster's address such as auto or "
+                    "ray://HOST:10001 (needs pip install 'unified[ray]'; docs/BATCH.md)")
+    bt.add_argument("--export", metavar="DIR",
+                    help="each job's frames to DIR/job_00000/ ... (default: none)")
+    bt.add_argument("--export-formats", default="npz", metavar="LIST",
+                    help="of npz, obj, usd (default: npz)")
+    bt.add_argument("--csv", metavar="FILE",
+                    help="the results (default: batch_NAME.csv in this folder)")
+    bt.add_argument("--check", action="store_true",
+                    help="also run each job's check() (status 'check failed' if it fails)")
+    bt.add_argument("--timeout", type=_pos_int, metavar="SECONDS",
+                    help="a job running longer is stopped and counts as failed (default: none)")
+    bt.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
+                    help=arch_help)
+    bt.add_argument("--precision", default="f32", choices=["f32", "f64"],
+                    help="float type (default f32)")
+    bt.add_argument("--path", help="folder to look for the scene in (default: demos/)")
     rep = sub.add_parser(
         "report", help="regenerate docs/REPORT.md (accuracy, stability)",
         description="Regenerate docs/REPORT.md and its figures: every group's error against "
@@ -185,21 +229,81 @@ def cmd_sweep(args):
             open(args.csv, "a").close()
         except OSError as e:
             raise UsageError(f"--csv {args.csv}: {e}") from None
+    if args.plot:
+        from .plot import pyplot
+        pyplot()                                # PlotUnavailable: one line, exit 2
+        if not args.plot.lower().endswith(".png"):
+            raise UsageError(f"--plot {args.plot}: the file must end in .png")
+        _writable_file(args.plot, "--plot")
     total = len(integrators) * len(args.substeps) * len(args.iterations)
-    done = []
+    from .progress import Progress
+    bar, done = Progress(total, label="settings"), []
 
     def progress(row):
         done.append(row)
-        print(f"  {len(done)}/{total}: {row['integrator']} {row['substeps']} x "
-              f"{row['iterations']}: {row['ms']:.1f} ms, error {row['error']:.3g}",
-              file=sys.stderr, flush=True)
-    rows = sweep.sweep(module, args.frames, args.substeps, args.iterations, integrators,
-                       progress)
+        bar.note(f"  {len(done)}/{total}: {row['integrator']} {row['substeps']} x "
+                 f"{row['iterations']}: {row['ms']:.1f} ms, error {row['error']:.3g}")
+        bar.update(len(done))
+    try:
+        if args.jobs > 1 or args.ray:
+            rows = sweep.sweep_jobs(module, args.frames, args.substeps, args.iterations,
+                                    integrators, args.jobs, args.ray, args.arch,
+                                    args.precision, progress)
+        else:
+            rows = sweep.sweep(module, args.frames, args.substeps, args.iterations,
+                               integrators, progress)
+    finally:
+        bar.close()
     print(sweep.table(rows, module.name))
     if args.csv:
         sweep.write_csv(rows, args.csv)
         print(f"wrote {args.csv}")
+    if args.plot:
+        from . import plot
+        plot.save(plot.sweep_figure(rows, module.name)[0], args.plot)
+        print(f"wrote {args.plot}")
     return 0
+
+
+def cmd_batch(args):
+    from . import batch, demos
+    from .export import parse_formats
+    module = demos.find(args.scene, args.path)
+    params = {}
+    try:
+        for text in args.param:
+            name, values = batch.parse_param(text)
+            if name in params:
+                raise ValueError(f"--param {name}: given twice")
+            params[name] = values
+        formats = parse_formats(args.export_formats)
+        jobs = batch.plan(module, params, args.seeds, args.first_seed, args.frames,
+                          args.export, formats, args.arch, args.precision, args.check)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    csv_path = args.csv or f"batch_{module.name}.csv"
+    _writable_file(csv_path, "--csv")
+    where = f"Ray ({args.ray})" if args.ray else f"{args.jobs or os.cpu_count()} processes"
+    print(f"{module.name}: {len(jobs)} jobs on {where}", file=sys.stderr)
+    from .progress import Progress
+    bar = Progress(len(jobs), label="jobs")
+    finished = []
+
+    def progress(row):
+        finished.append(row)
+        bar.update(len(finished))
+        if row["status"] != "ok":
+            bar.note(f"  job {row['job']}: {row['status']} after {row['attempts']} "
+                     f"attempt(s): {row['message']}")
+    try:
+        rows = batch.run(jobs, args.jobs, args.ray, args.timeout, progress)
+    finally:
+        bar.close()
+    print(batch.table(rows, list(params)))
+    batch.write_csv(rows, csv_path)
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(f"wrote {csv_path}: {len(rows) - failed} of {len(rows)} jobs ok", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def cmd_list(args):
@@ -418,8 +522,9 @@ def _per_frame(world, writer, exporter):
 
 def _simulate(world, frames, per_frame, guard=False):
     """guard: Ctrl-C takes effect between frames (a state saved on it is a whole frame's)."""
-    from .capture import ProgressBar, deferred_interrupts
-    bar = ProgressBar(frames)
+    from .capture import deferred_interrupts
+    from .progress import Progress
+    bar = Progress(frames)
     try:
         for f in range(frames):
             with deferred_interrupts() if guard else _nothing():
@@ -436,11 +541,12 @@ def _nothing():
 
 
 def _capture(world, module, frames, args, per_frame):
-    from .capture import FrameSink, ProgressBar, deferred_interrupts
+    from .capture import FrameSink, deferred_interrupts
+    from .progress import Progress
     from .render import Renderer
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
     r.warm_up()
-    bar = ProgressBar(frames)
+    bar = Progress(frames)
     sink = FrameSink(args.out, args.video, args.fps)
     try:
         with sink:
@@ -478,7 +584,7 @@ def main(argv=None):
     # (a background job of a non-interactive shell).
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return {"list": cmd_list, "run": cmd_run, "sweep": cmd_sweep,
+        return {"list": cmd_list, "run": cmd_run, "sweep": cmd_sweep, "batch": cmd_batch,
                 "report": cmd_report}[args.command](args)
     except (UsageError, SceneFileError, ValueError, ArchUnavailable) as e:
         print(f"unified: error: {e}", file=sys.stderr)

@@ -490,23 +490,45 @@ def fluid_section(quick):
 
 def demo_section(quick):
     lines = ["## Every demo: error against cost", "",
-             "`unified sweep` on each demo (f32, a child process each), over halving and "
+             "`unified sweep` on each demo (f32, in a child process), over halving and "
              "doubling its substeps and 1 or its iterations; error is the demo's own measure "
              "or its groups' headline residual (unified/sweep.py); * marks the Pareto-best "
              "settings.", ""]
+    # One child for all demos: its kernels compile once, where a child per demo compiled
+    # the shared ones 21 times.
+    code = f"from unified.report import sweep_demos; sweep_demos({bool(quick)})"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT)
+    tables, name = {}, None
+    for line in out.stdout.splitlines():
+        if line.startswith("### "):
+            name = line[4:].strip()
+            tables[name] = []
+        elif name and line.startswith(("-", "integrator", "failed:")):
+            tables[name].append(line)
+    for name in sorted(demos.available()):
+        table = tables.get(name) or [f"failed: {out.stderr.strip()[-300:]}"]
+        lines += [f"### {name}", "", "```", *table, "```", ""]
+    return lines
+
+
+def sweep_demos(quick):
+    """The demo section's child (f32): each demo's sweep as `### name` and its table."""
+    import unified as u
+    from .stats import SimulationError
+    u.init(arch="cpu", precision="f32")
     for name in sorted(demos.available()):
         module = demos.find(name)
-        base = module.build()
+        base = demos.build_scene(module)
         subs = [base.substeps] if quick else \
             sorted({max(1, base.substeps // 2), base.substeps, 2 * base.substeps})
         its = sorted({1, base.iterations})
-        cmd = [sys.executable, "-m", "unified", "sweep", name, "--frames",
-               "3" if quick else "20", "--substeps", ",".join(map(str, subs)),
-               "--iterations", ",".join(map(str, its))]
-        out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-        table = [ln for ln in out.stdout.splitlines() if ln.startswith(("-", "integrator"))]
-        lines += [f"### {name}", "", "```", *(table or [out.stderr.strip()[-300:]]), "```", ""]
-    return lines
+        print(f"### {name}", flush=True)
+        try:
+            rows = sweep.sweep(module, 3 if quick else 20, subs, its)
+            print(sweep.table(rows, name), flush=True)
+        except (SimulationError, demos.SceneFileError, ValueError) as e:
+            print(f"failed: {type(e).__name__}: {e}", flush=True)
 
 
 def stability_section(quick):
@@ -527,6 +549,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="reduced sizes (for the tests)")
     ap.add_argument("--out", default=str(ROOT / "docs"), help="folder for REPORT.md")
     args = ap.parse_args(argv)
+    plot.pyplot()           # matplotlib draws the figures: say so now, not after the work
     out = Path(args.out)
     figures = out / "report"
     figures.mkdir(parents=True, exist_ok=True)
@@ -546,11 +569,16 @@ def main(argv=None):
                 ("contacts", lambda: contacts_section(args.quick)),
                 ("fluids", lambda: fluid_section(args.quick)),
                 ("demos", lambda: demo_section(args.quick))]
-    for label, section in sections:
-        t = time.perf_counter()
-        lines += section()
-        print(f"report: {label} in {time.perf_counter() - t:.0f} s", file=sys.stderr,
-              flush=True)
+    from .progress import Progress
+    bar = Progress(len(sections), label="sections")
+    try:
+        for k, (label, section) in enumerate(sections):
+            t = time.perf_counter()
+            lines += section()
+            bar.note(f"report: {label} in {time.perf_counter() - t:.0f} s")
+            bar.update(k + 1)
+    finally:
+        bar.close()
     lines.append(f"The whole report took {time.perf_counter() - t0:.0f} s.")
     (out / "REPORT.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {out / 'REPORT.md'}")

@@ -66,6 +66,33 @@ def sweep(module, frames, substeps, iterations, integrators=(None,), progress=No
     return pareto(rows)
 
 
+def sweep_jobs(module, frames, substeps, iterations, integrators=(None,), workers=1,
+               ray_address=None, arch="cpu", precision="f32", progress=None):
+    """sweep(), each setting a job in its own process (batch.py): `workers` at once on this
+    machine, or as Ray tasks. A setting whose job fails has error inf."""
+    from . import batch
+    settings = [(i, s, n) for i in integrators for s in substeps for n in iterations]
+    jobs = []
+    for integrator, s, n in settings:
+        overrides = dict(substeps=s, iterations=n)
+        if integrator is not None:
+            overrides["integrator"] = integrator
+        jobs += batch.plan(module, {}, frames=frames, arch=arch, precision=precision,
+                           overrides=overrides)
+    for k, job in enumerate(jobs):
+        job["job"] = k
+
+    def row_of(r):
+        ok = r["status"] == "ok"
+        return dict(integrator=r.get("integrator") or "-", substeps=r["substeps"],
+                    iterations=r["iterations"], ms=r["ms_per_frame"] if ok else np.inf,
+                    error=r["error"] if ok else np.inf)
+    rows = [row_of(r) for r in batch.run(
+        jobs, workers, ray_address,
+        progress=(lambda r: progress(row_of(r))) if progress else None)]
+    return pareto(rows)
+
+
 def table(rows, name):
     lines = [f"{name}: error against ms per frame (* = Pareto-best: nothing is both faster "
              "and more accurate)",
