@@ -1,4 +1,5 @@
 """World: a built scene. Step it, read positions and stats, look up bodies by name."""
+import atexit
 import time
 
 import numpy as np
@@ -255,6 +256,7 @@ class World:
                 r[1].close()
             renderer = Renderer(self, res, camera, show_window=False)
             renderer.warm_up()
+            atexit.register(renderer.close)     # so ImGui leaves no imgui.ini at exit
             self._image_renderer = r = (key, renderer)
         return r[1].frame()
 
