@@ -27,13 +27,14 @@ from .rigid import Box, Capsule, Sphere
 from .rod import helix, straight_rod
 from .runtime import init
 from .scene import Handle, Scene
+from .sound import RodSound
 from .state import StateError
 from .stats import SimulationError
 from .world import World
 
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
            "DistanceConstraints", "SimulationError", "StateError", "Exporter", "Box",
-           "Sphere", "Capsule",
+           "Sphere", "Capsule", "RodSound",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
            "Turbulence", "INTEGRATORS", "ASSET_DIR", "kernel", "__version__"]

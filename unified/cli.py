@@ -76,7 +76,14 @@ def _parser():
                      "when headless without --out)")
     run.add_argument("--res", type=_resolution, default=(1280, 720),
                      help="image size WxH (default 1280x720)")
-    run.add_argument("--fps", type=_pos_int, default=30, help="video frame rate (default 30)")
+    run.add_argument("--fps", type=_pos_int,
+                     help="video frame rate (default 30; a scene with sound: 1 / dt, so the "
+                     "video and its sound play in real time)")
+    run.add_argument("--audio", metavar="FILE.wav",
+                     help="write the scene's sound (rods with sound) to this WAV file "
+                     "(default: none; an MP4 gets the sound track anyway)")
+    run.add_argument("--no-audio", action="store_true",
+                     help="leave the sound track out of the MP4")
     run.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
                      help=arch_help)
     run.add_argument("--precision", default="f32", choices=["f32", "f64"],
@@ -389,6 +396,11 @@ def cmd_run(args):
                              f"force-driven one (it has no integrator to replace)")
         scene.integrator = args.integrator
     world = scene.build()
+    if args.audio and world.audio is None:
+        raise UsageError(f"--audio {args.audio}: {module.name} has no sound (no rod made "
+                         f"with sound=u.RodSound(...))")
+    if args.fps is None:
+        args.fps = max(1, round(1 / world.dt)) if world.audio is not None else 30
     if resume is not None:
         world.load(args.resume)
         if args.substeps:                   # the command line's settings win over the file's
@@ -423,6 +435,8 @@ def cmd_run(args):
             exporter.close()
             print(f"exported {exporter.count} frames to "
                   f"{', '.join(str(p) for p in exporter.paths())}", file=sys.stderr)
+        if world.audio is not None and world.frame > 0:
+            _write_sound(world, args)
         if args.save_state and world.frame > 0:
             print(f"saved the state at frame {world.frame} to {world.save(args.save_state)}",
                   file=sys.stderr)
@@ -508,6 +522,30 @@ def describe(module, world):
         lines.append(f"    {g.name:<28} {type(g).__name__}" +
                      (f", {n} constraints" if n is not None else ""))
     return "\n".join(lines)
+
+
+def _write_sound(world, args):
+    """The sound of the frames run: to --audio, and into the MP4 unless --no-audio. Video
+    frame k shows the world after its step k + 1 and plays at k / fps, so the track starts
+    one frame in; at fps != 1 / dt it plays at the video's speed (pitch shifted with it)."""
+    import numpy as np
+    from . import audio
+    # ... and lasts as long as the video: its last frame shows for 1 / fps too (silence
+    # there; the sound after the last step is not simulated)
+    pressure = world.audio.pressure(start=world.dt)
+    pressure = np.pad(pressure, (0, int(round(world.audio.rate * world.dt))))
+    rate = world.audio.rate * args.fps * world.dt
+    mp4 = args.video and args.video.lower().endswith(".mp4") and not args.no_audio
+    if args.audio:
+        audio.write_wav(args.audio, pressure, rate)
+        print(f"wrote the sound to {args.audio}", file=sys.stderr)
+    if mp4 and Path(args.video).exists():
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            wav = Path(d) / "sound.wav"
+            audio.write_wav(wav, pressure, rate)
+            audio.mux(args.video, wav)
+        print(f"added the sound track to {args.video}", file=sys.stderr)
 
 
 def _per_frame(world, writer, exporter):

@@ -103,8 +103,12 @@ def _compliances(radius, stretch_shear, bend_twist, young, shear):
 def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
             bend_twist_compliance=1e-2, rest_shape="initial", fixed=None, clamp="none",
             young_modulus=None, shear_modulus=None, mode="cosserat", twist_end=None,
-            self_collide=True, velocity=None, rotary_inertia=True, name="rod", color=None):
+            self_collide=True, velocity=None, rotary_inertia=True, name="rod", color=None,
+            sound=None):
     pts, seg_len = _check_points(points, name)
+    from .sound import RodSound
+    if sound is not None and not isinstance(sound, RodSound):
+        raise ValueError(f"sound={sound!r}: expected a unified.RodSound(...) or None")
     radius = positive(radius, "radius")
     density = positive(density, "density")
     if rest_shape not in ("initial", "straight"):
@@ -127,6 +131,8 @@ def add_rod(scene, points, radius=0.01, density=1000.0, stretch_shear_compliance
                                  phase_flags=ROD)
     ids = handle.indices
     handle.draw_radius = radius
+    if sound is not None:
+        scene.add_sound(handle, sound, ends[clamp])
     shear_c, bend_c = _compliances(radius, stretch_shear_compliance, bend_twist_compliance,
                                    young_modulus, shear_modulus)
     if mode == "rope":

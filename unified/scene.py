@@ -124,6 +124,8 @@ class Scene:
         self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
         self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
         self._rod_drivers = None    # the RodDrivers group of the rods' turned ends
+        self._sounds = None         # the RodSounds group of the sounding rods (sound.py)
+        self.listener = None        # where the sound is heard (set_listener)
 
     def _validate_settings(self):
         self.dt = positive(self.dt, "dt")
@@ -390,9 +392,24 @@ class Scene:
         springs only, no orientations); velocity [m/s] of all its particles; rotary_inertia:
         carry the segments' spin between substeps (the default, the paper's dynamics; False
         makes the orientations quasi-static, a drag that grows as steps shrink, see
-        unified/constraints/rod.py); self_collide, name, color."""
+        unified/constraints/rod.py); self_collide, name, color; sound: a unified.RodSound
+        (its material, cross-section and damping) to hear the rod at the listener
+        (set_listener; world.audio, unified/sound.py)."""
         return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
                            bend_twist_compliance, rest_shape, fixed, clamp, **kw)
+
+    def add_sound(self, handle, sound, clamped=()):
+        """Hear `handle` (a rod) with `sound` (unified.RodSound): add_rod(sound=...) calls
+        this (clamped: the rod's clamped particles, counted from its first). All sounding
+        rods share one RodSounds group; world.audio is their signal."""
+        from .sound import RodSounds
+        if self._sounds is None:
+            self._sounds = self.add_constraint(RodSounds())
+        self._sounds.add(handle, sound, clamped)
+
+    def set_listener(self, position):
+        """Where the sound is heard [m] (default: 2 m in front of the scene's centre, +z)."""
+        self.listener = vec3(position, "listener")
 
     def on_frame(self, observer):
         """Call observer(world) after every frame (after its stats): for measuring what a

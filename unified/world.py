@@ -34,6 +34,7 @@ class World:
         self.bounds = scene.bounds()
         self.colliders = list(scene.colliders)
         self.observers, self.notes = list(scene.frame_observers), {}    # Scene.on_frame
+        self.listener, self.audio = scene.listener, None    # sound.py (rods with sound)
 
         groups, last = [], []
         if scene.colliders:
