@@ -63,7 +63,8 @@ def build(substeps=20, iterations=2, gust=1.3, seed=0, **settings):
     """Five tubes (LENGTHS) round a clapper; `gust` [m/s] the gusts' strength."""
     scene = u.Scene(name=name, radius=0.0127, substeps=substeps, iterations=iterations,
                     damping=0.2, friction=0.3, **settings)
-    sound = u.RodSound(young_modulus=69e9, density=2700.0, damping=(1.2, 2e-8), **TUBE)
+    sound = u.RodSound(young_modulus=69e9, density=2700.0, damping=(1.2, 2e-8),
+                       contact_time=6e-4, **TUBE)                # a wooden clapper
     # the simulated tube: its real mass on a solid rod of its radius, a stiff rod
     ro, ri = TUBE["radius"], TUBE["radius"] - TUBE["wall"]
     density = 2700.0 * (1 - (ri / ro) ** 2)

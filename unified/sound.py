@@ -16,20 +16,27 @@ rod as an Euler-Bernoulli / Saint-Venant frame as in Przemieniecki 1968):
   nearest particles). A slowly varying part (a string's pull, the floor under a rod at rest;
   an exponential average over AVERAGE seconds) is placed on its own, so a strike is placed
   where it lands. The force is held over the substep: a steady force bends, it does not ring.
+  A strike lasts the sound's contact_time: each mode takes the sudden part weighted by the
+  spectrum of a half-sine pulse that long (Hertzian impacts, Goldsmith 1960), so a soft
+  striker rings the low modes and hardly the high ones.
 - Synthesis: each mode q'' + 2 zeta w q' + w^2 q = phi . f (Rayleigh damping,
   zeta = alpha / (2 w) + beta w / 2: a decay rate of alpha / 2 + beta w^2 / 2 [1/s]),
   integrated exactly over each audio sample at 44.1 kHz (the force is constant in a substep).
 - Radiation: each particle's share of the rod radiates as a compact dipole (a cylinder of
   radius a and length l pushing the air: twice its displaced mass), the far-field pressure
   p = rho_air a^2 l (r . da/dt) / (2 c r) at the listener [Pa] (1/r attenuation, cos theta
-  directivity), times 1 / sqrt(1 + (ka)^2) per mode (k = w / c: above ka = 1 the rod is no
+  directivity; only the motion across the rod: sliding along it pushes no air, so its
+  stretch modes stay nearly silent), times 1 / sqrt(1 + (ka)^2) per mode (k = w / c: above ka = 1 the rod is no
   longer compact, and its efficiency stops growing with frequency), delayed by the rod's
   distance at rest / c. The weights follow the rod each frame and glide across it. The modes move and turn with the rod
   (its best-fit rotation from rest, each frame).
 Left out: the air's damping and radiation load on the modes, sound between rods (no
-scattering or occlusion), nonlinear vibration, the contact's duration below a substep
-(a strike lasts at least one substep: that low-passes modes above about 1 / h), and modes
-of the rod's fluid or cloth neighbours (only rods sound).
+scattering or occlusion), nonlinear vibration, the contact's true force history (a strike
+is at least one substep long in the simulation; its shape is the half-sine above), forces
+that cancel within a substep (a rod held by a clamp or a pin and pressed elsewhere: the
+wrench sees their sum, so a plucked clamped rod is nearly silent; strikes on held rods
+are heard where the clamp's reaction is slower than the strike), and the sound of
+anything but rods.
 """
 import numpy as np
 import taichi as ti
@@ -51,10 +58,13 @@ class RodSound:
     radius [m] its outer radius (default: the rod's), wall [m] a tube's wall thickness
     (None: a solid rod); damping (alpha [1/s], beta [s]) of Rayleigh damping, each mode
     decaying at alpha / 2 + beta w^2 / 2 [1/s]; modes: the most modes kept (the lowest);
-    band (low, high) [Hz] the frequencies kept."""
+    band (low, high) [Hz] the frequencies kept; contact_time [s] how long a strike on it
+    lasts (metal on metal about 0.1 ms, a wooden or rubber striker 0.5 to 2 ms): the
+    longer, the less its upper modes ring."""
 
     def __init__(self, young_modulus=69e9, density=2700.0, radius=None, wall=None,
-                 poisson=0.33, damping=(1.0, 2e-8), modes=24, band=(20.0, 16000.0)):
+                 poisson=0.33, damping=(1.0, 2e-8), modes=24, band=(20.0, 16000.0),
+                 contact_time=2e-4):
         from .checks import positive
         self.young_modulus = positive(young_modulus, "young_modulus")
         self.density = positive(density, "density")
@@ -76,6 +86,7 @@ class RodSound:
         if not 0 <= lo < hi:
             raise ValueError(f"band={band!r}: expected (low, high) with 0 <= low < high [Hz]")
         self.band = (lo, hi)
+        self.contact_time = positive(contact_time, "contact_time", allow_zero=True)
 
     def section(self, rod_radius):
         """(outer radius, area, second moment I, torsion constant J) [m, m^2, m^4, m^4]."""
@@ -197,6 +208,12 @@ class _Rod:
         # with frequency: 1 / sqrt(1 + (ka)^2) per mode
         self.dipole = AIR_DENSITY * ro ** 2 * share / (2 * SPEED_OF_SOUND)
         self.efficiency = 1 / np.sqrt(1 + (self.w * ro / SPEED_OF_SOUND) ** 2)
+        # a strike lasts contact_time: a half-sine pulse, whose spectrum (relative to its
+        # impulse) weights each mode's share of the sudden force
+        fT = self.freq * sound.contact_time
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pulse = np.abs(np.cos(np.pi * fT) / (1 - (2 * fT) ** 2))
+        self.contact = np.where(np.abs(2 * fT - 1) < 1e-9, np.pi / 4, pulse)
 
 
 class RodAudio:
@@ -234,6 +251,7 @@ class RodAudio:
         self.w = np.full((R, K), 2 * np.pi * 1000.0)     # pads: silent modes (no force,
         self.sigma = np.ones((R, K))                      # no gain)
         self.efficiency = np.zeros((R, K))
+        self.contact = np.zeros((R, K))
         for k, r in enumerate(self.rods):
             n, m = counts[k], len(r.w)
             self.mass[k, :n] = r.mass
@@ -242,10 +260,13 @@ class RodAudio:
             self.shapes[k, :m, :n] = r.shapes
             self.w[k, :m], self.sigma[k, :m] = r.w, r.sigma
             self.efficiency[k, :m] = r.efficiency
+            self.contact[k, :m] = r.contact
         self.mass *= real
         self._shapes_t = self.shapes.reshape(R, K, -1).transpose(0, 2, 1).copy()   # (R, 3N, K)
         total = np.maximum(self.mass.sum(1), 1e-30)
         self.rest_c = np.einsum("rn,rni->ri", self.mass, self.rest) / total[:, None]
+        t = np.gradient(self.rest, axis=1)          # the centre line's direction at rest
+        self.tangent = t / np.maximum(np.linalg.norm(t, axis=-1, keepdims=True), 1e-12)
         self.wd = np.sqrt(np.maximum(self.w ** 2 - self.sigma ** 2, 1e-12))
         self.lam = -self.sigma + 1j * self.wd
         self.q = np.zeros((R, K))
@@ -287,11 +308,11 @@ class RodAudio:
         sF, sT = self._slow_part(F, tau, h)
         # the forces: slow and sudden parts placed apart, stacked along the substeps
         f = _place(np.concatenate([arm, arm]), np.concatenate([sF, F - sF]),
-                   np.concatenate([sT, tau - sT]))
-        f = f[:S] + f[S:]                                               # (S, R, N, 3)
+                   np.concatenate([sT, tau - sT]))                      # (2S, R, N, 3)
         Rot, gain = self._listen(xs[-1], c[-1])
-        local = np.einsum("srnj,rji->rsni", f, Rot).reshape(len(Rot), S, -1)  # rest frame
-        Q = np.matmul(local, self._shapes_t).transpose(1, 0, 2)       # modal forces (S, R, K)
+        local = np.einsum("srnj,rji->rsni", f, Rot).reshape(len(Rot), 2 * S, -1)  # at rest
+        Q = np.matmul(local, self._shapes_t).transpose(1, 0, 2)      # modal forces (2S, R, K)
+        Q = Q[:S] + self.contact * Q[S:]        # the sudden part shaped by the contact time
         jerk, times = self._oscillate(Q, h, S)                          # (R, K, M)
         # the gains glide from the last frame's to this one's (a step would click)
         M = len(times)
@@ -333,6 +354,8 @@ class RodAudio:
         dist = np.maximum(np.linalg.norm(to, axis=-1), 0.05)
         weight = to / dist[..., None] * (self.dipole / dist)[..., None]   # (R, N, 3)
         local = np.einsum("rij,rni->rnj", Rot, weight)       # the weights in the rest frame
+        # only motion across the rod pushes the air: sliding along it does not
+        local -= (local * self.tangent).sum(-1, keepdims=True) * self.tangent
         gain = self.efficiency * np.einsum("rknj,rnj->rk", self.shapes, local)
         return Rot, gain
 
@@ -390,26 +413,31 @@ def _place(arm, F, tau):
     """Forces F (..., 3) [N] at the points of each polyline (arm: (..., n, 3) offsets from
     its centre) whose lever arms best give torques tau (..., 3), each split between its
     segment's two ends: (..., n, 3) forces."""
-    a, b = arm[..., :-1, :], arm[..., 1:, :]
-    Fn = F[..., None, :]
-    base = tau[..., None, :] - _cross(a, Fn)            # left for s in [0, 1] along a -> b
+    shape = arm.shape
+    arm = arm.reshape(-1, shape[-2], 3)
+    F, tau = F.reshape(-1, 3), tau.reshape(-1, 3)
+    a, b = arm[:, :-1], arm[:, 1:]
+    Fn = F[:, None]
+    base = tau[:, None] - _cross(a, Fn)                  # left for s in [0, 1] along a -> b
     along = _cross(b - a, Fn)
     s = np.clip((base * along).sum(-1) / np.maximum((along * along).sum(-1), 1e-30), 0, 1)
     miss = ((base - s[..., None] * along) ** 2).sum(-1)
-    k = np.argmin(miss, axis=-1)[..., None]             # (...,1)
-    sk = np.take_along_axis(s, k, -1)[..., None]        # (..., 1, 1)
+    rows = np.arange(len(F))
+    k = np.argmin(miss, axis=1)
+    sk = s[rows, k][:, None]
     out = np.zeros_like(arm)
-    np.put_along_axis(out, k[..., None], (1 - sk) * Fn, axis=-2)
-    np.put_along_axis(out, k[..., None] + 1, sk * Fn +
-                      np.take_along_axis(out, k[..., None] + 1, -2), axis=-2)
-    return out
+    out[rows, k] = (1 - sk) * F
+    out[rows, k + 1] += sk * F
+    return out.reshape(shape)
 
 
 @kernel
 def _record(x: ti.types.ndarray(), v: ti.types.ndarray(), ids: ti.types.ndarray(),
             history: ti.types.ndarray(), row: ti.types.ndarray()):
-    """history[row] = the rods' positions and velocities; row += 1 (up to the capacity)."""
+    """history[row] = the rods' positions and velocities; row += 1 (up to the capacity).
+    One thread: a few hundred copies cost less than waking the thread pool."""
     r = row[0]
+    ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):
         if r < history.shape[0]:
             i = ids[k]
