@@ -92,6 +92,12 @@ def main():
         lines.append(f"| {name} | {r['particles']} | {r['rods']} | {r['modes']} | "
                      f"{r['off']:.1f} | {r['on']:.1f} | {r['synth']:.2f} | "
                      f"{100 * r['synth'] / r['sim']:.0f}% |")
+    lines += ["", "| demo | rod | its first three mode frequencies [Hz] |", "|---|---|---|"]
+    for name in DEMOS:
+        world = demos.build_scene(demos.find(name)).build()
+        for rod, freqs in world.audio.modes().items():
+            first = np.unique(np.round(freqs))[:3]     # bending modes come in pairs (2 planes)
+            lines.append(f"| {name} | {rod} | {', '.join(f'{f:.0f}' for f in first)} |")
     publish(lines, "sound", args.write)
     if args.write:
         for name in DEMOS:

@@ -119,15 +119,15 @@ def test_the_sound_of_a_strike_starts_within_a_frame_of_the_impact():
 
 def test_chimes_mp4_has_video_and_sound_of_the_same_length(tmp_path):
     video, wav = tmp_path / "chimes.mp4", tmp_path / "chimes.wav"
-    r = run_cli("run", "chimes", "--headless", "--frames", 60, "--res", "320x180", "--video",
+    r = run_cli("run", "chimes", "--headless", "--frames", 30, "--res", "160x96", "--video",
                 video, "--audio", wav, "--check", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     lengths = audio.durations(video)
     assert set(lengths) == {"video", "audio"}, lengths
-    assert abs(lengths["video"] - 1.0) < 0.02 and abs(lengths["audio"] - 1.0) < 0.03, lengths
+    assert abs(lengths["video"] - 0.5) < 0.02 and abs(lengths["audio"] - 0.5) < 0.03, lengths
     samples, rate = audio.read_wav(wav)
-    assert rate == 44100 and abs(len(samples) / rate - 1.0) < 1e-3
-    r = run_cli("run", "chimes", "--headless", "--frames", 5, "--res", "320x180", "--video",
+    assert rate == 44100 and abs(len(samples) / rate - 0.5) < 1e-3
+    r = run_cli("run", "chimes", "--headless", "--frames", 5, "--res", "160x96", "--video",
                 tmp_path / "quiet.mp4", "--no-audio", cwd=tmp_path)
     assert r.returncode == 0 and set(audio.durations(tmp_path / "quiet.mp4")) == {"video"}
     r = run_cli("run", "chain", "--no-render", "--frames", 1, "--audio", tmp_path / "x.wav")

@@ -381,7 +381,8 @@ class RodAudio:
             z = A[k] * step
             q, qd = qs + z.real, (self.lam * z).real
         self.q, self.qd = q, qd
-        jerk = (np.moveaxis(A[j], 0, -1) * E).real
+        # single precision for the one big product: 16-bit audio needs no more
+        jerk = (np.moveaxis(A.astype(np.complex64)[j], 0, -1) * E).real
         return jerk, times
 
     def _phasors(self, times, h, S):
@@ -391,7 +392,8 @@ class RodAudio:
         tau = times - j * h
         key = (h, S, len(times), round(float(tau[0]) * self.rate * 1e6) if len(times) else 0)
         if getattr(self, "_cache", (None,))[0] != key:
-            self._cache = (key, (self.lam ** 3)[..., None] * np.exp(self.lam[..., None] * tau))
+            self._cache = (key, ((self.lam ** 3)[..., None] *
+                                 np.exp(self.lam[..., None] * tau)).astype(np.complex64))
         return j, self._cache[1]
 
     def pressure(self, start=0.0):
