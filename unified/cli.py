@@ -48,11 +48,18 @@ def _resolution(text):
     return w, h
 
 
+def _runtime_options(parser):
+    """--arch and --precision, the same for run, sweep and batch."""
+    parser.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
+                        help="where to simulate (default cpu): gpu picks CUDA, else Vulkan, "
+                        "whichever this machine has; cuda or vulkan asks for one; an arch "
+                        "that is missing is an error, never a silent fallback")
+    parser.add_argument("--precision", default="f32", choices=["f32", "f64"],
+                        help="float type of every particle array (default f32)")
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="unified", description="Unified particle physics demos.")
-    arch_help = ("where to simulate (default cpu): gpu picks CUDA, else Vulkan, whichever "
-                 "this machine has; cuda or vulkan asks for one; an arch that is missing "
-                 "is an error, never a silent fallback")
     p.add_argument("--version", action="version", version=f"unified {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     ls = sub.add_parser("list", help="list the demo scenes, their frames and length")
@@ -84,10 +91,7 @@ def _parser():
                      "(default: none; an MP4 gets the sound track anyway)")
     run.add_argument("--no-audio", action="store_true",
                      help="leave the sound track out of the MP4")
-    run.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
-                     help=arch_help)
-    run.add_argument("--precision", default="f32", choices=["f32", "f64"],
-                     help="float type of every particle array (default f32)")
+    _runtime_options(run)
     run.add_argument("--substeps", type=_pos_int,
                      help="override the scene's substeps (default: the scene's, "
                      "`--describe` shows it)")
@@ -139,10 +143,7 @@ def _parser():
     sw.add_argument("--plot", metavar="FILE.png",
                     help="also draw error against ms per frame, the Pareto front marked "
                     "(needs matplotlib: pip install 'unified[plot]')")
-    sw.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
-                    help=arch_help)
-    sw.add_argument("--precision", default="f32", choices=["f32", "f64"],
-                    help="float type (default f32)")
+    _runtime_options(sw)
     sw.add_argument("--path", help="folder to look for the scene in (default: demos/)")
     sw.add_argument("--jobs", type=_pos_int, default=1,
                     help="settings run at once, each in its own process (default 1: jobs "
@@ -180,10 +181,7 @@ def _parser():
                     help="also run each job's check() (status 'check failed' if it fails)")
     bt.add_argument("--timeout", type=_pos_int, metavar="SECONDS",
                     help="a job running longer is stopped and counts as failed (default: none)")
-    bt.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan"],
-                    help=arch_help)
-    bt.add_argument("--precision", default="f32", choices=["f32", "f64"],
-                    help="float type (default f32)")
+    _runtime_options(bt)
     bt.add_argument("--path", help="folder to look for the scene in (default: demos/)")
     rep = sub.add_parser(
         "report", help="regenerate docs/REPORT.md (accuracy, stability)",
