@@ -6,9 +6,9 @@ hold (lambdas, rigid poses, rod orientations, active flags of torn edges, pressu
 each plain number (times, counters such as an emitter's released count or the torn count,
 a disabled flag); the world's frame, time, substeps and iterations, the neighbour lists'
 size, and the frame observers' notes. Arrays keep their dtype, so stepping a loaded world in
-the same precision and on the same arch repeats the original bit for bit (CPU scenes under
-runtime.PARALLEL_MIN particles run their loops serially; larger ones sum with atomics in
-no fixed order, and so does a GPU, so those repeat only to round-off).
+the same precision and on the CPU repeats the original bit for bit, as a CPU run repeats
+itself (tests/test_state.py, tests/test_grid.py); on a GPU, loops that sum with atomics do so
+in no fixed order, so there a loaded world agrees to round-off.
 
 What is not: the scene itself. Load into a world built from the same scene (same file, same
 settings and seed); the file records the scene's name, particle count and each array's shape,

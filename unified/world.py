@@ -224,8 +224,8 @@ class World:
 
     def load(self, path):
         """Set this world to a state written by save(), from a world built from the same
-        scene: stepping on from it repeats the original's steps (bit for bit on the CPU for
-        scenes that run serially, state.py). Returns the file's header."""
+        scene: stepping on from it repeats the original's steps (bit for bit on the CPU,
+        state.py). Returns the file's header."""
         from . import state
         return state.load(self, path)
 
