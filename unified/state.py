@@ -4,15 +4,16 @@ What is saved: the particle arrays (x, x_prev, v, inv_mass, phase and the solver
 and for every constraint group, the integrator and its force fields, each Taichi ndarray they
 hold (lambdas, rigid poses, rod orientations, active flags of torn edges, pressure state) and
 each plain number (times, counters such as an emitter's released count or the torn count,
-a disabled flag); the world's frame, time, substeps and iterations, the neighbour lists'
-size, and the frame observers' notes. Arrays keep their dtype, so stepping a loaded world in
+a disabled flag); the world's frame, time, substeps and iterations, the neighbour grid's
+placement and its lists' size, and the frame observers' notes. Arrays keep their dtype, so stepping a loaded world in
 the same precision and on the CPU repeats the original bit for bit, as a CPU run repeats
 itself (tests/test_state.py, tests/test_grid.py); on a GPU, loops that sum with atomics do so
 in no fixed order, so there a loaded world agrees to round-off.
 
-What is not: the scene itself. Load into a world built from the same scene (same file, same
-settings and seed); the file records the scene's name, particle count and each array's shape,
-and a mismatch is refused with one line naming it.
+What is not: the scene itself. Load into a world built from the same scene file and
+settings (its seed may differ: what the seed decides, the particles and the grid's
+placement, comes from the file); the file records the scene's name, particle count,
+precision and each array's shape, and a mismatch is refused with one line naming it.
 """
 import json
 from pathlib import Path
