@@ -60,15 +60,23 @@ def figure(series, size=(640, 420), labels=None, xlabel=None, ylabel=None, title
 
 
 def _plain_ticks(ax):
-    """Tick labels as plain numbers (2, 3, 5, not 2 x 10^0) on an axis that spans less than
-    two decades, where matplotlib labels the ticks between decades."""
-    from matplotlib.ticker import FuncFormatter
+    """Tick labels as plain numbers (0.002, 3, 50; not 2 x 10^-3) where an axis spans less
+    than two decades: every tick under one decade, else only 1, 2 and 5 of each decade
+    (every one of them would run into the next)."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
     ax.figure.canvas.draw_idle()
     for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
-        if lo > 0 and hi / lo < 100:
-            plain = FuncFormatter(lambda v, _: f"{v:g}")
-            axis.set_major_formatter(plain)
+        if not (lo > 0 and hi / lo < 100):
+            continue
+        plain = FuncFormatter(lambda v, _: f"{v:g}")
+        axis.set_major_formatter(plain)
+        if hi / lo < 10:
             axis.set_minor_formatter(plain)
+        else:
+            def some(v, _):
+                lead = round(v / 10 ** np.floor(np.log10(v)), 6)
+                return f"{v:g}" if lead in (2.0, 5.0) else ""
+            axis.set_minor_formatter(FuncFormatter(some) if hi / lo < 100 else NullFormatter())
 
 
 def save(fig, path):
