@@ -20,7 +20,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -85,10 +84,9 @@ def plan(module, params, seeds=1, first_seed=0, frames=None, export=None,
     for combo in itertools.product(*(params[n] for n in names)):
         for seed in range(first_seed, first_seed + seeds):
             k = len(jobs)
-            jobs.append(dict(job=k, scene=str(module.path), name=module.name,
-                             settings=dict(zip(names, combo)), seed=seed,
-                             frames=frames or module.frames, arch=arch, precision=precision,
-                             check=check, overrides=dict(overrides or {}),
+            jobs.append(dict(job=k, scene=str(module.path), settings=dict(zip(names, combo)),
+                             seed=seed, frames=frames or module.frames, arch=arch,
+                             precision=precision, check=check, overrides=dict(overrides or {}),
                              export=str(Path(export) / f"job_{k:05d}") if export else None,
                              formats=list(formats)))
     return jobs
@@ -98,7 +96,7 @@ def run_job(spec):
     """One job, in this process (a fresh one: it calls unified.init). Returns its row."""
     import unified as u
     from . import demos
-    from .sweep import headline_error
+    from .sweep import scene_error
     u.init(arch=spec["arch"], precision=spec["precision"], seed=spec["seed"])
     module = demos.load(spec["scene"])
     scene = demos.build_scene(module, **spec["settings"])
@@ -121,9 +119,9 @@ def run_job(spec):
     finally:
         if exporter:
             exporter.close()
-    error = module.error(world) if hasattr(module, "error") else headline_error(world)
     s = world.stats()
-    row = dict(status="ok", ms_per_frame=ms, error=float(error), particles=s["particles"],
+    row = dict(status="ok", ms_per_frame=ms, error=scene_error(module, world),
+               particles=s["particles"],
                kinetic_energy=s["kinetic_energy"], max_speed=s["max_speed"], message="")
     if spec["check"] and hasattr(module, "check"):
         try:
@@ -135,10 +133,9 @@ def run_job(spec):
 
 def _launch(spec, timeout):
     """Run one job in a new process; its row (status "failed" with the last line it said)."""
-    env = dict(os.environ)
     cmd = [sys.executable, "-m", "unified.batch", json.dumps(spec)]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return dict(status="failed", message=f"timed out after {timeout} s")
     for line in reversed(proc.stdout.splitlines()):
@@ -176,7 +173,7 @@ def run(jobs, workers=None, ray_address=None, timeout=None, progress=None):
 
     def done(spec, result):
         row = dict(job=spec["job"], seed=spec["seed"], **spec["settings"],
-                   **{k: v for k, v in spec["overrides"].items()}, **result,
+                   **spec["overrides"], **result,
                    export=spec["export"] or "")
         rows[spec["job"]] = row
         if progress:
@@ -184,12 +181,10 @@ def run(jobs, workers=None, ray_address=None, timeout=None, progress=None):
     if ray_address:
         _run_on_ray(jobs, ray_address, workers, timeout, done)
     else:
-        lock = threading.Lock()
         with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
             futures = {pool.submit(_with_retry, spec, timeout): spec for spec in jobs}
-            for f in as_completed(futures):
-                with lock:
-                    done(futures[f], f.result())
+            for f in as_completed(futures):     # here, on this thread: rows need no lock
+                done(futures[f], f.result())
     return rows
 
 

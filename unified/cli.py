@@ -229,11 +229,7 @@ def cmd_sweep(args):
             raise UsageError(f"--integrators: {module.name} is a position-based scene")
         integrators = args.integrators
     if args.csv:
-        try:
-            Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
-            open(args.csv, "a").close()
-        except OSError as e:
-            raise UsageError(f"--csv {args.csv}: {e}") from None
+        _writable_file(args.csv, "--csv")
     if args.plot:
         from .plot import pyplot
         pyplot()                                # PlotUnavailable: one line, exit 2
@@ -373,13 +369,7 @@ def cmd_run(args):
     except ValueError as e:
         raise UsageError(str(e)) from None
     if args.stats:
-        if Path(args.stats).is_dir():
-            raise UsageError(f"--stats {args.stats}: is a folder; give a file name (.jsonl)")
-        try:
-            Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
-            open(args.stats, "a").close()
-        except OSError as e:
-            raise UsageError(f"--stats {args.stats}: cannot write ({e.strerror})") from None
+        _writable_file(args.stats, "--stats", " (.jsonl)")
     u.init(arch=args.arch, precision=args.precision, seed=args.seed)
     scene = demos.build_scene(module)
     if args.substeps:
@@ -485,9 +475,10 @@ def _read_state_header(path, module):
     return header
 
 
-def _writable_file(path, option):
+def _writable_file(path, option, kind=""):
+    """A file the run will write: its folder made, and one line naming `option` if not."""
     if Path(path).is_dir():
-        raise UsageError(f"{option} {path}: is a folder; give a file name")
+        raise UsageError(f"{option} {path}: is a folder; give a file name{kind}")
     try:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         open(path, "a").close()
@@ -563,17 +554,12 @@ def _simulate(world, frames, per_frame, guard=False):
     bar = Progress(frames)
     try:
         for f in range(frames):
-            with deferred_interrupts() if guard else _nothing():
+            with deferred_interrupts() if guard else contextlib.nullcontext():
                 world.step()
                 per_frame()
             bar.update(f + 1)
     finally:
         bar.close()
-
-
-@contextlib.contextmanager
-def _nothing():
-    yield
 
 
 def _capture(world, module, frames, args, per_frame):

@@ -29,9 +29,11 @@ FORMATS = ("npz", "obj", "usd")
 DEFAULT_FORMATS = ("npz", "obj")
 
 
-def parse_formats(text):
-    """'npz,obj' -> ('npz', 'obj'); ValueError naming a format it does not know."""
-    formats = tuple(f.strip().lower() for f in str(text).split(",") if f.strip())
+def parse_formats(formats):
+    """'npz,obj' or ("npz", "obj") -> ('npz', 'obj'); ValueError naming a format it does
+    not know."""
+    text = formats if isinstance(formats, str) else ",".join(formats)
+    formats = tuple(f.strip().lower() for f in text.split(",") if f.strip())
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
         raise ValueError(f"export format {','.join(bad) or text!r}: expected some of "
@@ -56,13 +58,6 @@ def _curves(world):
     return [h for h in world.bodies.values() if h.kind in ("rod", "chain") and h.count > 1]
 
 
-def _visible_triangles(h):
-    """A surface's triangles less those with a torn edge."""
-    t = h.triangles
-    if h.tearing is not None and h.tearing.torn:
-        ok = np.append(h.stretch.active_mask(), True)      # index -1: not a stretch edge
-        t = t[ok[h.triangle_edges].all(axis=1)]
-    return t - h.start
 
 
 class Exporter:
@@ -76,8 +71,7 @@ class Exporter:
     """
 
     def __init__(self, world, folder, formats=DEFAULT_FORMATS):
-        formats = parse_formats(",".join(formats) if not isinstance(formats, str)
-                                else formats)
+        formats = parse_formats(formats)
         if "usd" in formats and not usd_available():
             raise ValueError("export format usd: needs Pixar's usd-core "
                              "(pip install 'unified[usd]')")
@@ -134,7 +128,8 @@ class Exporter:
         for h in _surfaces(self.world):
             lines.append(f"o {h.name}")
             lines += [f"v {p[0]:.6g} {p[1]:.6g} {p[2]:.6g}" for p in x[h.slice]]
-            lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in _visible_triangles(h)]
+            intact = h.triangles[h.intact_triangles()] - h.start
+            lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in intact]
             base += h.count
         for h, verts, tris in _rigid_surfaces(self.world):
             lines.append(f"o {h.name}")
@@ -225,7 +220,7 @@ class _UsdStage:
         root = UsdGeom.Xform.Define(self.stage, "/World")
         self.stage.SetDefaultPrim(root.GetPrim())
         self.prims = []         # (kind, prim, handle)
-        names = set()
+        names, curves = set(), _curves(world)
         for h in world.bodies.values():
             safe = "".join(c if c.isalnum() else "_" for c in h.name)
             if not safe or safe[0].isdigit():
@@ -245,7 +240,7 @@ class _UsdStage:
                 prim.CreateFaceVertexCountsAttr([3] * len(h.rigid_mesh.triangles))
                 prim.CreateFaceVertexIndicesAttr(h.rigid_mesh.triangles.reshape(-1).tolist())
                 kind = "rigid"
-            elif h in _curves(world):
+            elif h in curves:
                 prim = UsdGeom.BasisCurves.Define(self.stage, where)
                 prim.CreateTypeAttr(UsdGeom.Tokens.linear)
                 prim.CreateCurveVertexCountsAttr([h.count])

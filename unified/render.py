@@ -247,8 +247,7 @@ class Renderer:
         for h in self.mesh_handles:
             t = h.triangles.astype(np.int32)
             if h.tearing and h.tearing.torn:
-                ok = np.append(h.stretch.active_mask(), True)      # index -1: not a stretch edge
-                keep = ok[h.triangle_edges].all(axis=1)
+                keep = h.intact_triangles()
                 t = np.where(keep[:, None], t, t[:, :1])     # a torn triangle: zero area
             tris.append(t)
         self.visible_triangles = np.concatenate(tris)

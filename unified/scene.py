@@ -52,6 +52,13 @@ class Handle:
     rigid_flat: bool = False            # draw with flat faces (boxes) instead of smooth
     rod: object = None                  # a Cosserat rod's CosseratRods group
 
+    def intact_triangles(self):
+        """(m,) bool: the surface's triangles none of whose stretch edges has torn."""
+        if self.tearing is None or not self.tearing.torn:
+            return np.ones(len(self.triangles), dtype=bool)
+        ok = np.append(self.stretch.active_mask(), True)    # index -1: not a stretch edge
+        return ok[self.triangle_edges].all(axis=1)
+
     @property
     def indices(self):
         return np.arange(self.start, self.start + self.count)

@@ -26,10 +26,10 @@ rod as an Euler-Bernoulli / Saint-Venant frame as in Przemieniecki 1968):
   radius a and length l pushing the air: twice its displaced mass), the far-field pressure
   p = rho_air a^2 l (r . da/dt) / (2 c r) at the listener [Pa] (1/r attenuation, cos theta
   directivity; only the motion across the rod: sliding along it pushes no air, so its
-  stretch modes stay nearly silent), times 1 / sqrt(1 + (ka)^2) per mode (k = w / c: above ka = 1 the rod is no
-  longer compact, and its efficiency stops growing with frequency), delayed by the rod's
-  distance at rest / c. The weights follow the rod each frame and glide across it. The modes move and turn with the rod
-  (its best-fit rotation from rest, each frame).
+  stretch modes stay nearly silent), times 1 / sqrt(1 + (ka)^2) per mode (k = w / c: above
+  ka = 1 the rod is no longer compact, and its efficiency stops growing with frequency),
+  delayed by the rod's distance at rest / c. The modes move and turn with the rod (its
+  best-fit rotation from rest, each frame), and the weights glide across each frame.
 Left out: the air's damping and radiation load on the modes, sound between rods (no
 scattering or occlusion), nonlinear vibration, the contact's true force history (a strike
 is at least one substep long in the simulation; its shape is the half-sine above), forces
@@ -279,7 +279,6 @@ class RodAudio:
                                SPEED_OF_SOUND * AUDIO_RATE).astype(int)
         self.v_last = v0[np.concatenate([r.handle.indices for r in self.rods])]
         self.t = 0.0                        # simulated time of the audio so far [s]
-        self.samples = 0
         self._chunks = []
         self._future = np.zeros(0)          # samples from the next one on (delayed parts)
         self.rate = AUDIO_RATE
@@ -329,7 +328,6 @@ class RodAudio:
             self._future[d:d + M] += signals[k]
         self._chunks.append(self._future[:M].copy())
         self._future = self._future[M:]
-        self.samples += M
         self.t += S * h
 
     def _slow_part(self, F, tau, h):

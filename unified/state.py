@@ -5,10 +5,10 @@ and for every constraint group, the integrator and its force fields, each Taichi
 hold (lambdas, rigid poses, rod orientations, active flags of torn edges, pressure state) and
 each plain number (times, counters such as an emitter's released count or the torn count,
 a disabled flag); the world's frame, time, substeps and iterations, the neighbour grid's
-placement and its lists' size, and the frame observers' notes. Arrays keep their dtype, so stepping a loaded world in
-the same precision and on the CPU repeats the original bit for bit, as a CPU run repeats
-itself (tests/test_state.py, tests/test_grid.py); on a GPU, loops that sum with atomics do so
-in no fixed order, so there a loaded world agrees to round-off.
+placement and its lists' size, and the frame observers' notes. Arrays keep their dtype,
+so stepping a loaded world in the same precision and on the CPU repeats the original bit
+for bit, as a CPU run repeats itself (tests/test_state.py, tests/test_grid.py); on a GPU,
+loops that sum with atomics do so in no fixed order, so there it agrees to round-off.
 
 What is not: the scene itself. Load into a world built from the same scene file and
 settings (its seed may differ: what the seed decides, the particles and the grid's
@@ -71,25 +71,20 @@ def save(world, path):
                   time=world.time, substeps=world.substeps, iterations=world.iterations,
                   grid=world.grid and dict(world.grid.placement,
                                            slots=world.grid.max_neighbors),
-                  numbers=numbers, notes=_json_notes(world.notes))
+                  numbers=numbers, notes=world.notes)
+    text = json.dumps(header, default=_plain).encode()
     tmp = path.with_name(path.name + ".part")
     with open(tmp, "wb") as f:       # a save cut short never leaves a broken file at `path`
-        np.savez_compressed(f, __header__=np.frombuffer(json.dumps(header).encode(), np.uint8),
-                            **arrays)
+        np.savez_compressed(f, __header__=np.frombuffer(text, np.uint8), **arrays)
     tmp.replace(path)
     return path
 
 
-def _json_notes(notes):
-    def clean(v):
-        if isinstance(v, dict):
-            return {str(k): clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple, np.ndarray)):
-            return [clean(x) for x in v]
-        if isinstance(v, np.generic):
-            return v.item()
-        return v
-    return clean(notes)
+def _plain(value):
+    """numpy arrays and numbers in the notes, as JSON has them (lists, numbers)."""
+    if isinstance(value, (np.ndarray, np.generic)):
+        return value.tolist()
+    raise TypeError(f"world.notes: {type(value).__name__} cannot be saved")
 
 
 def read_header(path):

@@ -30,6 +30,11 @@ def headline_error(world):
     return worst
 
 
+def scene_error(module, world):
+    """The scene file's own error(world) if it has one, else the headline residual."""
+    return float(module.error(world) if hasattr(module, "error") else headline_error(world))
+
+
 def measure(module, frames, substeps, iterations, integrator=None):
     """One run of the scene file `module` at these settings: (ms per frame, error)."""
     scene = build_scene(module)
@@ -41,8 +46,7 @@ def measure(module, frames, substeps, iterations, integrator=None):
     t0 = time.perf_counter()
     world.step(max(frames - 1, 0))
     ms = 1e3 * (time.perf_counter() - t0) / max(frames - 1, 1)
-    error = module.error(world) if hasattr(module, "error") else headline_error(world)
-    return ms, float(error)
+    return ms, scene_error(module, world)
 
 
 def pareto(rows):
