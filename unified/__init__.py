@@ -23,6 +23,7 @@ from .fields import Attractor, Drag, ForceField, Gravity, Turbulence, Vortex, Wi
 from .geometry import TriangleMesh, icosphere, load_obj
 from .integrators import INTEGRATORS
 from .launch import kernel
+from .materials import HerschelBulkley, NeoHookean
 from .rigid import Box, Capsule, Sphere
 from .rod import helix, straight_rod
 from .runtime import init
@@ -34,7 +35,7 @@ from .world import World
 
 __all__ = ["init", "Scene", "World", "Handle", "Constraint", "ScalarConstraint",
            "DistanceConstraints", "SimulationError", "StateError", "Exporter", "Box",
-           "Sphere", "Capsule", "RodSound",
+           "Sphere", "Capsule", "RodSound", "NeoHookean", "HerschelBulkley",
            "straight_rod", "helix", "TriangleMesh", "icosphere", "load_obj",
            "ramp", "ForceField", "Gravity", "Wind", "Drag", "Vortex", "Attractor",
            "Turbulence", "INTEGRATORS", "ASSET_DIR", "kernel", "__version__"]

@@ -24,6 +24,7 @@ FLUID = 1 << 25            # fluid particles: the density constraint separates t
 ROD = 1 << 26              # rod particles: neighbours within two links along the rod never collide
 GRAIN = 1 << 27            # loose particles (add_particles): piles of them get shock propagation
 RIGID = 1 << 28            # particles of a rigid body: the fluid's pressure pushes them (push)
+MPM = 1 << 29              # material points: the continuum's stress separates them, not contacts
 ROD_SKIP = 2
 
 
@@ -32,12 +33,15 @@ def collides(phase_i, phase_j):
     """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged;
     two fluid particles never meet through contacts (their density constraint keeps them
     apart), nor fluid and a rigid body's particles (the density keeps the fluid out, and
-    its pressure moves the body by momentum, where a contact would move it as a target)."""
+    its pressure moves the body by momentum, where a contact would move it as a target);
+    two material points never meet through contacts either (the MPM grid's stress keeps
+    them apart, whatever block they came from)."""
     same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
     either = phase_i | phase_j
     by_density = (phase_i & phase_j & FLUID) != 0 or ((either & FLUID) != 0 and
                                                       (either & RIGID) != 0)
-    return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not by_density
+    by_grid = (phase_i & phase_j & MPM) != 0
+    return ((not same) or (phase_i & SELF_COLLIDE) != 0) and not by_density and not by_grid
 
 
 @ti.func
@@ -47,6 +51,27 @@ def collides_ij(phase_i, phase_j, i, j):
     near_on_rod = (phase_i & phase_j & ROD) != 0 and (phase_i & GROUP_MASK) == (
         phase_j & GROUP_MASK) and ti.abs(i - j) <= ROD_SKIP
     return collides(phase_i, phase_j) and not near_on_rod
+
+
+@ti.kernel
+def _any_pair_collides(phases: ti.types.ndarray(), counts: ti.types.ndarray(),
+                       out: ti.types.ndarray()):
+    out[0] = 0
+    for a in range(phases.shape[0]):
+        for b in range(phases.shape[0]):
+            if (a != b or counts[a] > 1) and collides(phases[a], phases[b]):
+                out[0] = 1
+
+
+def any_pair_collides(phase):
+    """Whether any two particles of these phases (n,) can meet through contacts: collides()
+    itself, over the distinct phases (a scene has few), so the host never restates it."""
+    kinds, counts = np.unique(np.asarray(phase, dtype=np.int32), return_counts=True)
+    arrays = [ti.ndarray(ti.i32, len(kinds)) for _ in range(2)] + [ti.ndarray(ti.i32, 1)]
+    arrays[0].from_numpy(kinds)
+    arrays[1].from_numpy(counts.astype(np.int32))
+    _any_pair_collides(*arrays)
+    return bool(arrays[2].to_numpy()[0])
 
 
 def vector_arg(values, dtype=None):

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, fluid, rigid, rod, runtime
+from . import cloth, fluid, mpm, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.chain import ChainConstraints, path_walk
@@ -51,6 +51,9 @@ class Handle:
     rigid_mesh: object = None           # its surface in the body frame (about its centre)
     rigid_flat: bool = False            # draw with flat faces (boxes) instead of smooth
     rod: object = None                  # a Cosserat rod's CosseratRods group
+    # The material point phase (unified/mpm.py) fills these in:
+    mpm: object = None                  # the scene's MaterialPoints group
+    material: object = None             # its unified.NeoHookean / HerschelBulkley
 
     def intact_triangles(self):
         """(m,) bool: the surface's triangles none of whose stretch edges has torn."""
@@ -130,6 +133,7 @@ class Scene:
         self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
         self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
         self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
+        self._mpm = None            # the MaterialPoints group all MPM particles share (mpm.py)
         self._rod_drivers = None    # the RodDrivers group of the rods' turned ends
         self._sounds = None         # the RodSounds group of the sounding rods (sound.py)
         self.listener = None        # where the sound is heard (set_listener)
@@ -367,6 +371,27 @@ class Scene:
         add_fluid_block. Its particles exist from the start, parked until released."""
         return fluid.add_fluid_emitter(self, position, direction, speed, rate=rate,
                                        until=until, **kw)
+
+    # ---------------------------------------------------------------- material points
+    def add_mpm_block(self, lower, upper, material, density=1000.0, **kw):
+        """Fill the box [lower, upper] [m] with a continuum of `material`
+        (unified.NeoHookean, an elastic jelly; unified.HerschelBulkley, a foam, cream, paste
+        or, with yield_stress 0, a viscous liquid) of `density` [kg/m^3], on a lattice of
+        `spacing` (default 2r; all MPM of a scene shares it and one grid of 2 spacings).
+        Options: velocity [m/s], angular_velocity [rad/s] (about the block's centre),
+        inside (a function of the lattice positions (n, 3) returning which to keep), name,
+        color. Advanced by MLS-MPM each substep (unified/constraints/material_point.py);
+        it meets cloth, rigid bodies, rods, grains and fluid through the particle contacts
+        and the colliders through its grid. Returns a Handle (kind "mpm")."""
+        return mpm.add_mpm_block(self, lower, upper, material, density, **kw)
+
+    def add_mpm_stream(self, position, material, direction=(0.0, -1.0, 0.0), speed=0.5,
+                       **kw):
+        """A nozzle at `position` [m] extruding `material` along `direction` at `speed`
+        [m/s] (a piston: shaving cream, paint, honey): a disc of `radius` (default 2
+        spacings), from `start` to `until` [s]; density, spacing, name, color as for
+        add_mpm_block. Its particles exist from the start, riding up the nozzle."""
+        return mpm.add_mpm_stream(self, position, material, direction, speed, **kw)
 
     # ---------------------------------------------------------------- rigid bodies
     def add_rigid(self, shape, position, rotation=None, density=None, mass=None, velocity=None,

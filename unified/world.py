@@ -8,7 +8,7 @@ import taichi as ti
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
 from .grid import NeighborGrid
-from .particles import FLUID, GROUP_MASK, RIGID, SELF_COLLIDE, ParticleSet, vector_arg
+from .particles import ParticleSet, any_pair_collides, vector_arg
 from .fields import Gravity
 from .integrators import Integrator
 from .solver import Solver
@@ -39,7 +39,7 @@ class World:
         groups, last = [], []
         if scene.colliders:
             last.append(Colliders(scene.colliders, scene.radius, scene.gravity))
-        if scene.particle_collisions and self._may_collide(phase):
+        if scene.particle_collisions and any_pair_collides(phase):
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
                                            mat["static_friction"], scene.mass_scaling,
@@ -84,16 +84,6 @@ class World:
         g = np.linalg.norm(self.gravity)
         return tuple(-self.gravity / g) if g > 0 else (0.0, 1.0, 0.0)
 
-    @staticmethod
-    def _may_collide(phase):
-        # Fluid never meets fluid nor rigid bodies through contacts (particles.collides).
-        solid = (phase & FLUID) == 0
-        if len(phase) < 2 or not np.any(solid):
-            return False
-        fluid_meets = np.any(phase & FLUID) and np.any(solid & ((phase & RIGID) == 0))
-        return len(np.unique(phase[solid] & GROUP_MASK)) > 1 or bool(fluid_meets) or \
-            bool(np.any(phase[solid] & SELF_COLLIDE))
-
     def active_groups(self):
         return [g for g in self.groups if g.enabled]
 
@@ -137,23 +127,26 @@ class World:
     MAX_SUBSTEPS = 64       # frame_substeps never asks for more
 
     def frame_substeps(self):
-        """`substeps`, or more where a group limits the substep (the fluid: max_step, twice
-        its reference step 1/240 s) or how far a particle may travel in one (travel_limit,
-        the fluid's kernel radius): enough that the fastest particle (its speed at the last
-        frame plus what gravity adds over this one) stays within it. The frame's stats
-        report the count used."""
+        """`substeps`, or more where a group limits the substep (max_step: the fluid's,
+        twice its reference step 1/240 s; the MPM phase's elastic wave limit) or how far a
+        particle may travel in one (travel_limit: the fluid's kernel radius, half an MPM
+        cell): enough that the fastest particle (its speed at the last frame plus what
+        gravity adds over this one) stays within it. The travel limit asks for at most
+        MAX_SUBSTEPS; a group's max_step is a stability bound and is always met. The
+        frame's stats report the count used."""
+        steps = int(np.ceil(self.dt / self._longest_step * (1 - 1e-6))) \
+            if np.isfinite(self._longest_step) else 1
         if self._travel_limit is None:
-            return self.substeps
+            return max(self.substeps, steps)
         if self._last_stats is not None:
             speed = float(self._last_stats["max_speed"])
         else:
             speed = float(np.sqrt((self.particles.v.to_numpy() ** 2).sum(axis=1).max()))
         speed = speed + float(np.linalg.norm(self.gravity)) * self.dt
         if not np.isfinite(speed):
-            return self.substeps
-        need = max(int(np.ceil(speed * self.dt / self._travel_limit)),
-                   int(np.ceil(self.dt / self._longest_step * (1 - 1e-6))))
-        return max(self.substeps, min(need, self.MAX_SUBSTEPS))
+            return max(self.substeps, steps)
+        travel = int(np.ceil(speed * self.dt / self._travel_limit))
+        return max(self.substeps, min(travel, self.MAX_SUBSTEPS), steps)
 
     def _grow_neighbors(self):
         """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for

@@ -1,0 +1,142 @@
+"""The material point phase (issue 22): each case of unified/mpm_lab.py against its reference,
+the coupling with the position-based groups, and what a scene without MPM leaves out."""
+import numpy as np
+import pytest
+
+import unified as u
+from unified import mpm_lab
+
+
+@pytest.mark.parametrize("tau_ratio", [0.1, 0.2])
+def test_a_bingham_slump_stops_at_the_height_its_yield_stress_predicts(tau_ratio):
+    r = mpm_lab.slump(tau_ratio)
+    # Pashias et al. 1996 with the model's von Mises yield: 0.477 and 0.714 of H.
+    assert r["height"] == pytest.approx(r["reference"], rel=0.15), r
+    assert r["speed99"] < 0.02, r       # it has stopped
+
+
+def test_a_higher_yield_stress_stands_taller_and_zero_flows_out_flat():
+    low, none = mpm_lab.slump(0.1, seconds=0.5), mpm_lab.slump(0.0, consistency=2.0)
+    assert none["height"] < 0.5 * low["height"], (none, low)
+    assert none["spread"] > 1.5 * low["spread"], (none, low)
+
+
+def test_a_newtonian_film_on_an_incline_flows_at_the_nusselt_rate():
+    r = mpm_lab.film()
+    assert r["mean_velocity"] == pytest.approx(r["nusselt"], rel=0.10), r
+    assert r["surface_over_mean"] == pytest.approx(1.5, rel=0.10), r
+
+
+def test_a_confined_elastic_column_settles_as_linear_elasticity_predicts():
+    r = mpm_lab.confined_column()
+    assert r["settlement"] == pytest.approx(r["reference"], rel=0.10), r
+    assert r["speed"] < 1e-3, r
+
+
+def test_a_dropped_jelly_bounces_and_keeps_its_volume():
+    r = mpm_lab.bounce()
+    assert r["volume_error_max"] < 0.02, r
+    assert r["rebound_speed"] > 0.3 * r["impact_speed"], r
+
+
+def test_mass_and_momentum_are_conserved_in_free_flight():
+    r = mpm_lab.free_flight()
+    assert r["grid_mass_error"] < 1e-5, r
+    assert r["momentum_error"] < 1e-5, r
+    assert r["angular_momentum_error"] < 1e-3, r
+
+
+def test_the_substep_follows_the_elastic_wave_speed():
+    def world(E):
+        scene = u.Scene(radius=0.005, substeps=2)
+        scene.add_plane()
+        scene.add_mpm_block((0, 0, 0), (0.05, 0.05, 0.05), u.NeoHookean(E), spacing=0.01)
+        return scene.build()
+    soft, stiff = world(2e4), world(2e5)
+    n_soft, n_stiff = soft.step()["substeps"], stiff.step()["substeps"]
+    assert n_stiff > 3 * n_soft > 3 * 2
+    # The stable step: 0.4 dx / c, c = sqrt((lambda + 2 mu) / rho).
+    m = u.NeoHookean(2e5)
+    c = np.sqrt((m.lam + 2 * m.mu) / 1000.0)
+    assert stiff.dt / n_stiff <= 0.4 * 0.02 / c * (1 + 1e-6)
+
+
+def _cloth_with(jelly):
+    scene = u.Scene(radius=0.01, substeps=16, iterations=4)
+    edge = lambda p: np.abs(p[:, 0]) > 0.29
+    cloth = scene.add_cloth(size=(0.6, 0.6), resolution=(31, 31), origin=(-0.3, 0.3, -0.3),
+                            pinned=edge, density=1.0)
+    if jelly:
+        scene.add_mpm_block((-0.06, 0.34, -0.06), (0.06, 0.46, 0.06), u.NeoHookean(3e4, 0.4),
+                            density=300.0, name="jelly")
+    world = scene.build()
+    world.step(60)
+    return world, cloth
+
+
+def test_a_jelly_on_cloth_weighs_the_cloth_down_and_rests_on_it():
+    bare, cloth = _cloth_with(jelly=False)
+    world, _ = _cloth_with(jelly=True)
+    assert world.stats()["substeps"] == 16 and "contacts" in [g.name for g in world.groups]
+    sag_bare = 0.3 - bare.positions(cloth.name)[:, 1].min()
+    xc, xj = world.positions(cloth.name), world.positions("jelly")
+    assert 0.3 - xc[:, 1].min() > sag_bare + 0.001, (xc[:, 1].min(), sag_bare)
+    under = np.linalg.norm(xc[:, [0, 2]], axis=1) < 0.04
+    assert xj[:, 1].min() > xc[under, 1].min() + 0.01      # on it, not through it
+    assert np.abs(world.velocities("jelly")).max() < 0.1    # and at rest
+
+
+def test_material_points_never_meet_each_other_through_contacts():
+    scene = u.Scene(radius=0.01)
+    scene.add_mpm_block((0, 0, 0), (0.1, 0.1, 0.1), u.NeoHookean())
+    scene.add_mpm_block((0, 0.1, 0), (0.1, 0.2, 0.1), u.HerschelBulkley())
+    scene.add_plane()
+    world = scene.build()
+    assert world.grid is None and [g.name for g in world.groups] == ["mpm", "colliders"]
+
+
+def test_a_stream_releases_its_particles_at_the_nozzle_over_time():
+    scene = u.Scene(radius=0.005, substeps=2)
+    scene.add_plane()
+    h = scene.add_mpm_stream((0, 0.3, 0), u.HerschelBulkley(), speed=0.5, until=0.4,
+                             spacing=0.01)
+    world = scene.build()
+    world.step(12)      # 0.2 s: half of it out
+    out = h.emitter.emitted
+    assert 0.4 * h.count < out < 0.6 * h.count
+    x = world.positions(h.name)
+    assert x[out:, 1].min() > 0.3 - 1e-4    # the rest still in the nozzle, above its outlet
+    assert x[:out, 1].max() < 0.3 + 1e-4
+    world.step(30)
+    assert h.emitter.emitted == h.count
+
+
+def test_a_scene_without_mpm_has_no_mpm_group():
+    scene = u.Scene()
+    scene.add_particle_block((0, 0, 0), (0.1, 0.1, 0.1))
+    world = scene.build()
+    assert all(g.name != "mpm" for g in world.groups)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (dict(material="jelly"), "material="),
+    (dict(material=None), "material="),
+    (dict(density=-1.0), "density="),
+])
+def test_bad_mpm_input_names_the_value(bad, message):
+    scene = u.Scene()
+    kw = dict(material=u.NeoHookean(), density=1000.0)
+    kw.update(bad)
+    with pytest.raises(ValueError, match=message):
+        scene.add_mpm_block((0, 0, 0), (0.1, 0.1, 0.1), **kw)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: u.NeoHookean(poisson_ratio=0.5), "poisson_ratio"),
+    (lambda: u.NeoHookean(youngs_modulus=0), "youngs_modulus"),
+    (lambda: u.HerschelBulkley(power=5), "power"),
+    (lambda: u.HerschelBulkley(yield_stress=-1), "yield_stress"),
+])
+def test_bad_material_names_the_value(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()

@@ -1,0 +1,408 @@
+"""The material point phase: continua (jelly, foam, cream, paste) as particles of the one
+particle set, advanced by MLS-MPM (Hu et al. 2018, "A moving least squares material point
+method with displacement discontinuity and two-way rigid body coupling", quadratic B-splines
+and APIC transfers, Jiang et al. 2015) once per substep. It is not a constraint C(x) = 0: it
+replaces the prediction x* = x + h v of its particles by the continuum's own step, and the
+position-based groups then correct x* as they correct any particle's:
+
+    particle to grid:  m_i = sum_p w_ip m_p,
+                       (m v)_i = sum_p w_ip (m_p v_p + (m_p C_p - h V_p (4 / dx^2) tau_p)(x_i - x_p))
+    grid:              v_i = (m v)_i / m_i, then the colliders' boundary conditions
+    grid to particle:  v_p = sum_i w_ip v_i,  C_p = (4 / dx^2) sum_i w_ip v_i (x_i - x_p)^T,
+                       x*_p = x_p + h v_p,  F_p <- (I + h C_p) F_p, then the material's
+                       return mapping (materials.py)
+
+v_p already holds gravity's h g (the solver's prediction ran first), and P2G is linear in
+v_p, so gravity enters the grid exactly once. The step written is x* - x, so the velocity
+update afterwards adds only what the other groups (contacts with cloth, rigid bodies, rods)
+moved: two-way coupling through the particle contacts. MPM particles never meet each other
+through contacts (particles.collides): the continuum's stress keeps them apart.
+
+Colliders act on grid nodes as boundary conditions (a node within a quarter cell of a wall
+or behind it (for a box container, any node within three cells outside its walls) loses
+the velocity component into the wall, and Coulomb friction takes
+mu |v_n| off the tangential part: a face pressed by the material's weight sticks where
+tan(slope) < mu), and on the particles as on any particle (the colliders group).
+
+Stresses (Kirchhoff tau, so P F^T of Hu et al.):
+  NeoHookean:        tau = mu (F F^T - I) + lambda ln(J) I, F the deformation gradient;
+  HerschelBulkley:   tau = K/2 (J^2 - 1) I + G dev(b_e), b_e the isochoric elastic left
+                     Cauchy-Green tensor. After the trial step the deviatoric stress is
+                     returned to the flow rule (Yue et al. 2015, sec. 4): in the equivalent
+                     shear stress s = |dev tau| / sqrt(2) (equal to the shear stress in
+                     simple shear), s = s_trial - G^ h ((s - tau_y) / eta)^(1/n) when
+                     s_trial > tau_y (the yield surface is von Mises: a uniaxial stress
+                     yields at sqrt(3) tau_y), G^ = G tr(b_e) / 3; steady simple shear then
+                     flows at tau = tau_y + eta rate^n.
+
+The grid is a dense ndarray window that follows the material: each substep it is placed
+one cell below the released particles' lowest cell and spans their bounding box plus the
+stencil, and only that part is cleared and updated, so the grid's work is where the
+material is. Its size is the scene's bounds padded by the material's own extent (room to
+spread); nodes lie on multiples of dx, so walls on round coordinates lie on nodes. A
+material spread wider than that is clamped to the window's edge (counted as `outside`).
+
+The explicit step must not outrun the fastest elastic wave: the group's max_step, 0.4 dx / c,
+raises a frame's substep count (World.frame_substeps), and travel_limit (half a cell)
+raises it for fast material.
+"""
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from ..launch import kernel
+from ..materials import HERSCHEL_BULKLEY, NEO_HOOKEAN, ROW
+from .base import Constraint
+from .colliders import BOX, collider_contacts, collider_shape, packed_shapes
+
+CFL = 0.4           # max_step = CFL dx / (elastic wave speed)
+NEAR = 3            # [cells] how far outside a box container's walls its wall nodes reach
+# pdata columns: mass [kg], rest volume [m^3], accumulated plastic shear strain, last
+# equivalent stress over yield (HB only; 0 below yield)
+MASS, VOL, PLASTIC, OVER = 0, 1, 2, 3
+# release columns (streams): release time [s], outlet point (3), velocity (3)
+TAU, OUT, VEL = 0, 1, 4
+
+
+@ti.func
+def _stencil(xp, origin, inv_dx, size):
+    """Grid coordinates of a particle: (base node, fractional offset, B-spline weights (row
+    a: node base + a along each axis)), clamped inside the grid; origin is the window's
+    first node in whole cells."""
+    X = xp * inv_dx - origin.cast(float)
+    for a in ti.static(range(3)):
+        X[a] = ti.min(ti.max(X[a], 1.0), size[a] - 2.0)
+    base = ti.cast(ti.floor(X - 0.5), ti.i32)
+    fx = X - ti.cast(base, float)
+    w = ti.Matrix.rows([0.5 * (1.5 - fx) ** 2, 0.75 - (fx - 1.0) ** 2, 0.5 * (fx - 0.5) ** 2])
+    return base, fx, w
+
+
+@ti.func
+def _kirchhoff(kind, row, F, J):
+    """Kirchhoff stress of one particle from its material row and state (F or b_e, J)."""
+    I = ti.Matrix.identity(float, 3)
+    tau = ti.Matrix.zero(float, 3, 3)
+    if kind == NEO_HOOKEAN:
+        tau = row[1] * (F @ F.transpose() - I) + row[2] * ti.log(ti.max(J, 0.05)) * I
+    else:
+        dev = F - F.trace() / 3.0 * I
+        tau = 0.5 * row[2] * (J * J - 1.0) * I + row[1] * dev
+    return tau
+
+
+@ti.func
+def _return_map(row, b, h):
+    """Herschel-Bulkley return mapping of the trial b_e: (new b_e, plastic strain increment,
+    equivalent stress over yield)."""
+    I = ti.Matrix.identity(float, 3)
+    G, tau_y, eta, n = row[1], row[3], row[4], row[5]
+    tr = b.trace()
+    dev = b - tr / 3.0 * I
+    s_trial = G * dev.norm() / ti.sqrt(2.0)      # equivalent shear stress of the trial
+    g_hat = G * tr / 3.0
+    d_plastic, over = 0.0, 0.0
+    if s_trial > tau_y and s_trial > 0:
+        s = 0.0
+        if ti.abs(n - 1.0) < 1e-6:      # Bingham: the flow rule is linear
+            s = (s_trial + g_hat * h * tau_y / eta) / (1.0 + g_hat * h / eta)
+        else:                           # f(s) = s - s_trial + G^ h ((s - tau_y)/eta)^(1/n)
+            lo, hi = tau_y, s_trial
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if mid - s_trial + g_hat * h * ((mid - tau_y) / eta) ** (1.0 / n) > 0:
+                    hi = mid
+                else:
+                    lo = mid
+            s = 0.5 * (lo + hi)
+        b = tr / 3.0 * I + (s / s_trial) * dev
+        d_plastic = (s_trial - s) / g_hat
+        over = s / ti.max(tau_y, 1e-12)
+    return b, d_plastic, over
+
+
+@kernel
+def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
+                 step: ti.types.ndarray(), ids: ti.types.ndarray(), F: ti.types.ndarray(),
+                 C: ti.types.ndarray(), J: ti.types.ndarray(), pdata: ti.types.ndarray(),
+                 mat: ti.types.ndarray(), materials: ti.types.ndarray(),
+                 release: ti.types.ndarray(), clock: ti.types.ndarray(),
+                 grid: ti.types.ndarray(), window: ti.types.ndarray(),
+                 shapes: ti.types.ndarray(), n_shapes: ti.i32,
+                 h: float, dx: float, streams: ti.template(), serial: ti.template()):
+    inv_dx = 1.0 / dx
+    size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
+    t_end = clock[0] + h
+    clock[0] = t_end
+    for a in ti.static(range(3)):
+        window[a] = 1 << 30
+        window[3 + a] = -(1 << 30)
+    # Streams: particles not yet out ride in the nozzle at its speed (not part of the grid).
+    if ti.static(streams):
+        for k in range(ids.shape[0]):
+            i = ids[k]
+            if release[k, TAU] > t_end:
+                vel = ti.Vector([release[k, VEL], release[k, VEL + 1], release[k, VEL + 2]])
+                out = ti.Vector([release[k, OUT], release[k, OUT + 1], release[k, OUT + 2]])
+                x[i] = out + vel * (t_end - release[k, TAU])
+                v[i] = vel
+                step[i] = x[i] - x_prev[i]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for k in range(ids.shape[0]):       # the window: the cells the released particles reach
+        if not (ti.static(streams) and release[k, TAU] > t_end):
+            cell = ti.cast(ti.floor(x_prev[ids[k]] * inv_dx - 0.5), ti.i32)
+            for a in ti.static(range(3)):
+                ti.atomic_min(window[a], cell[a])
+                ti.atomic_max(window[3 + a], cell[a])
+    for a in ti.static(range(3)):       # origin one cell below; span to the stencil's end + 1
+        window[3 + a] = ti.max(ti.min(window[3 + a] - window[a] + 5, size[a]), 0)
+        window[a] -= 1
+    o = ti.Vector([window[0], window[1], window[2]])
+    span = ti.Vector([window[3], window[4], window[5]])
+    for q in range(span[0] * span[1] * span[2]):
+        grid[ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1],
+                        q % span[2]])] = ti.Vector([0.0, 0.0, 0.0, 0.0])
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for k in range(ids.shape[0]):       # particle to grid
+        if not (ti.static(streams) and release[k, TAU] > t_end):
+            i = ids[k]
+            xp = x_prev[i]
+            base, fx, w = _stencil(xp, o, inv_dx, size)
+            m = pdata[k, MASS]
+            row = ti.Vector([materials[mat[k], c] for c in ti.static(range(ROW))])
+            tau = _kirchhoff(ti.cast(row[0], ti.i32), row, F[k], J[k])
+            affine = -h * pdata[k, VOL] * 4.0 * inv_dx * inv_dx * tau + m * C[k]
+            for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+                off = ti.Vector([a, b, c])
+                dpos = (off.cast(float) - fx) * dx
+                weight = w[a, 0] * w[b, 1] * w[c, 2]
+                mv = weight * (m * v[i] + affine @ dpos)
+                grid[base + off] += ti.Vector([mv[0], mv[1], mv[2], weight * m])
+    for q in range(span[0] * span[1] * span[2]):    # grid: momentum to velocity, walls
+        I = ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1], q % span[2]])
+        g = grid[I]
+        if g[3] > 0:
+            vel = ti.Vector([g[0], g[1], g[2]]) / g[3]
+            xn = (o + I).cast(float) * dx
+            for s in range(n_shapes):
+                kind, a, b, sz, mu = collider_shape(shapes, s)
+                ref = xn
+                if kind == BOX:     # nodes behind a wall, near the box, are its wall's nodes
+                    near = NEAR * dx
+                    if (xn >= a - near).all() and (xn <= b + near).all():
+                        ref = ti.min(ti.max(xn, a), b)
+                normals, pens = collider_contacts(kind, a, b, sz, xn, ref, 0.25 * dx, False)
+                for r in ti.static(range(3)):
+                    if pens[r] > 0:
+                        nrm = normals[r, :]
+                        vn = vel.dot(nrm)
+                        if vn < 0:
+                            vt = vel - vn * nrm
+                            lt = vt.norm()
+                            vel = vt * ti.max(0.0, 1.0 + mu[1] * vn / ti.max(lt, 1e-20))
+            grid[I] = ti.Vector([vel[0], vel[1], vel[2], g[3]])
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for k in range(ids.shape[0]):       # grid to particle, then the material's update
+        if not (ti.static(streams) and release[k, TAU] > t_end):
+            i = ids[k]
+            xp = x_prev[i]
+            base, fx, w = _stencil(xp, o, inv_dx, size)
+            new_v = ti.Vector([0.0, 0.0, 0.0])
+            new_C = ti.Matrix.zero(float, 3, 3)
+            for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+                off = ti.Vector([a, b, c])
+                dpos = (off.cast(float) - fx) * dx
+                weight = w[a, 0] * w[b, 1] * w[c, 2]
+                gv = grid[base + off]
+                vi = ti.Vector([gv[0], gv[1], gv[2]])
+                new_v += weight * vi
+                new_C += 4.0 * inv_dx * inv_dx * weight * vi.outer_product(dpos)
+            v[i] = new_v
+            x[i] = xp + h * new_v
+            step[i] = x[i] - xp
+            C[k] = new_C
+            f = ti.Matrix.identity(float, 3) + h * new_C
+            row = ti.Vector([materials[mat[k], c] for c in ti.static(range(ROW))])
+            if ti.cast(row[0], ti.i32) == NEO_HOOKEAN:
+                F[k] = f @ F[k]
+                J[k] = F[k].determinant()
+            else:
+                det_f = f.determinant()
+                J[k] *= det_f
+                b_trial = ti.pow(ti.max(det_f, 1e-6), -2.0 / 3.0) * f @ F[k] @ f.transpose()
+                b, d_plastic, over = _return_map(row, b_trial, h)
+                F[k] = b
+                pdata[k, PLASTIC] += d_plastic
+                pdata[k, OVER] = over
+
+
+@kernel
+def _mpm_measures(x: ti.types.ndarray(), ids: ti.types.ndarray(), J: ti.types.ndarray(),
+                  pdata: ti.types.ndarray(), release: ti.types.ndarray(),
+                  clock: ti.types.ndarray(), grid: ti.types.ndarray(),
+                  window: ti.types.ndarray(), dx: float,
+                  streams: ti.template(), out: ti.types.ndarray()):
+    """out: released count, max |J - 1|, sum |J - 1|, sum plastic strain, max stress over
+    yield, particles outside the grid, mass on the grid's window."""
+    for c in range(7):
+        out[c] = 0.0
+    size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
+    for k in range(ids.shape[0]):
+        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+            e = ti.abs(J[k] - 1.0)
+            out[0] += 1.0
+            ti.atomic_max(out[1], e)
+            out[2] += e
+            out[3] += pdata[k, PLASTIC]
+            ti.atomic_max(out[4], pdata[k, OVER])
+            X = x[ids[k]] / dx - ti.Vector([window[0], window[1], window[2]]).cast(float)
+            if X.min() < 1.0 or X[0] > size[0] - 2.0 or X[1] > size[1] - 2.0 or \
+                    X[2] > size[2] - 2.0:
+                out[5] += 1.0
+    for I in ti.grouped(ti.ndrange(window[3], window[4], window[5])):
+        out[6] += grid[I][3]
+
+
+class MaterialPoints(Constraint):
+    """Every MPM particle of a scene (Scene.add_mpm_block / add_mpm_stream), one grid of
+    spacing dx = 2 particle spacings (8 particles per cell at rest)."""
+
+    name = "mpm"
+    captured = True
+
+    def __init__(self, spacing):
+        self.spacing = float(spacing)
+        self.dx = 2.0 * self.spacing
+        self.materials = []         # Material objects, by index
+        self.blocks = []            # dict(start, count, material, density, release)
+        self.travel_limit = 0.5 * self.dx
+
+    # ---------------------------------------------------------------- building
+    def material_index(self, material):
+        for k, m in enumerate(self.materials):
+            if m is material:
+                return k
+        self.materials.append(material)
+        return len(self.materials) - 1
+
+    def add(self, start, count, material, density, release=None, spin=(0.0, 0.0, 0.0)):
+        """spin [rad/s]: the block's initial angular velocity, so its particles start with
+        the affine velocity C = [spin]x of that rotation (APIC carries it)."""
+        self.blocks.append(dict(start=start, count=count, material=self.material_index(material),
+                                density=float(density), release=release,
+                                spin=np.asarray(spin, dtype=float)))
+
+    @property
+    def max_step(self):
+        """[s] the longest stable explicit step: CFL dx / (fastest elastic wave)."""
+        c = max(self.materials[b["material"]].wave_speed(b["density"]) for b in self.blocks)
+        return CFL * self.dx / c
+
+    @property
+    def count(self):
+        return sum(b["count"] for b in self.blocks)
+
+    # ---------------------------------------------------------------- world
+    def attach(self, world):
+        real, npr = runtime.real(), runtime.np_real()
+        n = self.count
+        self.serial = runtime.serial(n)
+        self.streams = any(b["release"] is not None for b in self.blocks)
+        ids = np.concatenate([np.arange(b["start"], b["start"] + b["count"])
+                              for b in self.blocks]).astype(np.int32)
+        mass = np.concatenate([np.full(b["count"], b["density"] * self.spacing ** 3)
+                               for b in self.blocks])
+        pdata = np.zeros((n, 4))
+        pdata[:, MASS], pdata[:, VOL] = mass, self.spacing ** 3
+        mat = np.concatenate([np.full(b["count"], b["material"]) for b in self.blocks])
+        self.ids = ti.ndarray(ti.i32, n)
+        self.ids.from_numpy(ids)
+        self.mat = ti.ndarray(ti.i32, n)
+        self.mat.from_numpy(mat.astype(np.int32))
+        self._pdata0 = pdata.astype(npr)
+        self.pdata = ti.ndarray(real, (n, 4))
+        self.F = ti.Matrix.ndarray(3, 3, real, n)
+        self.C = ti.Matrix.ndarray(3, 3, real, n)
+        self.J = ti.ndarray(real, n)
+        self.table = ti.ndarray(real, (len(self.materials), ROW))
+        self.table.from_numpy(np.array([m.row() for m in self.materials], dtype=npr))
+        rel = np.zeros((n if self.streams else 1, 7))
+        if self.streams:
+            rel[:, TAU] = -1.0
+            k = 0
+            for b in self.blocks:
+                if b["release"] is not None:
+                    rel[k:k + b["count"]] = b["release"]
+                k += b["count"]
+        self.release = ti.ndarray(real, rel.shape)
+        self.release.from_numpy(rel.astype(npr))
+        self.clock = ti.ndarray(real, 1)
+        # The grid: a window that follows the material, as large as the scene's bounds padded
+        # by the material's own extent (room to spread).
+        x = world.particles.positions()[ids]
+        extent = x.max(axis=0) - x.min(axis=0)
+        lo, hi = world.bounds
+        pad = max(float(extent.max()), 8 * self.dx) + 4 * self.dx
+        self.grid_shape = tuple(int(c) for c in np.ceil((hi - lo + 2 * pad) / self.dx) + 1)
+        self.grid = ti.Vector.ndarray(4, real, self.grid_shape)
+        self.window = ti.ndarray(ti.i32, 6)         # first node (cells), span (nodes)
+        self.shapes = packed_shapes(world.colliders)
+        self.n_shapes = len(world.colliders)
+        self._measures = ti.ndarray(real, 7)
+        self.reset(world)
+
+    def reset(self, world):
+        n = self.count
+        eye = np.broadcast_to(np.eye(3, dtype=runtime.np_real()), (n, 3, 3)).copy()
+        self.F.from_numpy(eye)
+        C = np.zeros_like(eye)
+        k = 0
+        for b in self.blocks:
+            wx, wy, wz = b["spin"]
+            C[k:k + b["count"]] = [[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]]
+            k += b["count"]
+        self.C.from_numpy(C)
+        self.J.from_numpy(np.ones(n, dtype=runtime.np_real()))
+        self.pdata.from_numpy(self._pdata0)
+        self.clock.fill(0)
+        self.grid.fill(0)
+        self.window.from_numpy(np.zeros(6, dtype=np.int32))
+
+    def begin_substep(self, world, h):
+        ps = world.particles
+        _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.ids, self.F, self.C, self.J,
+                     self.pdata, self.mat, self.table, self.release, self.clock, self.grid,
+                     self.window, self.shapes, self.n_shapes, h, self.dx,
+                     self.streams, self.serial)
+
+    # ---------------------------------------------------------------- reading
+    def measures(self, world):
+        _mpm_measures(world.particles.x, self.ids, self.J, self.pdata, self.release,
+                      self.clock, self.grid, self.window, self.dx, self.streams,
+                      self._measures)
+        return self._measures.to_numpy()
+
+    def time(self):
+        """[s] the phase's own clock (the end of the last substep)."""
+        return float(self.clock.to_numpy()[0])
+
+    def residual(self, world):
+        m = self.measures(world)
+        n = max(m[0], 1.0)
+        out = {"volume_error_max": float(m[1]), "volume_error_mean": float(m[2] / n),
+               "plastic_strain_mean": float(m[3] / n), "outside": int(m[5])}
+        if any(mat.kind == HERSCHEL_BULKLEY and mat.yield_stress > 0
+               for mat in self.materials):
+            out["stress_over_yield_max"] = float(m[4])
+        return out
+
+    def grid_mass(self, world):
+        """[kg] the mass the last particle-to-grid transfer put on the grid."""
+        return float(self.measures(world)[6])
+
+    def volumes(self):
+        """(n,) [m^3] each MPM particle's current volume J V0."""
+        return self.J.to_numpy() * self._pdata0[:, VOL]
