@@ -36,7 +36,7 @@ def _handle(scene, group, pts, material, density, velocities, name, color, relea
                                  kind="mpm", phase_flags=MPM)
     group.add(handle.start, handle.count, material, density, release, spin)
     handle.mpm, handle.material = group, material
-    handle.draw_radius = 0.5 * group.spacing
+    handle.draw_radius = 0.6 * group.spacing     # a little overlap: it reads as one body
     handle.constraints.append(group)
     return handle
 

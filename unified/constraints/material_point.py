@@ -106,7 +106,15 @@ def _return_map(row, b, h):
         s = 0.0
         if ti.abs(n - 1.0) < 1e-6:      # Bingham: the flow rule is linear
             s = (s_trial + g_hat * h * tau_y / eta) / (1.0 + g_hat * h / eta)
-        else:                           # f(s) = s - s_trial + G^ h ((s - tau_y)/eta)^(1/n)
+        elif n < 1.0:
+            # f(s) = s - s_trial + G^ h ((s - tau_y)/eta)^(1/n) is increasing and convex
+            # above tau_y: Newton from s_trial (where f >= 0) falls to the root from above.
+            s = s_trial
+            for _ in range(12):
+                rate = ((s - tau_y) / eta) ** (1.0 / n)
+                slope = 1.0 + g_hat * h * rate / (n * ti.max(s - tau_y, 1e-12))
+                s = ti.max(s - (s - s_trial + g_hat * h * rate) / slope, tau_y)
+        else:                           # concave: bisection on [tau_y, s_trial]
             lo, hi = tau_y, s_trial
             for _ in range(40):
                 mid = 0.5 * (lo + hi)
