@@ -12,6 +12,7 @@ import numpy as np
 from .checks import positive, vec3
 from .constraints.fluid import FluidDensity
 from .emitter import FluidEmitter, disc_points
+from .geometry import block_lattice
 from .particles import FLUID
 
 DEFAULTS = dict(rest_density=1000.0, smoothing=2.0, relaxation=0.01, solid_weight=1.0,
@@ -74,23 +75,10 @@ def add_fluid_block(scene, lower, upper, spacing=None, velocity=(0.0, 0.0, 0.0),
                     **options):
     lower, upper = vec3(lower, "lower"), vec3(upper, "upper")
     group, spacing = fluid_group(scene, spacing, options)
-    counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
-    if np.any(counts < 1):
-        raise ValueError(f"fluid block lower={lower.tolist()} upper={upper.tolist()} is smaller "
-                         f"than one particle spacing ({spacing})")
+    pts = block_lattice(lower, upper, spacing, "fluid block", inside)
     jitter = positive(jitter, "jitter", allow_zero=True)
     if jitter >= 0.5:
         raise ValueError(f"jitter={jitter!r}: must be in [0, 0.5)")
-    axes = [lower[a] + spacing * (0.5 + np.arange(counts[a])) for a in range(3)]
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    if inside is not None:
-        keep = np.asarray(inside(pts.copy()), dtype=bool).reshape(-1)
-        if keep.shape != (len(pts),):
-            raise ValueError("inside(positions) must return one bool per lattice point")
-        if not keep.any():
-            raise ValueError(f"fluid block lower={lower.tolist()} upper={upper.tolist()}: "
-                             f"inside() keeps no particle")
-        pts = pts[keep]
     if jitter:
         pts += scene.rng.uniform(-jitter, jitter, pts.shape) * spacing
     handle = scene.add_particles(pts, velocities=vec3(velocity, "velocity"),

@@ -117,6 +117,27 @@ class TriangleMesh:
 
 
 # ---------------------------------------------------------------------- makers
+def block_lattice(lower, upper, spacing, what="block", inside=None):
+    """Points (n, 3) of a cubic lattice of `spacing` filling the box [lower, upper], each
+    half a spacing in from its faces, kept where inside(points) is True (if given); `what`
+    names the block in the errors."""
+    counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
+    if np.any(counts < 1):
+        raise ValueError(f"{what} lower={lower.tolist()} upper={upper.tolist()} is smaller "
+                         f"than one particle spacing ({spacing})")
+    axes = [lower[a] + spacing * (0.5 + np.arange(counts[a])) for a in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    if inside is not None:
+        keep = np.asarray(inside(pts.copy()), dtype=bool).reshape(-1)
+        if keep.shape != (len(pts),):
+            raise ValueError("inside(positions) must return one bool per lattice point")
+        if not keep.any():
+            raise ValueError(f"{what} lower={lower.tolist()} upper={upper.tolist()}: "
+                             f"inside() keeps no particle")
+        pts = pts[keep]
+    return pts
+
+
 def grid(size=(1.0, 1.0), resolution=(16, 16), origin=(0.0, 0.0, 0.0), plane="xz"):
     """A rectangular sheet of resolution[0] x resolution[1] vertices spanning size [m] from
     `origin` (its first corner) along the plane's two axes ("xz", "xy", "yz" or a pair of

@@ -10,6 +10,7 @@ import numpy as np
 from .checks import positive, vec3
 from .constraints.material_point import MaterialPoints
 from .emitter import disc_points
+from .geometry import block_lattice
 from .materials import check_material
 from .particles import MPM
 
@@ -48,21 +49,7 @@ def add_mpm_block(scene, lower, upper, material, density=1000.0, spacing=None,
     density = positive(density, "density")
     lower, upper = vec3(lower, "lower"), vec3(upper, "upper")
     group = mpm_group(scene, spacing)
-    s = group.spacing
-    counts = np.floor((upper - lower) / s + 1e-9).astype(int)
-    if np.any(counts < 1):
-        raise ValueError(f"mpm block lower={lower.tolist()} upper={upper.tolist()} is smaller "
-                         f"than one particle spacing ({s})")
-    axes = [lower[a] + s * (0.5 + np.arange(counts[a])) for a in range(3)]
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    if inside is not None:
-        keep = np.asarray(inside(pts.copy()), dtype=bool).reshape(-1)
-        if keep.shape != (len(pts),):
-            raise ValueError("inside(positions) must return one bool per lattice point")
-        if not keep.any():
-            raise ValueError(f"mpm block lower={lower.tolist()} upper={upper.tolist()}: "
-                             f"inside() keeps no particle")
-        pts = pts[keep]
+    pts = block_lattice(lower, upper, group.spacing, "mpm block", inside)
     omega = vec3(angular_velocity, "angular_velocity")
     vel = vec3(velocity, "velocity") + np.cross(omega, pts - pts.mean(axis=0))
     return _handle(scene, group, pts, material, density, vel, name, color, spin=omega)

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, fluid, mpm, rigid, rod, runtime
+from . import cloth, fluid, geometry, mpm, rigid, rod, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.chain import ChainConstraints, path_walk
@@ -225,12 +225,7 @@ class Scene:
         jitter = positive(jitter, "jitter", allow_zero=True)
         if jitter >= 0.5:
             raise ValueError(f"jitter={jitter!r}: must be in [0, 0.5)")
-        counts = np.floor((upper - lower) / spacing + 1e-9).astype(int)
-        if np.any(counts < 1):
-            raise ValueError(f"block lower={lower.tolist()} upper={upper.tolist()} is smaller "
-                             f"than one particle spacing ({spacing})")
-        axes = [lower[a] + spacing * (0.5 + np.arange(counts[a])) for a in range(3)]
-        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        grid = geometry.block_lattice(lower, upper, spacing)
         if jitter:
             grid += self.rng.uniform(-jitter, jitter, grid.shape) * spacing
         return self.add_particles(grid, velocities=vec3(velocity, "velocity"), **kw)
