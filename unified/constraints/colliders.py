@@ -15,7 +15,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import copy_vectors
+from ..particles import MPM, copy_vectors
 from ..quaternion import quat_to_matrix
 from .base import Constraint
 from ..linalg import put_at, quat_at
@@ -83,13 +83,15 @@ def collider_shape(sh: ti.template(), c):
 
 @ti.func
 def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(),
-                  sh: ti.template(), r, body: ti.template(), rigid: ti.template(),
-                  bodies: ti.template(), friction: ti.template(), move_ref: ti.template(),
-                  bodies_here: ti.template(), serial: ti.template()):
+                  phase: ti.template(), sh: ti.template(), r, body: ti.template(),
+                  rigid: ti.template(), bodies: ti.template(), friction: ti.template(),
+                  move_ref: ti.template(), bodies_here: ti.template(), skip_mpm: ti.template(),
+                  serial: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
-        if inv_mass[i] > 0:
+        # Material points meet the colliders on their grid (constraints/material_point.py).
+        if inv_mass[i] > 0 and not (ti.static(skip_mpm) and (phase[i] & MPM) != 0):
             radius = r
             turn = ti.Matrix.identity(float, 3)     # a rigid particle: start from current
             b = -1
@@ -137,19 +139,22 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
 # Two kernels over one loop: scenes without rigid bodies pass none of their arrays.
 @kernel
 def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-             sh: ti.types.ndarray(), r: float, friction: ti.template(),
-             move_ref: ti.template(), serial: ti.template()):
-    _collide_loop(x, x_ref, inv_mass, sh, r, x, x, x, friction, move_ref, False, serial)
+             phase: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
+             friction: ti.template(), move_ref: ti.template(), skip_mpm: ti.template(),
+             serial: ti.template()):
+    _collide_loop(x, x_ref, inv_mass, phase, sh, r, x, x, x, friction, move_ref, False,
+                  skip_mpm, serial)
 
 
 @kernel
 def _collide_bodies(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
-                    inv_mass: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
-                    body: ti.types.ndarray(), rigid: ti.types.ndarray(),
-                    bodies: ti.types.ndarray(), friction: ti.template(),
-                    move_ref: ti.template(), serial: ti.template()):
-    _collide_loop(x, x_ref, inv_mass, sh, r, body, rigid, bodies, friction, move_ref, True,
-                  serial)
+                    inv_mass: ti.types.ndarray(), phase: ti.types.ndarray(),
+                    sh: ti.types.ndarray(), r: float, body: ti.types.ndarray(),
+                    rigid: ti.types.ndarray(), bodies: ti.types.ndarray(),
+                    friction: ti.template(), move_ref: ti.template(), skip_mpm: ti.template(),
+                    serial: ti.template()):
+    _collide_loop(x, x_ref, inv_mass, phase, sh, r, body, rigid, bodies, friction, move_ref,
+                  True, skip_mpm, serial)
 
 
 @kernel
@@ -214,7 +219,8 @@ class Colliders(Constraint):
     def attach(self, world):
         real = runtime.real()
         self.serial = runtime.serial(world.particles.count)
-        self._inv_mass = world.particles.inv_mass
+        self._inv_mass, self._phase = world.particles.inv_mass, world.particles.phase
+        self.skip_mpm = any(g.name == "mpm" for g in world.groups)
         self._rigid = next((g for g in world.groups if g.name == "rigid"), None)
         # Pre-solve velocities are kept only when something can bounce.
         self.v_pre = ti.Vector.ndarray(3, real, world.particles.count) if self.bouncy else None
@@ -226,11 +232,12 @@ class Colliders(Constraint):
     def _pass(self, x, x_ref, friction, move_ref):
         if self._rigid is not None:
             r = self._rigid
-            _collide_bodies(x, x_ref, self._inv_mass, self.sh, self.radius, r.body, r.rigid,
-                            r.bodies, friction, move_ref, self.serial)
+            _collide_bodies(x, x_ref, self._inv_mass, self._phase, self.sh, self.radius,
+                            r.body, r.rigid, r.bodies, friction, move_ref, self.skip_mpm,
+                            self.serial)
         else:
-            _collide(x, x_ref, self._inv_mass, self.sh, self.radius, friction, move_ref,
-                     self.serial)
+            _collide(x, x_ref, self._inv_mass, self._phase, self.sh, self.radius, friction,
+                     move_ref, self.skip_mpm, self.serial)
 
     def stabilize(self, world, h):
         # Push start positions out of the colliders, moving x with them, so a particle

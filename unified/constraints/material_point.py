@@ -8,21 +8,30 @@ position-based groups then correct x* as they correct any particle's:
     particle to grid:  m_i = sum_p w_ip m_p,
                        (m v)_i = sum_p w_ip (m_p v_p + (m_p C_p - h V_p (4 / dx^2) tau_p)(x_i - x_p))
     grid:              v_i = (m v)_i / m_i, then the colliders' boundary conditions
-    grid to particle:  v_p = sum_i w_ip v_i,  C_p = (4 / dx^2) sum_i w_ip v_i (x_i - x_p)^T,
-                       x*_p = x_p + h v_p,  F_p <- (I + h C_p) F_p, then the material's
+    grid to particle:  v_p = sum_i w_ip v_i + FLIP (v_p - sum_i w_ip v~_i)  (v~_i: the grid
+                       velocity of the transfer alone, without forces; Fei et al. 2021),
+                       C_p = (4 / dx^2) sum_i w_ip v_i (x_i - x_p)^T,
+                       x*_p = x_p + h sum_i w_ip v_i,  F_p <- (I + h C_p) F_p, then the material's
                        return mapping (materials.py)
 
 v_p already holds gravity's h g (the solver's prediction ran first), and P2G is linear in
 v_p, so gravity enters the grid exactly once. The step written is x* - x, so the velocity
-update afterwards adds only what the other groups (contacts with cloth, rigid bodies, rods)
-moved: two-way coupling through the particle contacts. MPM particles never meet each other
-through contacts (particles.collides): the continuum's stress keeps them apart.
+update afterwards adds only what the other groups (contacts with cloth, rigid bodies, rods;
+the colliders; the stabilization passes) moved: two-way coupling through the particle
+contacts. Those corrections would move the material points one by one, finer than the grid
+can see, so after the stabilization passes and after each iteration they go to the grid
+and back (mass-weighted, so their momentum is kept): each point moves by the grid's
+correction at its place (the velocity update then carries it), and deforms by its gradient
+(F <- (I + grad d) F). Corrected one by one, the points of one cell passed through each
+other unresisted (a jelly resting on a layer of particles sank through itself, layer by
+layer, while every F stayed the identity). MPM particles never meet each other through
+contacts (particles.collides): the continuum's stress keeps them apart.
 
 Colliders act on grid nodes as boundary conditions (a node within a quarter cell of a wall
 or behind it (for a box container, any node within three cells outside its walls) loses
 the velocity component into the wall, and Coulomb friction takes
 mu |v_n| off the tangential part: a face pressed by the material's weight sticks where
-tan(slope) < mu), and on the particles as on any particle (the colliders group).
+tan(slope) < mu), and only there: the colliders group leaves the material points alone.
 
 Stresses (Kirchhoff tau, so P F^T of Hu et al.):
   NeoHookean:        tau = mu (F F^T - I) + lambda ln(J) I, F the deformation gradient;
@@ -56,6 +65,12 @@ from .base import Constraint
 from .colliders import BOX, collider_contacts, collider_shape, packed_shapes
 
 CFL = 0.4           # max_step = CFL dx / (elastic wave speed)
+# Share of FLIP in the grid-to-particle velocity (Fei et al. 2021: APIC plus FLIP). APIC
+# alone smooths each particle's velocity towards the grid's affine fit at every transfer, a
+# numerical viscosity of order dx^2 / h that grows as steps shrink: a 10 Pa s film flowed at
+# 0.77 of Nusselt's rate, 0.65 at twice the substeps; keeping 0.98 of what the transfer
+# smoothed away gives 0.92 and 0.85. At 1.0 a slumped pile kept moving at 2.7 m/s.
+FLIP = 0.98
 NEAR = 3            # [cells] how far outside a box container's walls its wall nodes reach
 # pdata columns: mass [kg], rest volume [m^3], accumulated plastic shear strain, last
 # equivalent stress over yield (HB only; 0 below yield)
@@ -129,15 +144,34 @@ def _return_map(row, b, h):
     return b, d_plastic, over
 
 
+@ti.func
+def _deform(k, f, row, F: ti.template(), J: ti.template()):
+    """Carry particle k's state through the deformation f: F <- f F (Neo-Hookean), or the
+    elastic trial b_e <- f b_e f^T made isochoric and J <- det(f) J (Herschel-Bulkley);
+    returns the trial b_e (the caller returns it to the yield surface)."""
+    b_trial = ti.Matrix.identity(float, 3)
+    if ti.cast(row[0], ti.i32) == NEO_HOOKEAN:
+        F[k] = f @ F[k]
+        J[k] = F[k].determinant()
+    else:
+        det_f = f.determinant()
+        J[k] *= det_f
+        b_trial = ti.pow(ti.max(det_f, 1e-6), -2.0 / 3.0) * f @ F[k] @ f.transpose()
+        F[k] = b_trial
+    return b_trial
+
+
 @kernel
 def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-                 step: ti.types.ndarray(), ids: ti.types.ndarray(), F: ti.types.ndarray(),
+                 step: ti.types.ndarray(), x_grid: ti.types.ndarray(),
+                 x_start: ti.types.ndarray(), ids: ti.types.ndarray(), F: ti.types.ndarray(),
                  C: ti.types.ndarray(), J: ti.types.ndarray(), pdata: ti.types.ndarray(),
                  mat: ti.types.ndarray(), materials: ti.types.ndarray(),
                  release: ti.types.ndarray(), clock: ti.types.ndarray(),
                  grid: ti.types.ndarray(), window: ti.types.ndarray(),
                  shapes: ti.types.ndarray(), n_shapes: ti.i32,
-                 h: float, dx: float, streams: ti.template(), serial: ti.template()):
+                 h: float, dx: float, flip: float, streams: ti.template(),
+                 serial: ti.template()):
     inv_dx = 1.0 / dx
     size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
     t_end = clock[0] + h
@@ -153,6 +187,8 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 vel = ti.Vector([release[k, VEL], release[k, VEL + 1], release[k, VEL + 2]])
                 out = ti.Vector([release[k, OUT], release[k, OUT + 1], release[k, OUT + 2]])
                 x[i] = out + vel * (t_end - release[k, TAU])
+                x_grid[k] = x[i]
+                x_start[k] = x_prev[i]
                 v[i] = vel
                 step[i] = x[i] - x_prev[i]
     if ti.static(serial):
@@ -170,7 +206,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     span = ti.Vector([window[3], window[4], window[5]])
     for q in range(span[0] * span[1] * span[2]):
         grid[ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1],
-                        q % span[2]])] = ti.Vector([0.0, 0.0, 0.0, 0.0])
+                        q % span[2]])] = ti.Vector.zero(float, 7)
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # particle to grid
@@ -186,8 +222,10 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 off = ti.Vector([a, b, c])
                 dpos = (off.cast(float) - fx) * dx
                 weight = w[a, 0] * w[b, 1] * w[c, 2]
+                carried = weight * (m * v[i] + m * C[k] @ dpos)     # no forces: for FLIP
                 mv = weight * (m * v[i] + affine @ dpos)
-                grid[base + off] += ti.Vector([mv[0], mv[1], mv[2], weight * m])
+                grid[base + off] += ti.Vector([mv[0], mv[1], mv[2], weight * m, carried[0],
+                                               carried[1], carried[2]])
     for q in range(span[0] * span[1] * span[2]):    # grid: momentum to velocity, walls
         I = ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1], q % span[2]])
         g = grid[I]
@@ -210,7 +248,8 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                             vt = vel - vn * nrm
                             lt = vt.norm()
                             vel = vt * ti.max(0.0, 1.0 + mu[1] * vn / ti.max(lt, 1e-20))
-            grid[I] = ti.Vector([vel[0], vel[1], vel[2], g[3]])
+            grid[I] = ti.Vector([vel[0], vel[1], vel[2], g[3], g[4] / g[3], g[5] / g[3],
+                                 g[6] / g[3]])
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # grid to particle, then the material's update
@@ -219,6 +258,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
             xp = x_prev[i]
             base, fx, w = _stencil(xp, o, inv_dx, size)
             new_v = ti.Vector([0.0, 0.0, 0.0])
+            old_v = ti.Vector([0.0, 0.0, 0.0])
             new_C = ti.Matrix.zero(float, 3, 3)
             for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
                 off = ti.Vector([a, b, c])
@@ -227,24 +267,84 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 gv = grid[base + off]
                 vi = ti.Vector([gv[0], gv[1], gv[2]])
                 new_v += weight * vi
+                old_v += weight * ti.Vector([gv[4], gv[5], gv[6]])
                 new_C += 4.0 * inv_dx * inv_dx * weight * vi.outer_product(dpos)
-            v[i] = new_v
+            # Moves with the grid's velocity; keeps `flip` of what the transfer smoothed away.
+            v[i] = new_v + flip * (v[i] - old_v)
             x[i] = xp + h * new_v
+            x_grid[k] = x[i]
+            x_start[k] = xp
             step[i] = x[i] - xp
             C[k] = new_C
-            f = ti.Matrix.identity(float, 3) + h * new_C
             row = ti.Vector([materials[mat[k], c] for c in ti.static(range(ROW))])
-            if ti.cast(row[0], ti.i32) == NEO_HOOKEAN:
-                F[k] = f @ F[k]
-                J[k] = F[k].determinant()
-            else:
-                det_f = f.determinant()
-                J[k] *= det_f
-                b_trial = ti.pow(ti.max(det_f, 1e-6), -2.0 / 3.0) * f @ F[k] @ f.transpose()
+            b_trial = _deform(k, ti.Matrix.identity(float, 3) + h * new_C, row, F, J)
+            if ti.cast(row[0], ti.i32) == HERSCHEL_BULKLEY:
                 b, d_plastic, over = _return_map(row, b_trial, h)
                 F[k] = b
                 pdata[k, PLASTIC] += d_plastic
                 pdata[k, OVER] = over
+
+
+@kernel
+def _share_corrections(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                       x_grid: ti.types.ndarray(), x_start: ti.types.ndarray(),
+                       ids: ti.types.ndarray(), F: ti.types.ndarray(), J: ti.types.ndarray(),
+                       pdata: ti.types.ndarray(), mat: ti.types.ndarray(),
+                       materials: ti.types.ndarray(), release: ti.types.ndarray(),
+                       clock: ti.types.ndarray(), grid: ti.types.ndarray(),
+                       window: ti.types.ndarray(), dx: float, also_prev: ti.template(),
+                       streams: ti.template(), serial: ti.template()):
+    """What the other groups moved the material points by since the last share, d = x -
+    x_grid (contacts with cloth, rigid bodies, rods; the stabilization passes, which move
+    x_prev too: `also_prev`), goes to the grid (mass-weighted, so its momentum is kept) and
+    back: each point moves by the grid's d at its place instead of its own, and deforms by
+    its gradient, F <- (I + grad d) F. Moved one by one, points of one cell passed through
+    each other unresisted (a jelly resting on a layer of particles sank through itself,
+    layer by layer, while every F stayed the identity): the grid cannot see a motion finer
+    than its cells."""
+    inv_dx = 1.0 / dx
+    size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
+    o = ti.Vector([window[0], window[1], window[2]])
+    span = ti.Vector([window[3], window[4], window[5]])
+    for q in range(span[0] * span[1] * span[2]):
+        grid[ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1],
+                        q % span[2]])] = ti.Vector.zero(float, 7)
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for k in range(ids.shape[0]):       # mass-weighted displacements to the grid
+        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+            i = ids[k]
+            base, fx, w = _stencil(x_start[k], o, inv_dx, size)     # where the transfer saw it
+            m = pdata[k, MASS]
+            d = x[i] - x_grid[k]
+            for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+                weight = w[a, 0] * w[b, 1] * w[c, 2] * m
+                grid[base + ti.Vector([a, b, c])] += ti.Vector([weight * d[0], weight * d[1],
+                                                                weight * d[2], weight, 0.0,
+                                                                0.0, 0.0])
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for k in range(ids.shape[0]):       # back: the shared displacement and its gradient
+        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+            i = ids[k]
+            base, fx, w = _stencil(x_start[k], o, inv_dx, size)
+            grad = ti.Matrix.zero(float, 3, 3)
+            shared = ti.Vector([0.0, 0.0, 0.0])
+            for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+                off = ti.Vector([a, b, c])
+                g = grid[base + off]
+                if g[3] > 0:
+                    d = ti.Vector([g[0], g[1], g[2]]) / g[3]
+                    weight = w[a, 0] * w[b, 1] * w[c, 2]
+                    shared += weight * d
+                    grad += 4.0 * inv_dx * inv_dx * weight * \
+                        d.outer_product((off.cast(float) - fx) * dx)
+            if ti.static(also_prev):
+                x_prev[i] += shared - (x[i] - x_grid[k])
+            x[i] = x_grid[k] + shared
+            x_grid[k] = x[i]
+            row = ti.Vector([materials[mat[k], c] for c in ti.static(range(ROW))])
+            _deform(k, ti.Matrix.identity(float, 3) + grad, row, F, J)
 
 
 @kernel
@@ -287,6 +387,7 @@ class MaterialPoints(Constraint):
         self.materials = []         # Material objects, by index
         self.blocks = []            # dict(start, count, material, density, release)
         self.travel_limit = 0.5 * self.dx
+        self.flip = FLIP
 
     # ---------------------------------------------------------------- building
     def material_index(self, material):
@@ -335,6 +436,10 @@ class MaterialPoints(Constraint):
         self.F = ti.Matrix.ndarray(3, 3, real, n)
         self.C = ti.Matrix.ndarray(3, 3, real, n)
         self.J = ti.ndarray(real, n)
+        self.x_grid = ti.Vector.ndarray(3, real, n)     # where the grid (or the last share)
+        self.x_start = ti.Vector.ndarray(3, real, n)    # put them; where the substep began
+        # Contacts move material points; without them (colliders act on the grid) no share.
+        self.moved_by_others = any(g.name == "contacts" for g in world.groups)
         self.table = ti.ndarray(real, (len(self.materials), ROW))
         self.table.from_numpy(np.array([m.row() for m in self.materials], dtype=npr))
         rel = np.zeros((n if self.streams else 1, 7))
@@ -355,7 +460,8 @@ class MaterialPoints(Constraint):
         lo, hi = world.bounds
         pad = max(float(extent.max()), 8 * self.dx) + 4 * self.dx
         self.grid_shape = tuple(int(c) for c in np.ceil((hi - lo + 2 * pad) / self.dx) + 1)
-        self.grid = ti.Vector.ndarray(4, real, self.grid_shape)
+        # per node: momentum then velocity (3), mass, the carried velocity (3, for FLIP)
+        self.grid = ti.Vector.ndarray(7, real, self.grid_shape)
         self.window = ti.ndarray(ti.i32, 6)         # first node (cells), span (nodes)
         self.shapes = packed_shapes(world.colliders)
         self.n_shapes = len(world.colliders)
@@ -381,10 +487,24 @@ class MaterialPoints(Constraint):
 
     def begin_substep(self, world, h):
         ps = world.particles
-        _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.ids, self.F, self.C, self.J,
+        _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids, self.F, self.C, self.J,
                      self.pdata, self.mat, self.table, self.release, self.clock, self.grid,
-                     self.window, self.shapes, self.n_shapes, h, self.dx,
+                     self.window, self.shapes, self.n_shapes, h, self.dx, self.flip,
                      self.streams, self.serial)
+
+    def _share(self, world, also_prev):
+        if self.moved_by_others:
+            ps = world.particles
+            _share_corrections(ps.x, ps.x_prev, self.x_grid, self.x_start, self.ids, self.F,
+                               self.J, self.pdata, self.mat, self.table, self.release,
+                               self.clock, self.grid, self.window, self.dx, also_prev,
+                               self.streams, self.serial)
+
+    def after_stabilize(self, world, h):
+        self._share(world, True)
+
+    def project(self, world, h):
+        self._share(world, False)
 
     # ---------------------------------------------------------------- reading
     def measures(self, world):
