@@ -23,7 +23,7 @@ import unified as u  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 from unified import demos, mpm_lab  # noqa: E402
 
-DEMOS = ["shaving_cream", "jelly_cloth"]
+DEMOS = ["shaving_cream", "jelly_cloth", "honey"]
 SIZES = [20_000, 50_000, 100_000, 250_000]
 
 

@@ -75,6 +75,7 @@ NEAR = 3            # [cells] how far outside a box container's walls its wall n
 # pdata columns: mass [kg], rest volume [m^3], accumulated plastic shear strain, last
 # equivalent stress over yield (HB only; 0 below yield)
 MASS, VOL, PLASTIC, OVER = 0, 1, 2, 3
+NOZZLE, NOZZLE_MASS = 2.0, 20.0    # [cells] of a nozzle's held material on the grid, weight
 # release columns (streams): release time [s], outlet point (3), velocity (3)
 TAU, OUT, VEL = 0, 1, 4
 
@@ -91,6 +92,19 @@ def _stencil(xp, origin, inv_dx, size):
     fx = X - ti.cast(base, float)
     w = ti.Matrix.rows([0.5 * (1.5 - fx) ** 2, 0.75 - (fx - 1.0) ** 2, 0.5 * (fx - 0.5) ** 2])
     return base, fx, w
+
+
+@ti.func
+def _on_grid(release: ti.template(), k, t, dx, streams: ti.template()):
+    """Particle k takes part in the transfer to the grid: released by time t, or within
+    NOZZLE cells of its nozzle's outlet."""
+    on = True
+    if ti.static(streams):
+        if release[k, TAU] > t:
+            speed = ti.Vector([release[k, VEL], release[k, VEL + 1],
+                               release[k, VEL + 2]]).norm()
+            on = (release[k, TAU] - t) * speed < NOZZLE * dx
+    return on
 
 
 @ti.func
@@ -179,7 +193,9 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     for a in ti.static(range(3)):
         window[a] = 1 << 30
         window[3 + a] = -(1 << 30)
-    # Streams: particles not yet out ride in the nozzle at its speed (not part of the grid).
+    # Streams: particles not yet out ride in the nozzle at its speed; the last NOZZLE cells
+    # of them take part in the transfer as a heavy, moving wall, so the material that left
+    # hangs from the nozzle (without them each layer fell free of the next).
     if ti.static(streams):
         for k in range(ids.shape[0]):
             i = ids[k]
@@ -194,7 +210,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # the window: the cells the released particles reach
-        if not (ti.static(streams) and release[k, TAU] > t_end):
+        if _on_grid(release, k, t_end, dx, streams):
             cell = ti.cast(ti.floor(x_prev[ids[k]] * inv_dx - 0.5), ti.i32)
             for a in ti.static(range(3)):
                 ti.atomic_min(window[a], cell[a])
@@ -210,11 +226,14 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # particle to grid
-        if not (ti.static(streams) and release[k, TAU] > t_end):
+        if _on_grid(release, k, t_end, dx, streams):
             i = ids[k]
             xp = x_prev[i]
             base, fx, w = _stencil(xp, o, inv_dx, size)
             m = pdata[k, MASS]
+            if ti.static(streams):
+                if release[k, TAU] > t_end:     # the nozzle's wall: it holds its thread
+                    m *= NOZZLE_MASS
             row = ti.Vector([materials[mat[k], c] for c in ti.static(range(ROW))])
             tau = _kirchhoff(ti.cast(row[0], ti.i32), row, F[k], J[k])
             affine = -h * pdata[k, VOL] * 4.0 * inv_dx * inv_dx * tau + m * C[k]
@@ -528,7 +547,8 @@ class MaterialPoints(Constraint):
         return out
 
     def grid_mass(self, world):
-        """[kg] the mass the last particle-to-grid transfer put on the grid."""
+        """[kg] the mass on the grid after the last substep's transfers (a stream's held
+        material near its nozzle counts NOZZLE_MASS times: it is the nozzle's wall)."""
         return float(self.measures(world)[6])
 
     def volumes(self):
