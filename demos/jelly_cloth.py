@@ -4,14 +4,15 @@ keeping their volume; a material point phase (Neo-Hookean jelly) coupled two way
 position-based cloth through the particle contacts.
 
 The jellies differ in stiffness (Young's modulus 1.5e4, 3e4 and 6e4 Pa) and start at
-different heights, so they land in turn. The check asserts that the cloth gives under the jellies' weight,
-that they rest on it (not through it), and that each keeps its volume within 3%."""
+different heights, so they land in turn. The check asserts that the cloth gives under the
+jellies' weight, that they rest on it (not through it), and that each keeps its volume
+within 3%."""
 import numpy as np
 
 import unified as u
 
 name = "jelly_cloth"
-description = "jelly cubes bouncing onto a cloth hammock (MPM coupled with cloth)"
+description = "jelly cubes dropped into a cloth hammock, resting on it (MPM coupled with cloth)"
 frames = 180
 camera = dict(position=(0.5, 0.45, 0.62), lookat=(0.0, 0.2, 0.0))
 RIM = 0.3

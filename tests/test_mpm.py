@@ -168,3 +168,20 @@ def test_a_jelly_resting_on_particles_keeps_its_shape():
     d = np.linalg.norm(x[:, None] - x[None], axis=2)
     np.fill_diagonal(d, 1.0)
     assert d.min() > 0.5 * 0.02, d.min()        # no two points on top of each other
+
+
+def test_a_rigid_box_comes_to_rest_on_a_jelly_slab():
+    scene = u.Scene(radius=0.01, substeps=4)
+    scene.add_plane()
+    scene.add_mpm_block((-0.15, 0.0, -0.15), (0.15, 0.08, 0.15), u.NeoHookean(3e4, 0.4),
+                        density=500.0, name="slab")
+    scene.add_rigid(u.Box((0.1, 0.1, 0.1)), (0, 0.2, 0), density=400.0, name="box")
+    world = scene.build()
+    world.step(60)
+    box = world.rigid_transforms()["box"]
+    top = world.positions("slab")[:, 1].max()
+    # It rests on the slab: its lowest particles one particle diameter above the slab's top.
+    assert box["position"][1] - 0.05 > top, (box["position"], top)
+    assert box["position"][1] - 0.05 < top + 0.04
+    assert abs(box["velocity"][1]) < 0.02
+    assert world.stats()["residuals"]["mpm"]["volume_error_max"] < 0.02

@@ -6,7 +6,8 @@ replaces the prediction x* = x + h v of its particles by the continuum's own ste
 position-based groups then correct x* as they correct any particle's:
 
     particle to grid:  m_i = sum_p w_ip m_p,
-                       (m v)_i = sum_p w_ip (m_p v_p + (m_p C_p - h V_p (4 / dx^2) tau_p)(x_i - x_p))
+                       (m v)_i = sum_p w_ip (m_p v_p
+                                 + (m_p C_p - h V_p (4 / dx^2) tau_p) (x_i - x_p))
     grid:              v_i = (m v)_i / m_i, then the colliders' boundary conditions
     grid to particle:  v_p = sum_i w_ip v_i + FLIP (v_p - sum_i w_ip v~_i)  (v~_i: the grid
                        velocity of the transfer alone, without forces; Fei et al. 2021),
@@ -73,7 +74,7 @@ CFL = 0.4           # max_step = CFL dx / (elastic wave speed)
 FLIP = 0.98
 NEAR = 3            # [cells] how far outside a box container's walls its wall nodes reach
 # pdata columns: mass [kg], rest volume [m^3], accumulated plastic shear strain, last
-# equivalent stress over yield (HB only; 0 below yield)
+# equivalent stress over yield (HB with a yield stress; else 0)
 MASS, VOL, PLASTIC, OVER = 0, 1, 2, 3
 NOZZLE, NOZZLE_MASS = 2.0, 20.0    # [cells] of a nozzle's held material on the grid, weight
 # release columns (streams): release time [s], outlet point (3), velocity (3)
@@ -92,6 +93,19 @@ def _stencil(xp, origin, inv_dx, size):
     fx = X - ti.cast(base, float)
     w = ti.Matrix.rows([0.5 * (1.5 - fx) ** 2, 0.75 - (fx - 1.0) ** 2, 0.5 * (fx - 0.5) ** 2])
     return base, fx, w
+
+
+@ti.func
+def _node(q, span):
+    """The q-th node of a window spanning `span` nodes (row-major)."""
+    return ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1], q % span[2]])
+
+
+@ti.func
+def _clear_window(grid: ti.template(), span):
+    """Zero the window's nodes (a top-level loop where the kernel calls it)."""
+    for q in range(span[0] * span[1] * span[2]):
+        grid[_node(q, span)] = ti.Vector.zero(float, 7)
 
 
 @ti.func
@@ -123,7 +137,7 @@ def _kirchhoff(kind, row, F, J):
 @ti.func
 def _return_map(row, b, h):
     """Herschel-Bulkley return mapping of the trial b_e: (new b_e, plastic strain increment,
-    equivalent stress over yield)."""
+    equivalent stress over yield, 0 without a yield stress)."""
     I = ti.Matrix.identity(float, 3)
     G, tau_y, eta, n = row[1], row[3], row[4], row[5]
     tr = b.trace()
@@ -154,7 +168,9 @@ def _return_map(row, b, h):
             s = 0.5 * (lo + hi)
         b = tr / 3.0 * I + (s / s_trial) * dev
         d_plastic = (s_trial - s) / g_hat
-        over = s / ti.max(tau_y, 1e-12)
+        s_trial = s
+    if tau_y > 0:       # the equivalent stress over the yield stress (at most 1 at rest)
+        over = s_trial / tau_y
     return b, d_plastic, over
 
 
@@ -220,9 +236,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
         window[a] -= 1
     o = ti.Vector([window[0], window[1], window[2]])
     span = ti.Vector([window[3], window[4], window[5]])
-    for q in range(span[0] * span[1] * span[2]):
-        grid[ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1],
-                        q % span[2]])] = ti.Vector.zero(float, 7)
+    _clear_window(grid, span)
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # particle to grid
@@ -246,7 +260,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 grid[base + off] += ti.Vector([mv[0], mv[1], mv[2], weight * m, carried[0],
                                                carried[1], carried[2]])
     for q in range(span[0] * span[1] * span[2]):    # grid: momentum to velocity, walls
-        I = ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1], q % span[2]])
+        I = _node(q, span)
         g = grid[I]
         if g[3] > 0:
             vel = ti.Vector([g[0], g[1], g[2]]) / g[3]
@@ -325,9 +339,7 @@ def _share_corrections(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
     size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
     o = ti.Vector([window[0], window[1], window[2]])
     span = ti.Vector([window[3], window[4], window[5]])
-    for q in range(span[0] * span[1] * span[2]):
-        grid[ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1],
-                        q % span[2]])] = ti.Vector.zero(float, 7)
+    _clear_window(grid, span)
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # mass-weighted displacements to the grid
@@ -506,8 +518,8 @@ class MaterialPoints(Constraint):
 
     def begin_substep(self, world, h):
         ps = world.particles
-        _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids, self.F, self.C, self.J,
-                     self.pdata, self.mat, self.table, self.release, self.clock, self.grid,
+        _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids,
+                     self.F, self.C, self.J, self.pdata, self.mat, self.table, self.release, self.clock, self.grid,
                      self.window, self.shapes, self.n_shapes, h, self.dx, self.flip,
                      self.streams, self.serial)
 
