@@ -12,13 +12,13 @@ position-based groups then correct x* as they correct any particle's:
     grid to particle:  v_p = sum_i w_ip v_i + FLIP (v_p - sum_i w_ip v~_i)  (v~_i: the grid
                        velocity of the transfer alone, without forces; Fei et al. 2021),
                        C_p = (4 / dx^2) sum_i w_ip v_i (x_i - x_p)^T,
-                       x*_p = x_p + h sum_i w_ip v_i,  F_p <- (I + h C_p) F_p, then the material's
-                       return mapping (materials.py)
+                       x*_p = x_p + h sum_i w_ip v_i,  F_p <- (I + h C_p) F_p,
+                       then the material's return mapping (materials.py)
 
 v_p already holds gravity's h g (the solver's prediction ran first), and P2G is linear in
 v_p, so gravity enters the grid exactly once. The step written is x* - x, so the velocity
-update afterwards adds only what the other groups (contacts with cloth, rigid bodies, rods;
-the colliders; the stabilization passes) moved: two-way coupling through the particle
+update afterwards adds only what the other groups (contacts with cloth, rigid bodies, rods,
+grains; the contacts' stabilization passes) moved: two-way coupling through the particle
 contacts. Those corrections would move the material points one by one, finer than the grid
 can see, so after the stabilization passes and after each iteration they go to the grid
 and back (mass-weighted, so their momentum is kept): each point moves by the grid's
@@ -70,7 +70,8 @@ CFL = 0.4           # max_step = CFL dx / (elastic wave speed)
 # alone smooths each particle's velocity towards the grid's affine fit at every transfer, a
 # numerical viscosity of order dx^2 / h that grows as steps shrink: a 10 Pa s film flowed at
 # 0.77 of Nusselt's rate, 0.65 at twice the substeps; keeping 0.98 of what the transfer
-# smoothed away gives 0.92 and 0.85. At 1.0 a slumped pile kept moving at 2.7 m/s.
+# smoothed away gives 0.91 and 0.83 (docs/MPM.md). At 1.0 a slumped pile kept moving at
+# 2.7 m/s.
 FLIP = 0.98
 NEAR = 3            # [cells] how far outside a box container's walls its wall nodes reach
 # pdata columns: mass [kg], rest volume [m^3], accumulated plastic shear strain, last
