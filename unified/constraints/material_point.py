@@ -520,8 +520,8 @@ class MaterialPoints(Constraint):
     def begin_substep(self, world, h):
         ps = world.particles
         _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids,
-                     self.F, self.C, self.J, self.pdata, self.mat, self.table, self.release, self.clock, self.grid,
-                     self.window, self.shapes, self.n_shapes, h, self.dx, self.flip,
+                     self.F, self.C, self.J, self.pdata, self.mat, self.table, self.release,
+                     self.clock, self.grid, self.window, self.shapes, self.n_shapes, h, self.dx, self.flip,
                      self.streams, self.serial)
 
     def _share(self, world, also_prev):
