@@ -521,8 +521,8 @@ class MaterialPoints(Constraint):
         ps = world.particles
         _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids,
                      self.F, self.C, self.J, self.pdata, self.mat, self.table, self.release,
-                     self.clock, self.grid, self.window, self.shapes, self.n_shapes, h, self.dx, self.flip,
-                     self.streams, self.serial)
+                     self.clock, self.grid, self.window, self.shapes, self.n_shapes, h,
+                     self.dx, self.flip, self.streams, self.serial)
 
     def _share(self, world, also_prev):
         if self.moved_by_others:
