@@ -185,3 +185,15 @@ def test_a_rigid_box_comes_to_rest_on_a_jelly_slab():
     assert box["position"][1] - 0.05 < top + 0.04
     assert abs(box["velocity"][1]) < 0.02
     assert world.stats()["residuals"]["mpm"]["volume_error_max"] < 0.02
+
+
+def test_describe_says_how_many_substeps_the_material_needs():
+    from conftest import run_cli
+    from unified import demos
+    out = run_cli("run", "honey", "--describe")
+    assert out.returncode == 0, out.stderr
+    scene = demos.build_scene(demos.find("honey"))
+    group, material = scene._mpm, scene._mpm.materials[0]
+    c = material.wave_speed(1400.0)     # the honey's density
+    need = int(np.ceil(scene.dt / (0.4 * group.dx / c)))
+    assert f"1 substeps (the first frame runs {need})" in out.stdout, out.stdout

@@ -486,6 +486,14 @@ def _writable_file(path, option, kind=""):
         raise UsageError(f"{option} {path}: cannot write ({e.strerror})") from None
 
 
+def _substeps_said(world):
+    """The substeps asked for, and what the first frame will run where a group raises them
+    (the MPM phase's elastic waves, the fluid's step limits)."""
+    runs = world.frame_substeps()
+    said = f"{world.substeps} substeps"
+    return said if runs == world.substeps else f"{said} (the first frame runs {runs})"
+
+
 def describe(module, world):
     """What `unified run NAME --describe` prints: the scene's settings, bodies and groups."""
     import inspect
@@ -494,7 +502,7 @@ def describe(module, world):
              f"  file: {module.path}",
              f"  frames: {module.frames} ({module.frames * world.dt:.1f} s at dt = "
              f"{world.dt:.4g} s)",
-             f"  step: {world.substeps} substeps x {world.iterations} iterations, solver "
+             f"  step: {_substeps_said(world)} x {world.iterations} iterations, solver "
              f"{world.solver}, particle radius {world.radius:g} m, gravity "
              f"{tuple(float(g) for g in world.gravity)}"]
     params = [p for p in inspect.signature(module.build).parameters.values()
