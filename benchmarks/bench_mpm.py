@@ -47,9 +47,9 @@ def block_row(n, substeps):
     world = scene.build()
     world.step(1)
     steps = world.stats()["substeps"]
-    t0 = time.perf_counter()
-    world.step(substeps // steps + 1)
     frames = substeps // steps + 1
+    t0 = time.perf_counter()
+    world.step(frames)
     ms = 1e3 * (time.perf_counter() - t0) / (frames * steps)
     count = world.particles.count
     return f"| {count} | {ms:.2f} | {1e6 * ms / count:.0f} |"

@@ -192,8 +192,8 @@ def test_describe_says_how_many_substeps_the_material_needs():
     from unified import demos
     out = run_cli("run", "honey", "--describe")
     assert out.returncode == 0, out.stderr
-    scene = demos.build_scene(demos.find("honey"))
-    group, material = scene._mpm, scene._mpm.materials[0]
-    c = material.wave_speed(1400.0)     # the honey's density
-    need = int(np.ceil(scene.dt / (0.4 * group.dx / c)))
+    world = demos.build_scene(demos.find("honey")).build()
+    group = world.group("mpm")
+    c = group.materials[0].wave_speed(1400.0)     # the honey's density
+    need = int(np.ceil(world.dt / (0.4 * group.dx / c)))
     assert f"1 substeps (the first frame runs {need})" in out.stdout, out.stdout

@@ -25,7 +25,7 @@ MARTIN_MOYCE_T = np.array([0.832, 1.219, 1.997, 2.547, 3.345, 4.034])
 MARTIN_MOYCE_Z = np.array([1.217, 1.474, 2.292, 2.995, 4.134, 4.944])
 
 
-def _timed(world, frames):
+def timed(world, frames):
     """Step `frames` frames; ms per frame over all but the first (which compiles)."""
     world.step(1)
     t0 = time.perf_counter()
@@ -48,7 +48,7 @@ def still_tank(substeps, iterations=None, width=10, layers=10, d=0.01, seconds=1
     """signed: the mean rho / rho0 - 1 of particles 2 spacings inside the walls and below the
     top; height: the top layer's mean plus r over the rest height layers * d."""
     world = tank(substeps, iterations, width, layers, d, **options)
-    ms = _timed(world, int(60 * seconds))
+    ms = timed(world, int(60 * seconds))
     fluid = world.group("fluid")
     fluid.update_lambdas(world)
     x, rho = world.positions(), fluid.rho.to_numpy()
@@ -64,7 +64,7 @@ def deep_tank(substeps=4, iterations=None, width=12, layers=30, d=0.01, seconds=
     """The stats' interior errors, and the least-squares line of the density over depth in
     bands of 5 layers: its R^2 and the bulk modulus K [Pa] its slope gives."""
     world = tank(substeps, iterations, width, layers, d)
-    ms = _timed(world, int(60 * seconds))
+    ms = timed(world, int(60 * seconds))
     res = world.stats()["residuals"]["fluid"]
     fluid = world.group("fluid")
     fluid.update_lambdas(world)
@@ -128,7 +128,7 @@ def floating_boxes(substeps, iterations=None, densities=(300.0, 500.0, 800.0), s
         scene.add_rigid(Box((size, size, size)), c, density=rho, name=f"box{k}")
     scene.add_box_container((0, 0, 0), (side_x, 0.4, side_z), friction=0.0)
     world = scene.build()
-    ms = _timed(world, int(60 * (seconds - 0.5)))
+    ms = timed(world, int(60 * (seconds - 0.5)))
     fractions = []
     for _ in range(5):
         world.step(6)

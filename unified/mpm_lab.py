@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from .fluid_lab import timed
 from .materials import HerschelBulkley, NeoHookean
 from .scene import Scene
 
@@ -56,7 +57,7 @@ def slump(tau_ratio, height=0.2, spacing=0.01, consistency=20.0, seconds=1.0, su
                         inside=lambda p: p[:, 0] ** 2 + p[:, 2] ** 2 <= R * R, name="column")
     world = scene.build()
     frames = int(round(seconds / scene.dt))
-    ms = _timed(world, frames)
+    ms = timed(world, frames)
     x = world.positions()
     axis = x[:, 0] ** 2 + x[:, 2] ** 2 < (0.3 * R) ** 2
     final = (x[axis, 1].max() + spacing / 2) / height
@@ -84,7 +85,7 @@ def film(consistency=40.0, alpha_deg=10.0, thickness=0.04, length=0.4, spacing=0
     scene.add_mpm_block((0, 0, 0), (length, thickness, width), material, density=rho,
                         spacing=spacing, name="film")
     world = scene.build()
-    ms = _timed(world, int(round(seconds / scene.dt)))
+    ms = timed(world, int(round(seconds / scene.dt)))
     x, v = world.positions(), world.velocities()
     front = x[:, 0].max()
     middle = (x[:, 0] > 0.35 * front) & (x[:, 0] < 0.55 * front)
@@ -107,7 +108,7 @@ def confined_column(youngs_modulus=2e4, poisson_ratio=0.3, height=0.2, width=0.0
     world = scene.build()
     x0 = world.positions()
     top = x0[:, 1] > x0[:, 1].max() - 1e-6
-    ms = _timed(world, int(round(seconds / scene.dt)))
+    ms = timed(world, int(round(seconds / scene.dt)))
     x = world.positions()
     M = material.lam + 2 * material.mu
     return dict(settlement=float(x0[top, 1].mean() - x[top, 1].mean()),
@@ -162,10 +163,3 @@ def free_flight(seconds=0.5, spacing=0.01):
                 grid_mass_error=float(abs(group.grid_mass(world) / mass.sum() - 1.0)),
                 volume_error_max=world.stats()["residuals"]["mpm"]["volume_error_max"])
 
-
-def _timed(world, frames):
-    """Step `frames` frames; ms per frame over all but the first (which compiles)."""
-    world.step(1)
-    t0 = time.perf_counter()
-    world.step(frames - 1)
-    return 1e3 * (time.perf_counter() - t0) / max(frames - 1, 1)

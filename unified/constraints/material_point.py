@@ -110,12 +110,21 @@ def _clear_window(grid: ti.template(), span):
 
 
 @ti.func
+def _released(release: ti.template(), k, t, streams: ti.template()):
+    """Particle k is out by time t (a block's always are; a stream's from its turn)."""
+    out = True
+    if ti.static(streams):
+        out = release[k, TAU] <= t
+    return out
+
+
+@ti.func
 def _on_grid(release: ti.template(), k, t, dx, streams: ti.template()):
     """Particle k takes part in the transfer to the grid: released by time t, or within
     NOZZLE cells of its nozzle's outlet."""
-    on = True
+    on = _released(release, k, t, streams)
     if ti.static(streams):
-        if release[k, TAU] > t:
+        if not on:
             speed = ti.Vector([release[k, VEL], release[k, VEL + 1],
                                release[k, VEL + 2]]).norm()
             on = (release[k, TAU] - t) * speed < NOZZLE * dx
@@ -287,7 +296,7 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # grid to particle, then the material's update
-        if not (ti.static(streams) and release[k, TAU] > t_end):
+        if _released(release, k, t_end, streams):
             i = ids[k]
             xp = x_prev[i]
             base, fx, w = _stencil(xp, o, inv_dx, size)
@@ -344,7 +353,7 @@ def _share_corrections(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # mass-weighted displacements to the grid
-        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+        if _released(release, k, clock[0], streams):
             i = ids[k]
             base, fx, w = _stencil(x_start[k], o, inv_dx, size)     # where the transfer saw it
             m = pdata[k, MASS]
@@ -357,7 +366,7 @@ def _share_corrections(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for k in range(ids.shape[0]):       # back: the shared displacement and its gradient
-        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+        if _released(release, k, clock[0], streams):
             i = ids[k]
             base, fx, w = _stencil(x_start[k], o, inv_dx, size)
             grad = ti.Matrix.zero(float, 3, 3)
@@ -391,7 +400,7 @@ def _mpm_measures(x: ti.types.ndarray(), ids: ti.types.ndarray(), J: ti.types.nd
         out[c] = 0.0
     size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
     for k in range(ids.shape[0]):
-        if not (ti.static(streams) and release[k, TAU] > clock[0]):
+        if _released(release, k, clock[0], streams):
             e = ti.abs(J[k] - 1.0)
             out[0] += 1.0
             ti.atomic_max(out[1], e)
