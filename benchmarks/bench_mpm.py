@@ -9,6 +9,7 @@
 3. Accuracy against cost: each mpm_lab case (the tests' references) at the substeps its
    waves allow and at twice as many, with its ms per frame.
 With --write: the tables into docs/PERFORMANCE.md (markers MPM and MPM_ACCURACY).
+--flip X: the accuracy table only, with FLIP share X (0: APIC alone; docs/MPM.md quotes it).
 """
 import argparse
 import sys
@@ -84,8 +85,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--quick", action="store_true", help="fewer frames, smaller blocks")
+    ap.add_argument("--flip", type=float, help="only the accuracy table, at this FLIP share")
     args = ap.parse_args()
     u.init(arch="cpu")
+    if args.flip is not None:
+        from unified.constraints import material_point
+        material_point.FLIP = args.flip
+        publish([machine(), f"FLIP share {args.flip:g}", ""] + accuracy_rows(args.quick),
+                "MPM_ACCURACY", False)
+        return
     frames, warmup = (10, 5) if args.quick else (60, 30)
     lines = [machine(), "",
              "| demo | particles | substeps / frame | ms / frame | frames / s |",
