@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 DEMO ?= granular
 FRAMES ?= 240
 
-.PHONY: setup demo test bench peers images report vulkan clean
+.PHONY: setup demo test bench peers images gallery report vulkan clean
 
 setup: $(STAMP) vulkan
 
@@ -38,6 +38,10 @@ images: setup
 	$(BIN)/unified run unified --headless --frames 90 --out out/images/unified --res 960x540
 	cp out/images/unified/frame_00089.png docs/images/unified.png
 
+# docs/gallery.md: every demo's early, middle and last frames and its cost (about 30 min).
+gallery: setup
+	$(BIN)/python benchmarks/gallery.py
+
 report: setup
 	$(BIN)/unified report
 
@@ -49,6 +53,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_rods.py --write
 	$(BIN)/python benchmarks/bench_launch.py --write
 	$(BIN)/python benchmarks/bench_capture.py --write
+	$(BIN)/python benchmarks/bench_render.py --write
 	$(BIN)/python benchmarks/bench_demos.py --write
 	$(BIN)/python benchmarks/bench_peers.py --write
 

@@ -21,9 +21,18 @@ def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, 
     width = side * spacing
     lower = np.array([0.5 - width / 2, 0.02, 0.5 - width / 2])
     upper = lower + np.array([width, 3 * side * spacing, width])
-    scene.add_particle_block(lower, upper, spacing=spacing, jitter=0.4, name="sand")
+    sand = scene.add_particle_block(lower, upper, spacing=spacing, jitter=0.4, name="sand")
+    sand.colors = layers(scene.positions(sand)[:, 1], lower[1], upper[1])
     scene.add_box_container((0, 0, 0), (1, 1.2, 1), friction=friction)
     return scene
+
+
+def layers(height, bottom, top, count=6):
+    """Colours in horizontal bands of the column, light and dark sand, so the frames show
+    how the column flows out: the top slides over the bottom (as in coloured-layer
+    column-collapse experiments, Lube et al. 2004)."""
+    band = np.clip(((height - bottom) / (top - bottom) * count).astype(int), 0, count - 1)
+    return np.where((band % 2 == 0)[:, None], (0.92, 0.72, 0.40), (0.62, 0.38, 0.18))
 
 
 def check(world):

@@ -8,7 +8,7 @@ def fake_renderer(images):
     """A Renderer whose draws do nothing and whose read-backs come from a list."""
     r = Renderer.__new__(Renderer)
     r.res, r.background = (60, 30), (0.9, 0.9, 0.9)
-    r._background_seen, r.rereads = None, 0
+    r._background_seen, r.rereads, r.surface = {}, 0, None
     feed = iter(images)
     r.draw = lambda: None
     r.image = lambda: next(feed)
@@ -34,3 +34,157 @@ def test_a_frame_that_lost_its_mesh_is_read_again_and_the_full_one_kept():
     assert np.array_equal(r.frame(), full) and r.rereads == 3
     r.image = iter([lost, full]).__next__
     assert np.array_equal(r.frame(), full) and r.rereads == 4
+
+
+# ---------------------------------------------------------------- pure geometry, no window
+
+def ball_of_water(radius=0.1, spacing=0.02):
+    """A world with one ball of fluid particles at the origin."""
+    import unified as u
+    scene = u.Scene(radius=spacing / 2, gravity=(0, 0, 0))
+    scene.add_fluid_block((-radius,) * 3, (radius,) * 3, spacing=spacing,
+                          inside=lambda p: np.linalg.norm(p, axis=1) <= radius)
+    return scene.build()
+
+
+def test_the_fluid_surface_of_a_ball_is_a_closed_sphere_just_outside_its_particles():
+    from unified.fluid_surface import FluidSurface
+    w = ball_of_water()
+    x = w.particles.x.to_numpy()
+    outer = np.linalg.norm(x, axis=1).max()
+    s = FluidSurface([w.bodies["fluid"]], w.bounds)
+    s.update(w.particles.x, x)
+    v, tris = s.triangles()
+    # Closed: every edge is shared by two triangles.
+    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    assert np.all(uses % 2 == 0) and (uses == 2).mean() > 0.999
+    # Round, and about half a spacing outside the outermost particle centres.
+    r = np.linalg.norm(v, axis=1)
+    assert r.std() < 0.1 * 0.02 * 5 and abs(r.mean() - (outer + 0.01)) < 0.5 * 0.02, \
+        (r.mean(), r.std(), outer)
+    # Wound and shaded outward: the normals and the triangles' faces point away from it.
+    a, b, c = (v[tris[:, k]] for k in range(3))
+    faces = np.cross(b - a, c - a)
+    assert (np.einsum("ij,ij->i", faces, a + b + c) > 0).mean() > 0.99
+    assert (np.einsum("ij,ij->i", s.normals.to_numpy()[:s.vertex_count], v) > 0).mean() > 0.99
+    # The enclosed volume (divergence theorem) is that of a ball of that radius (within 5%).
+    volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6
+    assert abs(volume / (4 / 3 * np.pi * r.mean() ** 3) - 1) < 0.05
+
+
+def test_a_lone_drop_still_shows_and_a_coarse_grid_gives_fewer_triangles():
+    from unified.fluid_surface import FluidSurface
+    w = ball_of_water(radius=0.1)
+    x = w.particles.x.to_numpy()
+    x[0] = (0.5, 0.5, 0.5)                              # a drop far from the ball
+    w.particles.x.from_numpy(x)
+    s = FluidSurface([w.bodies["fluid"]], ((-1, -1, -1), (1, 1, 1)))
+    s.update(w.particles.x, x)
+    v, _ = s.triangles()
+    near = np.linalg.norm(v - x[0], axis=1) < 0.02
+    assert near.sum() >= 6, "the drop has no surface of its own"
+    fine = s.index_count
+    s.update(w.particles.x, x, coarse=True)
+    assert 0 < s.index_count < 0.5 * fine
+
+
+def test_shadows_fall_along_the_light_and_are_darkest_at_the_ground():
+    from unified.ground import Ground
+    g = Ground((0, 0.2, 0), (0, 1, 0), center=(0, 0.5, 0), size=1.0, light=(0.3, -1, 0))
+    pts = np.array([[0.0, 0.2, 0.0], [0.0, 0.7, 0.0], [0.0, 1.2, 0.0]])
+    p, h = g.project(pts)
+    assert np.allclose(h, [0, 0.5, 1.0])
+    assert np.allclose(p[:, 1], 0.2, atol=5e-3)                  # on the ground
+    assert np.allclose(p[:, 0], [0, 0.15, 0.3], atol=1e-9)       # along the light
+    shade = g.shade(h).mean(axis=1)
+    assert shade[0] < shade[1] < shade[2]
+    assert np.allclose(g.shade([5.0]), np.mean(g.shade([5.0, 6.0]), axis=0))   # none up high
+
+
+def test_see_through_blends_the_surface_only_where_it_covers_something():
+    from unified.render import see_through
+    dry = np.zeros((2, 2, 3), np.uint8)
+    dry[0, 0] = (200, 0, 0)                         # a red body under the water
+    wet = dry.copy()
+    wet[0, :] = (0, 0, 200)                         # the water covers the top row
+    out = see_through(wet, dry, opacity=0.75)
+    assert tuple(out[0, 0]) == (50, 0, 150)         # the body shows through, tinted
+    assert tuple(out[0, 1]) == (0, 0, 150)
+    assert np.array_equal(out[1], dry[1])           # nothing else changes
+
+
+def test_a_window_larger_than_the_screen_is_shrunk_to_fit_inside_it():
+    from unified.render import fit_window
+    size, pos = fit_window((1920, 1080), (1366, 768))
+    assert size[0] <= 0.9 * 1366 and size[1] <= 0.9 * 768
+    assert abs(size[0] / size[1] - 16 / 9) < 0.01
+    assert pos[0] + size[0] <= 1366 and pos[1] + size[1] <= 768
+    assert fit_window((640, 360), None) == ((640, 360), (100, 100))
+
+
+# ---------------------------------------------------------------- drawn (offscreen GGUI)
+
+def red_box_under_water():
+    import unified as u
+    scene = u.Scene(radius=0.01)
+    scene.add_plane()
+    scene.add_rigid(u.Box((0.08, 0.08, 0.08)), (0.1, 0.04, 0.1), density=3000,
+                    color=(0.9, 0.1, 0.1))
+    scene.add_fluid_block((0, 0, 0), (0.2, 0.16, 0.2), inside=lambda p: ~np.all(
+        np.abs(p - (0.1, 0.04, 0.1)) < 0.05, axis=1))
+    scene.add_box_container((-0.01, 0, -0.01), (0.21, 0.3, 0.21))
+    return scene.build()
+
+
+def red_pixels(img):
+    """Pixels of the red box, tinted blue where seen through the water (water, ground and
+    background all have less red than green)."""
+    img = img.astype(int)
+    return int((img[..., 0] > img[..., 1] + 15).sum())
+
+
+def test_a_body_under_the_fluid_surface_stays_visible_and_the_ground_shows_its_shadow():
+    from unified.render import Renderer
+    w = red_box_under_water()
+    camera = dict(position=(0.45, 0.45, 0.6), lookat=(0.1, 0.05, 0.1))
+    images = {}
+    for fluid, shadows in (("surface", True), ("particles", True), ("particles", False)):
+        r = Renderer(w, (320, 240), camera, fluid=fluid, shadows=shadows)
+        r.warm_up()
+        images[fluid, shadows] = r.frame()
+        r.close()
+    surface, particles = images["surface", True], images["particles", True]
+    assert red_pixels(surface) > 100, "the box under the water is hidden"
+    assert red_pixels(surface) > 3 * red_pixels(particles) + 50
+    img = surface.astype(int)
+    blue = (img[..., 2] > img[..., 0] + 40).sum()
+    assert blue > 0.1 * img[..., 0].size, "no water drawn"
+    # The shadow: pixels the shadows change are darker, and they lie around the tank's foot.
+    lit = images["particles", False].astype(int).sum(axis=2)
+    shaded = particles.astype(int).sum(axis=2)
+    changed = shaded != lit
+    assert changed.sum() > 300 and (shaded[changed] < lit[changed]).mean() > 0.95
+    rows = np.nonzero(changed)[0]
+    assert rows.mean() > 0.5 * len(lit), "the shadow is not on the ground below the water"
+
+
+def test_the_camera_projection_puts_points_where_ggui_draws_them():
+    """OrbitCamera.project (used to count particles out of frame) against a rendered image:
+    a red sphere at a known point is drawn around the pixel the projection gives."""
+    import unified as u
+    from unified.render import OrbitCamera, Renderer
+    scene = u.Scene(radius=0.02, gravity=(0, 0, 0))
+    scene.add_particles([(0.3, 0.1, -0.2)], color=(1, 0, 0))
+    scene.add_particles([(-0.3, -0.2, 0.1)], color=(0.1, 0.1, 0.1))     # for the bounds
+    world = scene.build()
+    camera = OrbitCamera((0.2, 0.4, 1.5), (0, 0, 0))
+    r = Renderer(world, (320, 180), camera, shadows=False)
+    r.warm_up()
+    img = r.frame().astype(int)
+    r.close()
+    red = np.argwhere((img[..., 0] > 150) & (img[..., 1] < 80))
+    assert len(red) > 5
+    pixels, inside = camera.project([(0.3, 0.1, -0.2)], (320, 180))
+    assert inside[0] and np.hypot(*(red.mean(axis=0)[::-1] - pixels[0])) < 3
+    assert not camera.project([(0, 0, 3.0)], (320, 180))[1][0]          # behind the eye

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .controls import COLOR_MODES, FLUID_MODES, help_text
 
 
 class UsageError(Exception):
@@ -67,8 +68,7 @@ def _parser():
     run = sub.add_parser(
         "run", help="run a demo (a window if there is a display, else capture)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="window controls: drag with the left mouse button to orbit, with the right "
-        "(or + and -) to zoom;\n  space pauses, R resets, S saves a screenshot, Esc quits")
+        epilog="window controls (H in the window shows them too):\n" + help_text())
     run.add_argument("scene", help="a demo name (see `unified list`) or a scene file .py")
     run.add_argument("--frames", type=_nonneg_int, help="frames to run (default: the demo's)")
     run.add_argument("--headless", action="store_true",
@@ -83,6 +83,14 @@ def _parser():
                      "when headless without --out)")
     run.add_argument("--res", type=_resolution, default=(1280, 720),
                      help="image size WxH (default 1280x720)")
+    run.add_argument("--fluid", choices=FLUID_MODES, default="surface",
+                     help="draw fluid as its free surface (default; see-through in captures) "
+                     "or as particles")
+    run.add_argument("--color", choices=COLOR_MODES,
+                     help="colour every body by group, phase (fluid, sand, cloth, rigid ...), "
+                     "velocity or density (default: as each scene chose)")
+    run.add_argument("--no-shadows", action="store_true",
+                     help="leave out the shadows on the ground")
     run.add_argument("--fps", type=_pos_int,
                      help="video frame rate (default 30; a scene with sound: 1 / dt, so the "
                      "video and its sound play in real time)")
@@ -415,7 +423,7 @@ def cmd_run(args):
             from .render import interactive
             interactive(world, args.res, getattr(module, "camera", None),
                         title=f"unified: {module.name}", max_frames=args.frames,
-                        on_frame=per_frame)
+                        on_frame=per_frame, **_view(args))
     finally:
         if writer:
             writer.close()
@@ -570,11 +578,17 @@ def _simulate(world, frames, per_frame, guard=False):
         bar.close()
 
 
+def _view(args):
+    """How to draw: the renderer's options from the command line."""
+    return dict(fluid=args.fluid, color=args.color, shadows=not args.no_shadows)
+
+
 def _capture(world, module, frames, args, per_frame):
     from .capture import FrameSink, deferred_interrupts
     from .progress import Progress
     from .render import Renderer
-    r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False)
+    r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False,
+                 **_view(args))
     r.warm_up()
     bar = Progress(frames)
     sink = FrameSink(args.out, args.video, args.fps)

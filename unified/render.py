@@ -1,9 +1,11 @@
 """GGUI drawing of a World: a window when there is a display, an offscreen one otherwise.
 
 Imported only when a window or a capture is asked for, so a plain simulation never touches
-GGUI or Vulkan. Particles are coloured by group; cloth and balloons are drawn as shaded
-two-sided surfaces (their particles only if asked for); static colliders are drawn too (a
-plane as a large quad, a box container as its edges, a sphere as one big sphere).
+GGUI or Vulkan. Particles are coloured by group (or phase, speed, density: COLOR_MODES);
+cloth and balloons are drawn as shaded two-sided surfaces (their particles only if asked
+for); fluid as its free surface (fluid_surface.py), see-through in captures; the scene
+stands on an endless checkered ground with contact shadows (ground.py); static colliders are
+drawn too (a box container as its edges, a sphere as one big sphere) and so are pins.
 """
 import math
 import os
@@ -14,8 +16,10 @@ import numpy as np
 import taichi as ti
 
 from . import quaternion, runtime
+from .controls import COLOR_MODES, CONTROLS, FLUID_MODES
 from .constraints.colliders import BOX, PLANE, SPHERE
-from .geometry import TriangleMesh
+from .geometry import TriangleMesh, capsule_mesh
+from .ground import Ground
 
 VULKAN_HINT = ("GGUI needs Vulkan. On a machine without a GPU install Mesa's software Vulkan: "
                "apt-get install -y mesa-vulkan-drivers (as root), or run `make setup`.")
@@ -29,12 +33,67 @@ FLUID_RAMP = np.array([(0.05, 0.20, 0.60), (0.15, 0.50, 0.90), (0.55, 0.85, 1.00
                        (0.97, 0.98, 1.00)], dtype=np.float32)
 
 
+SPEED_RAMP = np.array([(0.15, 0.20, 0.55), (0.15, 0.55, 0.75), (0.45, 0.80, 0.35),
+                       (0.98, 0.80, 0.20), (0.90, 0.25, 0.15)], dtype=np.float32)
+# Colours of --color phase: what kind of matter a particle is.
+PHASE_COLORS = {"fluid": (0.20, 0.45, 0.85), "particles": (0.88, 0.68, 0.38),
+                "cloth": (0.80, 0.30, 0.35), "balloon": (0.85, 0.25, 0.45),
+                "rigid": (0.35, 0.65, 0.40), "rod": (0.55, 0.40, 0.75),
+                "chain": (0.45, 0.45, 0.50), "mpm": (0.95, 0.85, 0.55)}
+WATER = (0.22, 0.52, 0.85)
+WATER_OPACITY = 0.7      # captures: how much of what lies under the surface it hides
+PIN = (0.15, 0.15, 0.18)
+POLE = (0.55, 0.50, 0.45)
+DISC_SIDES = 8           # a shadow disc's polygon
+
+
+def ramp(t, colors):
+    """Colours (n, 3) for values t (clipped to [0, 1]) along a ramp of colours."""
+    t = np.clip(np.asarray(t, dtype=np.float32), 0.0, 1.0) * (len(colors) - 1)
+    k = np.minimum(t.astype(int), len(colors) - 2)
+    f = (t - k)[:, None]
+    return (1 - f) * colors[k] + f * colors[k + 1]
+
+
 def fluid_colormap(t):
     """Colours (n, 3) for values t (clipped to [0, 1]) along a deep-blue-to-white ramp."""
-    t = np.clip(np.asarray(t, dtype=np.float32), 0.0, 1.0) * (len(FLUID_RAMP) - 1)
-    k = np.minimum(t.astype(int), len(FLUID_RAMP) - 2)
-    f = (t - k)[:, None]
-    return (1 - f) * FLUID_RAMP[k] + f * FLUID_RAMP[k + 1]
+    return ramp(t, FLUID_RAMP)
+
+
+def grain_variation(n, seed=0, spread=0.12):
+    """(n, 1) brightness factors around 1, one per grain, so a flow of sand shows its
+    grains."""
+    return 1.0 + np.random.default_rng(seed).uniform(-spread, spread, (n, 1))
+
+
+def see_through(wet, dry, opacity=WATER_OPACITY):
+    """A capture's image with the fluid surface see-through: `wet` drawn with the surface,
+    `dry` without it; where they differ the surface covers something and is blended over
+    it."""
+    covered = np.any(wet != dry, axis=2)
+    out = dry.copy()
+    blend = opacity * wet[covered].astype(np.float32) + (1 - opacity) * dry[covered]
+    out[covered] = np.clip(blend + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
+def _segment_mesh(a, b, radius):
+    """A capsule of `radius` from point a to point b."""
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    d = axis / length
+    e1 = np.cross(d, [0.0, 0, 1] if abs(d[2]) < 0.9 else [1.0, 0, 0])
+    e1 /= np.linalg.norm(e1)
+    frame = np.stack([d, e1, np.cross(d, e1)])
+    m = capsule_mesh(radius, length)
+    return TriangleMesh(0.5 * (a + b) + m.vertices @ frame, m.triangles)
+
+
+def _padded(rows, length):
+    """(length, 3) float32: `rows` and zeros after them (a field is filled whole)."""
+    out = np.zeros((length, 3), np.float32)
+    out[:len(rows)] = rows
+    return out
 
 
 class OrbitCamera:
@@ -71,6 +130,27 @@ class OrbitCamera:
     def zoom(self, factor):
         self.distance = float(np.clip(self.distance * factor, 1e-3, 1e4))
 
+    def project(self, points, res):
+        """Pixel coordinates (n, 2) of `points` in an image of `res` (width, height), and
+        whether each lies in the image in front of the camera (GGUI's perspective: `fov`
+        is the vertical angle)."""
+        eye = self.position()
+        forward = self.lookat - eye
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, self.up)
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        rel = np.asarray(points, float) - eye
+        depth = rel @ forward
+        half = math.tan(math.radians(self.fov) / 2)
+        aspect = res[0] / res[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nx = (rel @ right) / (depth * half * aspect)
+            ny = (rel @ up) / (depth * half)
+        pixels = np.stack([(nx + 1) * res[0] / 2, (1 - ny) * res[1] / 2], axis=1)
+        inside = (depth > 0) & (np.abs(nx) <= 1) & (np.abs(ny) <= 1)
+        return pixels, inside
+
     def apply(self, cam):
         cam.position(*self.position())
         cam.lookat(*self.lookat)
@@ -87,12 +167,21 @@ IMGUI_INI = "imgui.ini"     # GGUI's ImGui saves its window layout there, in the
 
 class Renderer:
     def __init__(self, world, res=(1280, 720), camera=None, show_window=False,
-                 title="unified", background=(0.93, 0.94, 0.96)):
-        self.world = world
+                 title="unified", background=(0.93, 0.94, 0.96), fluid="surface", color=None,
+                 shadows=True, position=(100, 100)):
+        """fluid: 'surface' or 'particles'; color: None (each body as its scene chose) or
+        one of COLOR_MODES for all; shadows: the ground's contact shadows; position: the
+        window's top-left corner on the screen."""
+        if fluid not in FLUID_MODES:
+            raise ValueError(f"fluid={fluid!r}: expected one of {', '.join(FLUID_MODES)}")
+        if color is not None and color not in COLOR_MODES:
+            raise ValueError(f"color={color!r}: expected one of {', '.join(COLOR_MODES)}")
+        self.world, self.fluid_mode, self.color_mode = world, fluid, color
         self.res = tuple(int(v) for v in res)
         self._stray_ini = None if os.path.exists(IMGUI_INI) else os.path.abspath(IMGUI_INI)
         try:
-            self.window = ti.ui.Window(title, self.res, show_window=show_window, vsync=True)
+            self.window = ti.ui.Window(title, self.res, show_window=show_window, vsync=True,
+                                      pos=tuple(position))
         except Exception as e:  # Taichi raises RuntimeError with a Vulkan message
             raise RenderError(f"cannot open a GGUI window ({e}). {VULKAN_HINT}") from None
         self.show_window = show_window
@@ -102,29 +191,46 @@ class Renderer:
         # frame() reads back again what still lost one (benchmarks/bench_capture.py counts
         # both).
         self.mesh_repeats = 2
-        self._background_seen, self.rereads = None, 0     # see frame()
+        self._background_seen, self.rereads = {}, 0     # see _read()
         self.canvas = self.window.get_canvas()
         self.scene = self.window.get_scene()
         self.cam = ti.ui.Camera()
         self.background = background
         self.camera = (OrbitCamera(**camera) if isinstance(camera, dict) else camera) or \
             OrbitCamera.framing(*world.bounds)
+        self.ground = Ground.of(world)
+        self.shadows = bool(shadows) and self.ground is not None
+        self.coarse = False     # the window sets it while the camera moves
         self._colors()
         self._colliders()
         self._meshes()
         self._rigid_meshes()
         self._rods()
+        self._fluid_surface()
+        self._shadows()
+        self._poles()
 
     def _colors(self):
         n = self.world.particles.count
         colors = np.zeros((n, 3), dtype=np.float32)
         for h in self.world.bodies.values():
-            colors[h.slice] = h.color
+            if self.color_mode == "phase":
+                colors[h.slice] = PHASE_COLORS.get(h.kind, h.color)
+            elif h.colors is not None and self.color_mode is None:
+                colors[h.slice] = h.colors
+            else:
+                colors[h.slice] = h.color
+            if h.kind == "particles" and h.count > 50:
+                colors[h.slice] *= grain_variation(h.count, h.start)
+        colors = np.clip(colors, 0, 1).astype(np.float32)
         self.color = ti.Vector.ndarray(3, ti.f32, n)
         self.color.from_numpy(colors)
-        self._color_host = colors
-        self.fluid_handles = [h for h in self.world.bodies.values()
-                              if h.kind == "fluid" and h.color_by]
+        self._color_host, self._color_base = colors, colors.copy()
+        if self.color_mode in ("group", "phase"):
+            self.fluid_handles = []
+        else:       # coloured each frame: by speed or density
+            self.fluid_handles = [h for h in self.world.bodies.values() if h.kind == "fluid" and
+                                  (h.color_by or self.color_mode == "density")]
         lo, hi = self.world.bounds
         # Speeds are coloured against the free-fall speed over the scene's height.
         self.speed_scale = max(float(np.sqrt(2 * np.linalg.norm(self.world.gravity) *
@@ -159,7 +265,7 @@ class Renderer:
         self.rigid_handles = [h for h in self.world.bodies.values() if h.rigid_mesh is not None]
         if not self.rigid_handles:
             return
-        verts, normals, tris, colors, owner, offset = [], [], [], [], [], 0
+        verts, normals, tris, owner_colors, owner, offset = [], [], [], [], [], 0
         for h in self.rigid_handles:
             m = h.rigid_mesh
             if h.rigid_flat:    # each face its own vertices, so its normal is not averaged
@@ -174,7 +280,7 @@ class Renderer:
             verts.append(m.vertices)
             normals.append(n)
             tris.append(m.triangles + offset)
-            colors.append(np.tile(h.color, (len(m.vertices), 1)))
+            owner_colors.append(np.tile(h.color, (len(m.vertices), 1)))
             owner.append(np.full(len(m.vertices), h.rigid_body))
             offset += len(m.vertices)
         self.rigid_rest = np.concatenate(verts)
@@ -183,10 +289,30 @@ class Renderer:
         self.rigid_vertices = ti.Vector.field(3, ti.f32, offset)
         self.rigid_normals = ti.Vector.field(3, ti.f32, offset)
         self.rigid_colors = ti.Vector.field(3, ti.f32, offset)
-        self.rigid_colors.from_numpy(np.concatenate(colors).astype(np.float32))
+        self.rigid_group_colors = np.concatenate(owner_colors).astype(np.float32)
+        self._rigid_colors()
         idx = np.concatenate(tris).reshape(-1).astype(np.int32)
         self.rigid_indices = ti.field(ti.i32, len(idx))
         self.rigid_indices.from_numpy(idx)
+
+    def _rigid_colors(self):
+        colors = self.rigid_group_colors
+        if self.color_mode == "phase":
+            colors = np.tile(np.float32(PHASE_COLORS["rigid"]), (len(colors), 1))
+        self.rigid_colors.from_numpy(colors)
+
+    def set_color(self, mode):
+        """Colour by another mode (None, or one of COLOR_MODES) from the next draw on."""
+        if mode is not None and mode not in COLOR_MODES:
+            raise ValueError(f"color={mode!r}: expected one of {', '.join(COLOR_MODES)}")
+        self.color_mode = mode
+        self._colors()
+        if self.triangles is not None:
+            self.mesh_colors.from_numpy(self._color_host)
+        if self.rigid_handles:
+            self._rigid_colors()
+        if self.surface is not None:
+            self.fluid_handles = []
 
     def _rods(self):
         """Rods drawn as chains of spheres (one at each particle and one between), and a
@@ -266,24 +392,44 @@ class Renderer:
         self.mesh_vertices.from_numpy(x)
         self.mesh_normals.from_numpy(normals.astype(np.float32))
 
-    def _update_fluid_colors(self):
-        """Fluid coloured by speed (deep blue at rest to white at the free-fall speed of the
-        scene's height) or by density (white where sparse, at the surface, to deep blue)."""
+    def _update_colors(self):
+        """Colours that change each frame. --color velocity: every particle from dark blue
+        at rest to red at the free-fall speed over the scene's height. Fluid by its own
+        choice: by speed (deep blue at rest to white at that speed) or by density (white
+        where sparse, at the surface, to deep blue)."""
         v = self.world.particles.velocities()
-        for h in self.fluid_handles:
-            if h.color_by == "speed":
-                t = np.linalg.norm(v[h.slice], axis=1) / self.speed_scale
-            else:
-                t = (1.05 - h.fluid.rho.to_numpy()[h.slice]) / 0.45
-            self._color_host[h.slice] = fluid_colormap(t)
+        if self.color_mode == "velocity":
+            self._color_host[:] = ramp(np.linalg.norm(v, axis=1) / self.speed_scale,
+                                       SPEED_RAMP)
+            if self.triangles is not None:
+                self.mesh_colors.from_numpy(self._color_host)
+            if self.rigid_handles:
+                self._rigid_speed_colors()
+        else:
+            for h in self.fluid_handles:
+                if h.color_by == "speed" and self.color_mode != "density":
+                    t = np.linalg.norm(v[h.slice], axis=1) / self.speed_scale
+                else:
+                    t = (1.05 - h.fluid.rho.to_numpy()[h.slice]) / 0.45
+                self._color_host[h.slice] = fluid_colormap(t)
         self.color.from_numpy(self._color_host)
 
+    def _rigid_speed_colors(self):
+        c, q, v, w = self.world.group("rigid").states()
+        arm = self.rigid_vertices.to_numpy() - c[self.rigid_owner]
+        speed = np.linalg.norm(v[self.rigid_owner] + np.cross(w[self.rigid_owner], arm), axis=1)
+        self.rigid_colors.from_numpy(ramp(speed / self.speed_scale, SPEED_RAMP))
+
     def _colliders(self):
+        """Static colliders: a plane as a large quad (the ground as its tiles instead), a box
+        container as its edges and its floor, a sphere as one big sphere."""
         lo, hi = self.world.bounds
         size = 2.0 * float(np.max(hi - lo)) + 1.0
         quads, lines, self.spheres = [], [], []
+        g = self.ground
         for c in self.world.colliders:
-            if c["kind"] == PLANE:
+            on_ground = g is not None and abs(g.height(c["a"][None])[0]) < 1e-6
+            if c["kind"] == PLANE and not (on_ground and np.dot(c["b"], g.normal) > 0.95):
                 n = c["b"]
                 t = np.cross(n, [1, 0, 0] if abs(n[0]) < 0.9 else [0, 1, 0])
                 t /= np.linalg.norm(t)
@@ -300,17 +446,77 @@ class Renderer:
                         j = i | (1 << k)
                         if j != i:
                             lines += [corners[i], corners[j]]
-                quads += [corners[i] for i in (0, 1, 5, 0, 5, 4)]      # its floor
+                if not on_ground:       # on the ground the tiles are its floor
+                    quads += [corners[i] for i in (0, 1, 5, 0, 5, 4)]
             elif c["kind"] == SPHERE:
                 self.spheres.append((c["a"], c["s"]))
         self.quads = self._vectors(quads)
         self.lines = self._vectors(lines)
         self.sphere_centers = self._vectors([s[0] for s in self.spheres])
+        self.tiles = None
+        if g is not None:
+            verts, colors, tris = g.tiles(self.background, self.camera.distance)
+            self.tiles = self._vectors(verts)
+            self.tile_colors = self._vectors(colors)
+            self.tile_normals = self._vectors(np.tile(g.normal, (len(verts), 1)))
+            self.tile_indices = ti.field(ti.i32, tris.size)
+            self.tile_indices.from_numpy(tris.reshape(-1))
+
+    def _fluid_surface(self):
+        """Fluid drawn as its free surface (fluid_surface.py) instead of particles, and so
+        is the material point phase (one surface per colour, opaque)."""
+        from .fluid_surface import FluidSurface
+        fluids = [h for h in self.world.bodies.values() if h.kind == "fluid"]
+        self.surface, self._surface_key, self.solid_surfaces = None, None, []
+        if self.fluid_mode != "surface":
+            return
+        if fluids:
+            self.surface = FluidSurface(fluids, self.world.bounds)
+            self.fluid_handles = []
+        by_color = {}
+        for h in self.world.bodies.values():
+            if h.kind == "mpm":
+                by_color.setdefault(tuple(h.color), []).append(h)
+        self.solid_surfaces = [(FluidSurface(hs, self.world.bounds), color)
+                               for color, hs in by_color.items()]
+        self.particle_handles = [h for h in self.particle_handles
+                                 if h.kind not in ("fluid", "mpm")]
+
+    def _shadows(self):
+        """Fields for the shadows (discs under particles, rods and spheres; the cloth's and
+        the rigid bodies' meshes flattened) and for pins (dark knobs on fixed particles)."""
+        n = self.world.particles.count
+        self.pin_kinds = ("particles", "chain", "cloth", "balloon", "rod")
+        self.pins = ti.Vector.field(3, ti.f32, n)
+        if not self.shadows:
+            return
+        casters = n + (len(self.rod_segments) if self.rod_handles else 0) + len(self.spheres)
+        ring = np.array([(math.cos(a), math.sin(a)) for a in
+                         np.linspace(0, 2 * math.pi, DISC_SIDES, endpoint=False)])
+        self.disc_ring = ring
+        self.disc_vertices = ti.Vector.field(3, ti.f32, casters * (DISC_SIDES + 1))
+        self.disc_colors = ti.Vector.field(3, ti.f32, casters * (DISC_SIDES + 1))
+        self.disc_normals = self._vectors(np.tile(self.ground.normal,
+                                                  (casters * (DISC_SIDES + 1), 1)))
+        k = np.arange(DISC_SIDES)
+        fan = np.stack([np.zeros(DISC_SIDES, int), 1 + k, 1 + (k + 1) % DISC_SIDES], axis=1)
+        tris = (fan[None] + (DISC_SIDES + 1) * np.arange(casters)[:, None, None]).reshape(-1)
+        self.disc_indices = ti.field(ti.i32, tris.size)
+        self.disc_indices.from_numpy(tris.astype(np.int32))
+        if self.triangles is not None:
+            self.cloth_shadow = ti.Vector.field(3, ti.f32, n)
+            self.cloth_shadow_colors = ti.Vector.field(3, ti.f32, n)
+            self.cloth_shadow_normals = self._vectors(np.tile(self.ground.normal, (n, 1)))
+        if self.rigid_handles:
+            m = len(self.rigid_rest)
+            self.rigid_shadow = ti.Vector.field(3, ti.f32, m)
+            self.rigid_shadow_colors = ti.Vector.field(3, ti.f32, m)
+            self.rigid_shadow_normals = self._vectors(np.tile(self.ground.normal, (m, 1)))
 
     @staticmethod
     def _vectors(points):
         # GGUI's mesh and lines take fields; these exist only while something is rendered.
-        if not points:
+        if len(points) == 0:
             return None
         arr = ti.Vector.field(3, ti.f32, len(points))
         arr.from_numpy(np.asarray(points, dtype=np.float32))
@@ -326,7 +532,133 @@ class Renderer:
         out 1.78 times too big (a 0.2 m collider sphere hid the rope draped over it)."""
         return float(radius) * self.res[1] / self.res[0]
 
-    def draw(self):
+    def _poles(self):
+        """A pole under each body pinned along a vertical line (the flag's edge): a capsule
+        from the ground to just above the top pin, and its shadow."""
+        self.pole = None
+        g = self.ground
+        fixed = self.world.particles.inv_mass.to_numpy() == 0
+        x = self.world.particles.x.to_numpy()
+        meshes = []
+        for h in self.world.bodies.values():
+            pins = x[h.start + np.nonzero(fixed[h.slice])[0]] if h.kind in self.pin_kinds \
+                else np.zeros((0, 3))
+            if len(pins) < 3 or g is None:
+                continue
+            center = pins.mean(axis=0)
+            _, sv, vt = np.linalg.svd(pins - center)
+            r = h.draw_radius or self.world.radius
+            off_line = sv[1] / np.sqrt(len(pins))
+            if off_line > r or abs(np.dot(vt[0], g.normal)) < 0.95:
+                continue
+            top = pins[np.argmax(g.height(pins))] + 3 * r * g.normal
+            bottom = top - g.height(top[None])[0] * g.normal
+            meshes.append(_segment_mesh(bottom, top, max(1.5 * r, 0.006)))
+        if not meshes:
+            return
+        verts = np.concatenate([m.vertices for m in meshes])
+        offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+        tris = np.concatenate([m.triangles + o for m, o in zip(meshes, offsets)])
+        self.pole = self._vectors(verts)
+        self.pole_indices = ti.field(ti.i32, tris.size)
+        self.pole_indices.from_numpy(tris.reshape(-1).astype(np.int32))
+        if self.shadows:
+            p, h = g.project(verts)
+            self.pole_shadow = self._vectors(p)
+            self.pole_shadow_colors = self._vectors(g.shade(h))
+            self.pole_shadow_normals = self._vectors(np.tile(g.normal, (len(p), 1)))
+
+    def out_of_frame(self):
+        """The share of the scene's released particles that lie outside this view's image."""
+        x = self.world.particles.x.to_numpy()
+        ids = np.concatenate([np.arange(h.start, h.start + (h.emitter.emitted if h.emitter
+                                                            else h.count))
+                              for h in self.world.bodies.values()])
+        if len(ids) == 0:
+            return 0.0
+        _, inside = self.camera.project(x[ids], self.res)
+        return float(1 - inside.mean())
+
+    def _drawn_particles(self, x):
+        """(centres, radii) of every particle drawn as a sphere, for their shadows: the
+        bodies drawn as particles, fluid (under its surface too), rod segments' middles."""
+        centres, radii = [], []
+        drawn = {h.name for h in self.particle_handles}
+        for h in self.world.bodies.values():
+            if h.name in drawn or h.kind in ("fluid", "mpm"):
+                count = h.emitter.emitted if h.emitter else h.count
+                centres.append(x[h.start:h.start + count])
+                radii.append(np.full(count, h.draw_radius or self.world.radius))
+        if self.rod_handles:
+            middles = self.rod_middles.to_numpy()
+            centres.append(middles)
+            radii.append(np.concatenate([np.full(h.count - 1, h.draw_radius)
+                                         for h in self.rod_handles]))
+        return centres, radii
+
+    def _draw_shadows(self, x):
+        g = self.ground
+        centres, radii = self._drawn_particles(x)
+        centres += [np.array([c for c, _ in self.spheres]).reshape(-1, 3)]
+        radii += [np.array([r for _, r in self.spheres])]
+        c, r = np.concatenate(centres), np.concatenate(radii)
+        if len(c):
+            p, h = g.project(c)
+            keep = h > -r
+            p, h, r = p[keep], h[keep], r[keep]
+            t, b = g.basis()
+            ring = self.disc_ring[:, :1] * t + self.disc_ring[:, 1:] * b
+            verts = np.concatenate([p[:, None], p[:, None] + r[:, None, None] * ring], axis=1)
+            colors = np.repeat(g.shade(h - r)[:, None], DISC_SIDES + 1, axis=1)
+            self.disc_vertices.from_numpy(_padded(verts.reshape(-1, 3),
+                                                  self.disc_vertices.shape[0]))
+            self.disc_colors.from_numpy(_padded(colors.reshape(-1, 3),
+                                                self.disc_colors.shape[0]))
+            self._mesh(self.disc_vertices, indices=self.disc_indices, normals=self.disc_normals,
+                       per_vertex_color=self.disc_colors, index_count=3 * DISC_SIDES * len(p),
+                       vertex_count=len(p) * (DISC_SIDES + 1))
+        if self.triangles is not None:
+            p, h = g.project(x)
+            self.cloth_shadow.from_numpy(p.astype(np.float32))
+            self.cloth_shadow_colors.from_numpy(g.shade(h))
+            self._mesh(self.cloth_shadow, indices=self.mesh_indices,
+                       normals=self.cloth_shadow_normals,
+                       per_vertex_color=self.cloth_shadow_colors, two_sided=True)
+        if self.rigid_handles:
+            p, h = g.project(self.rigid_vertices.to_numpy())
+            self.rigid_shadow.from_numpy(p.astype(np.float32))
+            self.rigid_shadow_colors.from_numpy(g.shade(h))
+            self._mesh(self.rigid_shadow, indices=self.rigid_indices,
+                       normals=self.rigid_shadow_normals,
+                       per_vertex_color=self.rigid_shadow_colors, two_sided=True)
+
+    def _draw_pins(self, x):
+        """Fixed particles of cloth, chains, rods and particle sets, as dark knobs."""
+        fixed = self.world.particles.inv_mass.to_numpy() == 0
+        ids, draws = [], []
+        for h in self.world.bodies.values():
+            if h.kind in self.pin_kinds:
+                mine = h.start + np.nonzero(fixed[h.slice])[0]
+                if len(mine):
+                    draws.append((sum(map(len, ids)), len(mine),
+                                  1.6 * (h.draw_radius or self.world.radius)))
+                    ids.append(mine)
+        if draws:
+            self.pins.from_numpy(_padded(x[np.concatenate(ids)], self.pins.shape[0]))
+        for offset, count, radius in draws:
+            self.scene.particles(self.pins, radius=self._sprite(radius), color=PIN,
+                                 index_offset=offset, index_count=count)
+
+    def _update_surfaces(self, x):
+        key = (self.world.frame, self.world.time, self.coarse)
+        if key != self._surface_key:
+            for s in [self.surface] + [s for s, _ in self.solid_surfaces]:
+                if s is not None:
+                    s.update(self.world.particles.x, x, coarse=self.coarse)
+            self._surface_key = key
+
+    def draw(self, surface=True):
+        """Draw the current state; surface=False leaves the fluid out (see frame())."""
         self.canvas.set_background_color(self.background)
         self.camera.apply(self.cam)
         self.scene.set_camera(self.cam)
@@ -334,6 +666,21 @@ class Renderer:
         p = self.camera.position()
         self.scene.point_light(tuple(p + np.array([0.0, 2.0 * self.camera.distance, 0.0])),
                                (0.9, 0.9, 0.9))
+        x_device = self.world.particles.x
+        host = x_device.to_numpy().astype(np.float32)
+        x = self.centers if self.centers is not None else x_device
+        if self.centers is not None:
+            self.centers.from_numpy(host)
+        # Fill every field first, then draw (a draw may read its field when it is called).
+        if self.triangles is not None:
+            self._update_meshes(host)
+        if self.rigid_handles:
+            self._update_rigid_meshes()
+        if self.fluid_handles or self.color_mode == "velocity":
+            self._update_colors()
+        if self.tiles is not None:
+            self._mesh(self.tiles, indices=self.tile_indices, normals=self.tile_normals,
+                       per_vertex_color=self.tile_colors)
         if self.quads is not None:
             self._mesh(self.quads, color=(0.78, 0.80, 0.84), two_sided=True)
         if self.lines is not None:
@@ -341,60 +688,78 @@ class Renderer:
         for k, (_, radius) in enumerate(self.spheres):
             self.scene.particles(self.sphere_centers, radius=self._sprite(radius),
                                  color=(0.6, 0.62, 0.66), index_offset=k, index_count=1)
-        x, host = self.world.particles.x, None
-        if self.centers is not None or self.triangles is not None:
-            host = x.to_numpy().astype(np.float32)
-            if self.centers is not None:
-                self.centers.from_numpy(host)
-                x = self.centers
-            if self.triangles is not None:
-                self._update_meshes(host)
-                self._mesh(self.mesh_vertices, indices=self.mesh_indices,
-                           normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
-                           two_sided=True)
+        if self.triangles is not None:
+            self._mesh(self.mesh_vertices, indices=self.mesh_indices,
+                       normals=self.mesh_normals, per_vertex_color=self.mesh_colors,
+                       two_sided=True)
         if self.rigid_handles:
-            self._update_rigid_meshes()
             self._mesh(self.rigid_vertices, indices=self.rigid_indices,
                        normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
         if self.rod_handles:
-            self._draw_rods(host if host is not None else self.world.particles.x.to_numpy())
-        if self.fluid_handles:
-            self._update_fluid_colors()
+            self._draw_rods(host)
+        if self.shadows:
+            self._draw_shadows(host)
+        if self.pole is not None:
+            self._mesh(self.pole, indices=self.pole_indices, color=POLE)
+            if self.shadows:
+                self._mesh(self.pole_shadow, indices=self.pole_indices,
+                           normals=self.pole_shadow_normals,
+                           per_vertex_color=self.pole_shadow_colors, two_sided=True)
+        self._draw_pins(host)
         for h in self.particle_handles:
             count = h.emitter.emitted if h.emitter else h.count
             if count:
                 self.scene.particles(x, radius=self._sprite(h.draw_radius or self.world.radius),
                                      per_vertex_color=self.color, index_offset=h.start,
                                      index_count=count)
+        if self.surface is not None or self.solid_surfaces:
+            self._update_surfaces(host)
+        drawn = self.solid_surfaces + ([(self.surface, WATER)] if surface and self.surface
+                                       else [])
+        for s, color in drawn:
+            if s.index_count:
+                self._mesh(s.vertices, indices=s.indices, normals=s.normals, color=color,
+                           vertex_count=s.vertex_count, index_count=s.index_count)
         self.canvas.scene(self.scene)
 
     def frame(self, tries=4, tolerance=0.002):
-        """Draw the current state and return it as an image (for captures).
+        """Draw the current state and return it as an image (for captures). With a fluid
+        surface it is drawn twice, with and without the surface, and the two blended where
+        the surface covers something (see_through), so what is under water shows."""
+        if self.surface is None:
+            return self._read(self.draw, "all", tries, tolerance)
+        wet = self._read(self.draw, "wet", tries, tolerance)
+        dry = self._read(lambda: self.draw(surface=False), "dry", tries, tolerance)
+        return see_through(wet, dry)
+
+    def _read(self, draw, key, tries, tolerance):
+        """One pass drawn and read back, guarded against a lost mesh draw.
 
         Even with every mesh submitted twice (see __init__), a frame of a scene with several
         meshes now and then comes back without one (3 frames in 200 of the showcase). A
         lost draw only uncovers background, so a frame whose background grew by more than
-        `tolerance` of the image since the last frame is read back again (up to `tries`
-        times, until two in a row agree) and the read-back showing the most is kept.
-        `rereads` counts the extra read-backs."""
+        `tolerance` of the image since the last frame (of the same pass, `key`) is read back
+        again (up to `tries` times, until two in a row agree) and the read-back showing the
+        most is kept. `rereads` counts the extra read-backs."""
         background = np.round(np.asarray(self.background) * 255).astype(np.int16)
         step = 3                                    # count on every 3rd row and column
         slack = tolerance * (self.res[0] // step) * (self.res[1] // step)
+        seen = self._background_seen.get(key)
         best, best_count, last = None, None, None
         for attempt in range(tries):
-            self.draw()
+            draw()
             img = self.image()
-            seen = img[::step, ::step].astype(np.int16)
-            count = int((np.abs(seen - background).max(axis=2) <= 2).sum())
+            sample = img[::step, ::step].astype(np.int16)
+            count = int((np.abs(sample - background).max(axis=2) <= 2).sum())
             if best is None or count < best_count:
                 best, best_count = img, count
-            if self._background_seen is not None and count <= self._background_seen + slack:
+            if seen is not None and count <= seen + slack:
                 break
             if attempt >= 2 and np.array_equal(img, last):
                 break
             last = img
             self.rereads += attempt < tries - 1
-        self._background_seen = best_count
+        self._background_seen[key] = best_count
         return best
 
     def image(self):
@@ -424,14 +789,41 @@ class Renderer:
         iio.imwrite(path, self.image())
 
 
+def screen_size():
+    """(width, height) of the screen in pixels, or None where it cannot be told (tkinter
+    missing or no display)."""
+    try:
+        import tkinter
+        root = tkinter.Tk()
+        root.withdraw()
+        size = root.winfo_screenwidth(), root.winfo_screenheight()
+        root.destroy()
+        return size
+    except Exception:       # no tkinter, no display: GGUI's defaults
+        return None
+
+
+def fit_window(res, screen, margin=0.9):
+    """A window size (the same shape, at most `margin` of the screen) and a position that
+    keep the window inside the screen."""
+    if screen is None:
+        return tuple(res), (100, 100)
+    scale = min(1.0, margin * screen[0] / res[0], margin * screen[1] / res[1])
+    size = tuple(max(16, int(v * scale) // 2 * 2) for v in res)
+    return size, tuple(max(0, (s - v) // 2) for s, v in zip(screen, size))
+
+
 def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames=None,
-                on_frame=None):
-    """A real-time window: drag with the left mouse button to orbit, with the right to zoom
-    (or +/-), space pauses, R resets, S saves a screenshot, Esc quits. on_frame() runs after
-    each frame's step (the command line's stats line and export)."""
-    r = Renderer(world, res, camera, show_window=True, title=title)
+                on_frame=None, **view):
+    """A real-time window (controls.py lists its keys; H shows them). on_frame() runs after
+    each frame's step (the command line's stats line and export). view: the Renderer's
+    fluid, color and shadows. While the camera moves, the fluid surface is built on a grid
+    twice as coarse, so the window keeps up."""
+    res, pos = fit_window(res, screen_size())
+    r = Renderer(world, res, camera, show_window=True, title=title, position=pos, **view)
     win = r.window
-    last, paused, shots, fps = None, False, 0, 0.0
+    last, paused, shots, fps, show_help = None, False, 0, 0.0, False
+    modes = (None,) + COLOR_MODES
     t_last = time.perf_counter()
     try:
         while win.running and (max_frames is None or world.frame < max_frames):
@@ -445,6 +837,10 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
                     r.save(path)
                     shots += 1
                     print(f"saved {path}")
+                elif e.key in ("c", "C"):
+                    r.set_color(modes[(modes.index(r.color_mode) + 1) % len(modes)])
+                elif e.key in ("h", "H"):
+                    show_help = not show_help
                 elif e.key in ("=", "+"):
                     r.camera.zoom(0.9)
                 elif e.key == "-":
@@ -452,6 +848,7 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
                 elif e.key == ti.ui.ESCAPE:
                     win.running = False
             cursor = np.array(win.get_cursor_pos())
+            dragging = win.is_pressed(ti.ui.LMB) or win.is_pressed(ti.ui.RMB)
             if last is not None:
                 d = cursor - last
                 if win.is_pressed(ti.ui.LMB):
@@ -459,6 +856,7 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
                 elif win.is_pressed(ti.ui.RMB):
                     r.camera.zoom(math.exp(-2.0 * d[1]))
             last = cursor
+            r.coarse = dragging
             if not paused:
                 world.step()
                 if on_frame:
@@ -468,10 +866,14 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
             t_last = now
             r.draw()
             gui = win.get_gui()
-            with gui.sub_window("unified", 0.01, 0.01, 0.28, 0.14):
+            with gui.sub_window("unified", 0.01, 0.01, 0.3, 0.16):
                 gui.text(f"{fps:5.1f} frames/s{'   (paused)' if paused else ''}")
-                gui.text(f"{world.particles.count} particles")
-                gui.text(f"t = {world.time:.2f} s, frame {world.frame}")
+                gui.text(f"{world.particles.count} particles, colour: {r.color_mode or 'scene'}")
+                gui.text(f"t = {world.time:.2f} s, frame {world.frame}   (H: help)")
+            if show_help:
+                with gui.sub_window("keys and mouse", 0.01, 0.2, 0.42, 0.36):
+                    for key, what in CONTROLS:
+                        gui.text(f"{key:<18} {what}")
             win.show()
     finally:
         r.close()

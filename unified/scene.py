@@ -31,6 +31,7 @@ class Handle:
     count: int
     kind: str = "particles"
     color: tuple = (0.5, 0.5, 0.5)
+    colors: np.ndarray = None           # (count, 3) per-particle colours, drawn instead
     constraints: list = field(default_factory=list)
     # Cloth and balloons (unified/cloth.py) fill these in:
     triangles: np.ndarray = None        # (m, 3) particle ids of the surface
@@ -212,6 +213,13 @@ class Scene:
         self.count += n
         self.handles[name] = handle
         return handle
+
+    def positions(self, handle):
+        """The start positions (count, 3) [m] of a body added to this scene (its Handle or
+        name): e.g. to give its particles colours by where they start (Handle.colors)."""
+        h = self.handles[handle] if isinstance(handle, str) else handle
+        x = np.concatenate(self._x)
+        return x[h.start:h.start + h.count].copy()
 
     def add_particle_block(self, lower, upper, spacing=None, jitter=0.0, velocity=(0, 0, 0),
                            **kw):
