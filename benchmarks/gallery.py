@@ -33,7 +33,8 @@ the way in, the middle frame and the last one, at 640x360. Regenerate with `make
 (benchmarks/gallery.py, about half an hour on 2 cores); `python benchmarks/gallery.py
 --demos NAME` redoes one. *Most out of frame* is the largest share of the scene's particles
 that lay outside the image in any frame of the run; *check* is the demo's own `check()` at
-the end. The times are this machine's, simulation and drawing measured apart.
+the end (particle_dreams keeps its unborn particles waiting 50 m up, out of the
+picture). The times are this machine's, simulation and drawing measured apart.
 """
 
 
@@ -44,7 +45,8 @@ def capture(name, res):
     world = module.build().build()
     frames = module.frames
     picks = sorted({max(frames // 10, 1), frames // 2, frames})
-    r = Renderer(world, res, getattr(module, "camera", None))
+    r = Renderer(world, res, getattr(module, "camera", None),
+                 follow=bool(getattr(module, "follow", False)))
     r.warm_up()
     images, sim, draw, worst = [], 0.0, 0.0, 0.0
     for f in range(1, frames + 1):

@@ -1,4 +1,6 @@
-"""A balloon inflates on the floor and is knocked around by a volley of heavy balls."""
+"""A balloon inflates on the floor and is knocked around by a volley of heavy balls: rigid
+balls wait on the floor on either side and, once the balloon is full, are thrown at it one
+after another, from left and right in turn."""
 import numpy as np
 
 import unified as u
@@ -7,19 +9,51 @@ name = "balloon"
 description = "a balloon inflating (pressure ramp) and knocked around by a volley of balls"
 frames = 240
 camera = dict(position=(1.2, 0.8, 1.9), lookat=(0.0, 0.3, 0.0))
+BALL_RADIUS = 0.06          # [m]
+THROWS = [(1.7 + 0.4 * k, (-1) ** k, 0.12 * ((k % 3) - 1)) for k in range(6)]  # t, side, z
+BALL_COLORS = [(0.25, 0.45, 0.80), (0.95, 0.70, 0.20), (0.30, 0.65, 0.40)]
+
+
+class Throws(u.Constraint):
+    """Throws each ball (a rigid body) at its time [s]: a velocity (vx, vy, vz) [m/s] added
+    to it once. The throws happen between substeps, so it runs from Python."""
+
+    name = "throws"
+
+    def __init__(self, balls, times, velocities):
+        self.balls, self.times, self.velocities = list(balls), list(times), list(velocities)
+        self.time, self.thrown = 0.0, 0
+
+    def reset(self, world):
+        self.time, self.thrown = 0.0, 0
+
+    def begin_substep(self, world, h):
+        self.time += h
+        while self.thrown < len(self.balls) and self.time >= self.times[self.thrown]:
+            ball = self.balls[self.thrown]
+            world.group("rigid").add_velocity(ball.rigid_body, self.velocities[self.thrown])
+            self.thrown += 1
 
 
 def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=10, iterations=2,
-          **settings):
+          solver="jacobi", **settings):
+    """The Jacobi solver: in Gauss-Seidel order a pressured balloon resting on a floor with
+    friction rolls away by itself (issue 18; Jacobi and a frictionless floor do not)."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
-                    friction=0.3, **settings)
+                    friction=0.3, solver=solver, **settings)
     scene.add_balloon(center=(0.0, balloon_radius + 0.02, 0.0), radius=balloon_radius,
                       subdivisions=subdivisions, pressure=u.ramp(0.5, 1.4, 1.5),
                       stretch_compliance=2e-4, density=0.1, name="balloon",
                       color=(0.90, 0.25, 0.35))
-    # A clump of heavy balls thrown at it once it is inflated (they start far away).
-    scene.add_particle_block((-2.4, 0.25, -0.08), (-2.24, 0.41, 0.08), velocity=(4.0, 1.2, 0.0),
-                             density=3000.0, name="balls", color=(0.3, 0.3, 0.35))
+    # The volley: balls resting on the floor 0.9 m to either side, each thrown in an arc
+    # that meets the balloon about its middle (0.2 s of flight).
+    balls, velocities = [], []
+    for k, (t, side, z) in enumerate(THROWS):
+        balls.append(scene.add_rigid(u.Sphere(BALL_RADIUS), (side * 0.9, BALL_RADIUS + 0.005, z),
+                                     density=600.0, name=f"ball{k}",
+                                     color=BALL_COLORS[k % len(BALL_COLORS)]))
+        velocities.append((-side * 2.5, 2.2, -0.5 * z))
+    scene.add_constraint(Throws(balls, [t for t, _, _ in THROWS], velocities))
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.5)
     return scene
 
@@ -31,3 +65,8 @@ def check(world):
     res = world.stats()["residuals"]["balloon.volume"]
     assert abs(res["volume_ratio"] / res["target_ratio"] - 1) < 0.05, \
         f"balloon volume {res['volume_ratio']:.3f} x rest, target {res['target_ratio']:.3f}"
+    if world.time > THROWS[-1][0] + 0.3:    # every ball thrown and arrived
+        c = world.positions("balloon").mean(axis=0)
+        off = float(np.hypot(c[0], c[2]))
+        assert off > 0.05, f"the volley did not move the balloon (centre {off:.3f} m off)"
+        assert off < 0.8, f"the balloon was knocked {off:.2f} m away, out of the picture"

@@ -59,6 +59,8 @@ def build(integrator="symplectic_euler", stiffness=2000.0, substeps=8, **setting
     projected = scene.add_particles([[RADIUS, 0, BEHIND]], mass=[0.1], name="projected_bead",
                                     color=(0.25, 0.5, 0.85))
     spring.draw_radius = projected.draw_radius = 0.045
+    spring.label = f"front: a penalty spring (k = {stiffness:g} N/m) holds the bead"
+    projected.label = "back: a constraint projects the bead onto its wire"
     scene.add_force(WireSpring(RADIUS, stiffness))
     scene.add_constraint(OnWire([[projected.start]], [[RADIUS]], name="wire"))
     ring = np.linspace(0, 2 * np.pi, 120, endpoint=False)

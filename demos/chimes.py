@@ -18,6 +18,7 @@ LENGTHS = (0.56, 0.50, 0.45, 0.41, 0.37)       # [m] about a pentatonic set of p
 RING = 0.09                                  # [m] radius of the ring the tubes hang on
 TOP = 1.40                                    # [m] height of the ring
 TUBE = dict(radius=0.0127, wall=0.0015)       # 1 inch aluminium tubes, 1.5 mm wall
+SWING = 0.7                                   # [s] the wind turns back this often
 
 
 @ti.kernel
@@ -36,7 +37,7 @@ class Gusts(u.Constraint):
 
     name = "gusts"
 
-    def __init__(self, handle, breeze=0.5, gust=1.3, rate=3.0, seed=0):
+    def __init__(self, handle, breeze=0.5, gust=2.0, rate=3.0, seed=0):
         self.handle, self.breeze, self.gust, self.rate = handle, breeze, gust, rate
         self.phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, 4)
         self.time = 0.0
@@ -45,10 +46,14 @@ class Gusts(u.Constraint):
         self.time = 0.0
 
     def wind(self, t):
+        """The wind (x, z) [m/s] at time t: a heading that swings round slowly and turns
+        back about every 0.7 s, so the gusts throw the clapper across the ring from tube to
+        tube (a steady wind only pressed it against one tube, which hardly rings)."""
         p = self.phases
         heading = 0.4 * t + 0.8 * np.sin(0.23 * t + p[0])
-        strength = self.breeze + self.gust * max(0.0, np.sin(1.7 * t + p[1]) *
-                                                 np.sin(0.61 * t + p[2]) + 0.25 *
+        if np.sin(np.pi * t / SWING + p[1]) < 0:
+            heading += np.pi
+        strength = self.breeze + self.gust * max(0.0, abs(np.sin(1.7 * t + p[1])) + 0.25 *
                                                  np.sin(4.3 * t + p[3]))
         return strength * np.cos(heading), strength * np.sin(heading)
 
@@ -59,7 +64,7 @@ class Gusts(u.Constraint):
               self.rate, h)
 
 
-def build(substeps=20, iterations=2, gust=1.3, seed=0, **settings):
+def build(substeps=20, iterations=2, gust=2.0, seed=0, **settings):
     """Five tubes (LENGTHS) round a clapper; `gust` [m/s] the gusts' strength."""
     scene = u.Scene(name=name, radius=0.0127, substeps=substeps, iterations=iterations,
                     damping=0.2, friction=0.3, **settings)
@@ -81,7 +86,7 @@ def build(substeps=20, iterations=2, gust=1.3, seed=0, **settings):
         node = tube.start + int(np.argmin(np.abs(pts[:, 1] - tie)))
         anchor = scene.add_particles([[x, TOP, z]], fixed=[0], name=f"tie{k}",
                                      color=(0.35, 0.25, 0.18))
-        scene.add_distance_constraints([[anchor.start, node]], name=f"string{k}")
+        scene.add_distance_constraints([[anchor.start, node]], name=f"string{k}", drawn=True)
     # the clapper: a wooden ball on a string from the middle of the ring, at the tubes'
     # lower thirds: a cluster of seven particles (a centre and six round it) held by
     # distance constraints, so the gusts can push it as particles
@@ -96,7 +101,8 @@ def build(substeps=20, iterations=2, gust=1.3, seed=0, **settings):
     ids = clapper.indices
     pairs = [[ids[i], ids[j]] for i in range(7) for j in range(i + 1, 7)]
     scene.add_distance_constraints(np.array(pairs), name="clapper.shape")
-    scene.add_distance_constraints([[anchor.start, ids[3]]], name="clapper_string")
+    scene.add_distance_constraints([[anchor.start, ids[3]]], name="clapper_string",
+                                   drawn=True)
     scene.add_constraint(Gusts(clapper, gust=gust, seed=seed))
     scene.add_plane()
     scene.set_listener(camera["position"])

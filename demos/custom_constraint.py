@@ -1,8 +1,9 @@
 """Custom constraints, written outside the engine (docs/EXTENDING.md walks through this
 file): a scalar one, a tether that keeps each bead within a length of its anchor; a
-non-scalar one, a box that keeps particles inside it while it moves; and a force field, a
-swirl. A curtain of beads on tethers swings in a swirl while a cloud of grains rides in the
-moving box."""
+non-scalar one, a box that keeps particles inside it while it moves. A curtain of beads
+swings on its tethers while a cloud of grains rides in the moving box; both draw
+themselves as lines (Constraint.segments). The file also defines a force field, a swirl,
+for force-driven scenes (EXTENDING.md adds it to one); this XPBD scene does not use it."""
 import numpy as np
 import taichi as ti
 
@@ -30,6 +31,10 @@ class Tether(u.ScalarConstraint):
         if length > q[3]:                   # slack tethers do nothing
             C, n = length - q[3], d / length
         return C, ti.Matrix([[n[0], n[1], n[2]]])
+
+    def segments(self, world):              # drawn as lines from anchor to bead
+        x = world.positions()[self.indices[:, 0]]
+        return np.stack([self.params[:, :3], x], axis=1)
 # --- end tether
 
 
@@ -74,6 +79,13 @@ class MovingBox(u.Constraint):
         c = np.asarray(self.center(self.time), float)
         out = np.abs(x - c) - (self.half - self.radius)
         return {"max_outside": float(max(out.max(), 0.0))}
+
+    def segments(self, world):              # drawn as the box's twelve edges
+        c = np.asarray(self.center(self.time), float)
+        corners = np.array([[(-1) ** (i >> k & 1 ^ 1) for k in range(3)] for i in range(8)])
+        corners = c + corners * self.half
+        edges = [(i, i | 1 << k) for i in range(8) for k in range(3) if not i >> k & 1]
+        return np.array([[corners[i], corners[j]] for i, j in edges])
 # --- end moving box
 
 

@@ -6,7 +6,7 @@ import unified as u
 name = "granular"
 description = "about 20k sand particles poured into a box, piling up with friction"
 frames = 240
-camera = dict(position=(1.9, 1.45, 2.5), lookat=(0.5, 0.35, 0.5))
+camera = dict(position=(1.82, 1.74, 2.39), lookat=(0.50, 0.70, 0.50))
 
 
 def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, sor=1.5,

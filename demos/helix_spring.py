@@ -8,7 +8,7 @@ import unified as u
 name = "helix_spring"
 description = "a plastic helical spring thrown at a floor: it squashes, bounces, keeps its shape"
 frames = 300
-camera = dict(position=(1.3, 1.0, 1.8), lookat=(0.0, 0.4, 0.0))
+camera = dict(position=(0.74, 0.52, 0.62), lookat=(0.20, 0.27, -0.13))
 
 
 def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=2e9, speed=2.0,

@@ -14,7 +14,7 @@ import unified as u
 name = "jelly_cloth"
 description = "jelly cubes dropped into a cloth hammock, resting on it (MPM coupled with cloth)"
 frames = 180
-camera = dict(position=(0.5, 0.45, 0.62), lookat=(0.0, 0.2, 0.0))
+camera = dict(position=(0.54, 0.64, 0.67), lookat=(0.00, 0.37, 0.00))
 RIM = 0.3
 JELLIES = [(1.5e4, (0.90, 0.30, 0.35), (-0.12, 0.40, 0.02)),     # Young's modulus, colour,
            (3e4, (0.35, 0.75, 0.40), (0.10, 0.62, -0.08)),       # where it starts

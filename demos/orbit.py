@@ -31,6 +31,7 @@ def build(integrator="symplectic_euler", rings=6, steps_per_orbit=60, **settings
     planets = scene.add_particles(pos, velocities=vel, mass=[MASS] * rings, name="planets",
                                   color=(0.9, 0.55, 0.2))
     planets.draw_radius = 0.05
+    planets.label = f"{integrator}, {steps_per_orbit} steps per orbit (rings: exact orbits)"
     scene.add_springs([[0, i] for i in planets.indices], stiffness=STIFFNESS, rest=0.0)
     # The exact orbits, drawn as rings of small pinned markers to read the drift against.
     a = np.linspace(0, 2 * np.pi, 90, endpoint=False)

@@ -9,6 +9,7 @@ name = "rigid_pile"
 description = "a few hundred boxes, balls, capsules and rings tumbling into a pile"
 frames = 240
 camera = dict(position=(1.6, 1.3, 2.0), lookat=(0.0, 0.3, 0.0))
+follow = True           # the camera pulls back while the bodies drop from high up
 RING = u.ASSET_DIR / "torus.obj"
 
 

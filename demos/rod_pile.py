@@ -9,6 +9,7 @@ name = "rod_pile"
 description = "dozens of elastic rods dropped into a box, piling up"
 frames = 300
 camera = dict(position=(0.75, 0.75, 1.05), lookat=(0.0, 0.15, 0.0))
+follow = True           # the camera pulls back while the bodies drop from high up
 
 
 def build(count=40, radius=0.01, young_modulus=5e7, box=0.5, substeps=12, iterations=2,

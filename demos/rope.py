@@ -7,7 +7,7 @@ import unified as u
 name = "rope"
 description = "ropes swinging, draping over a sphere and winding loosely around each other"
 frames = 300
-camera = dict(position=(1.1, 1.1, 1.7), lookat=(0.0, 0.55, 0.0))
+camera = dict(position=(1.08, 1.21, 1.45), lookat=(0.17, 0.76, 0.05))
 SPHERE = ((0.0, 0.35, -0.3), 0.2)
 
 

@@ -40,15 +40,18 @@ def test_chain_demo_swings_and_keeps_its_links():
 def test_cloth_demos_keep_strain_under_five_percent(name, group):
     """The cloth demos at their default settings, for their default frames: after the first
     second (the drop onto the sphere, the flag's first swing) max edge strain stays under 5%
-    in every frame, and the demo's check passes at the end."""
+    in every frame, the cloth stays in the camera's frame, and the demo's check passes at
+    the end."""
     module = demos.find(name)
     world = module.build().build()
-    worst = 0.0
+    worst, out = 0.0, 0.0
     for frame in range(module.frames):
         world.step()
+        out = max(out, share_out_of_frame(module, world))
         if frame >= 60:
             worst = max(worst, world.stats()["residuals"][group]["max_strain"])
     assert worst < 0.05, worst
+    assert out == 0.0, f"{out:.1%} of the cloth left the frame"
     module.check(world)
 
 
@@ -130,3 +133,26 @@ def test_fluid_cloth_holds_its_water_as_a_level_pool():
         if frame % 60 == 59:
             module.check(world)
     assert world.time > world.notes["poured"] + 0.7        # the level-surface check ran
+
+
+def share_out_of_frame(module, world, res=(1280, 720)):
+    """The share of the world's particles outside the image of the demo's camera."""
+    from unified.render import OrbitCamera
+    camera = OrbitCamera(**module.camera) if getattr(module, "camera", None) else \
+        OrbitCamera.framing(*world.bounds)
+    _, inside = camera.project(world.positions(), res)
+    return 1 - inside.mean()
+
+
+@pytest.mark.parametrize("name", ["chain", "bead_on_wire", "orbit", "custom_constraint",
+                                  "rope"])
+def test_the_demos_camera_keeps_every_particle_in_frame_for_its_whole_run(name):
+    """Every particle of these demos, in every frame of their default runs, projects into
+    the 1280x720 image of the demo's own camera (gallery.md counts it for every demo)."""
+    module = demos.find(name)
+    world = module.build().build()
+    worst = 0.0
+    for _ in range(module.frames):
+        world.step()
+        worst = max(worst, share_out_of_frame(module, world))
+    assert worst == 0.0, f"{worst:.1%} of the particles left the frame"

@@ -212,3 +212,21 @@ def test_scene_without_rigid_bodies_has_no_rigid_group_and_a_single_body_no_cont
     scene.add_rigid(u.Box((0.2, 0.2, 0.2)), (0, 1, 0))
     world = scene.build()
     assert [g.name for g in world.groups] == ["rigid"] and world.grid is None
+
+
+def test_a_kick_adds_to_a_free_bodys_velocity_and_spin():
+    """add_velocity (a throw): in free fall the centre then follows the symplectic Euler
+    steps from v0 (y = v0 t - g h^2 n (n + 1) / 2 after n substeps of h) and the spin stays
+    what was added (to within the fit's round-off)."""
+    scene = u.Scene(radius=0.02, substeps=4, iterations=2)
+    box = scene.add_rigid(u.Box((0.2, 0.1, 0.1)), (0, 1, 0))
+    world = scene.build()
+    group = world.group("rigid")
+    group.add_velocity(box.rigid_body, (1.0, 2.0, 0.0), (0.0, 3.0, 0.0))
+    world.step(30)                                          # 0.5 s
+    c, _, v, w = group.states()
+    t, g, n = world.time, 9.81, 120
+    h = t / n
+    assert np.allclose(c[0], (t, 1 + 2 * t - g * h * h * n * (n + 1) / 2, 0), atol=1e-4), c[0]
+    assert np.allclose(v[0], (1, 2 - g * t, 0), atol=2e-2), v[0]
+    assert np.allclose(w[0], (0, 3, 0), atol=1e-3), w[0]

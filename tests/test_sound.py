@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import unified as u
-from unified import audio
+from unified import audio, demos
 
 from conftest import run_cli
 
@@ -132,3 +132,19 @@ def test_chimes_mp4_has_video_and_sound_of_the_same_length(tmp_path):
     assert r.returncode == 0 and set(audio.durations(tmp_path / "quiet.mp4")) == {"video"}
     r = run_cli("run", "chain", "--no-render", "--frames", 1, "--audio", tmp_path / "x.wav")
     assert r.returncode == 2 and "has no sound" in r.stderr
+
+
+@pytest.mark.slow
+def test_the_chimes_ring_over_their_default_run():
+    """The whole default run (6 s): the gusts throw the clapper from tube to tube and the
+    demo's check hears it (peak pressure above 1 mPa at the listener; a clapper the wind
+    only pressed against one tube peaked at 0.2 mPa), and most seconds after the first
+    bring a strike."""
+    module = demos.find("chimes")
+    world = module.build().build()
+    world.step(module.frames)
+    module.check(world)
+    p = np.abs(world.audio.pressure())
+    rate = world.audio.rate
+    peaks = [p[int(s * rate):int((s + 1) * rate)].max() for s in range(1, 6)]
+    assert sum(peak > 3e-4 for peak in peaks) >= 4, peaks

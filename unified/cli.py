@@ -91,6 +91,9 @@ def _parser():
                      "velocity or density (default: as each scene chose)")
     run.add_argument("--no-shadows", action="store_true",
                      help="leave out the shadows on the ground")
+    run.add_argument("--follow", action="store_true",
+                     help="a camera that moves to keep every particle in frame (default: "
+                     "the scene's choice; zooming in the window turns it off)")
     run.add_argument("--fps", type=_pos_int,
                      help="video frame rate (default 30; a scene with sound: 1 / dt, so the "
                      "video and its sound play in real time)")
@@ -423,7 +426,7 @@ def cmd_run(args):
             from .render import interactive
             interactive(world, args.res, getattr(module, "camera", None),
                         title=f"unified: {module.name}", max_frames=args.frames,
-                        on_frame=per_frame, **_view(args))
+                        on_frame=per_frame, **_view(args, module))
     finally:
         if writer:
             writer.close()
@@ -578,9 +581,10 @@ def _simulate(world, frames, per_frame, guard=False):
         bar.close()
 
 
-def _view(args):
-    """How to draw: the renderer's options from the command line."""
-    return dict(fluid=args.fluid, color=args.color, shadows=not args.no_shadows)
+def _view(args, module):
+    """How to draw: the renderer's options from the command line and the scene file."""
+    return dict(fluid=args.fluid, color=args.color, shadows=not args.no_shadows,
+                follow=args.follow or bool(getattr(module, "follow", False)))
 
 
 def _capture(world, module, frames, args, per_frame):
@@ -588,7 +592,7 @@ def _capture(world, module, frames, args, per_frame):
     from .progress import Progress
     from .render import Renderer
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False,
-                 **_view(args))
+                 **_view(args, module))
     r.warm_up()
     bar = Progress(frames)
     sink = FrameSink(args.out, args.video, args.fps)

@@ -1,8 +1,9 @@
 """Finding and loading scene files: the built-in demos/ and the user's own .py files.
 
 A scene file is a module with `name`, `description`, `frames` (default frame count),
-optional `camera` (dict of position, lookat, up, fov), `build(**settings) -> Scene` and
-optional `check(world)` asserting what must hold after any number of frames.
+optional `camera` (dict of position, lookat, up, fov), optional `follow` (True: the camera
+moves to keep every particle in frame), `build(**settings) -> Scene` and optional
+`check(world)` asserting what must hold after any number of frames.
 """
 import difflib
 import importlib.util
@@ -65,6 +66,9 @@ def _check_settings(module):
     frames = module.frames
     if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
         raise SceneFileError(f"{module.path}: frames = {frames!r}: expected an integer >= 1")
+    follow = getattr(module, "follow", False)
+    if not isinstance(follow, bool):
+        raise SceneFileError(f"{module.path}: follow = {follow!r}: expected True or False")
     camera = getattr(module, "camera", None)
     if camera is None:
         return

@@ -44,6 +44,7 @@ WATER = (0.22, 0.52, 0.85)
 WATER_OPACITY = 0.7      # captures: how much of what lies under the surface it hides
 PIN = (0.15, 0.15, 0.18)
 POLE = (0.55, 0.50, 0.45)
+SEGMENT = (0.25, 0.25, 0.28)
 DISC_SIDES = 8           # a shadow disc's polygon
 
 
@@ -106,6 +107,7 @@ class OrbitCamera:
         self.yaw = math.atan2(offset[0], offset[2])
         self.pitch = math.asin(np.clip(offset[1] / self.distance, -1, 1))
         self.up, self.fov = tuple(up), float(fov)
+        self._following = False
 
     @classmethod
     def framing(cls, lower, upper, fov=45.0):
@@ -130,16 +132,41 @@ class OrbitCamera:
     def zoom(self, factor):
         self.distance = float(np.clip(self.distance * factor, 1e-3, 1e4))
 
+    def basis(self):
+        """Unit (right, up, forward) of the view."""
+        forward = self.lookat - self.position()
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, self.up)
+        right /= np.linalg.norm(right)
+        return right, np.cross(right, forward), forward
+
+    def fit(self, lower, upper, aspect, margin=0.85):
+        """(lookat, distance) from this view's direction that show the box [lower, upper]
+        whole, within `margin` of the image's half-width and half-height."""
+        lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+        center = 0.5 * (lower + upper)
+        corners = np.array([[(lower, upper)[i >> k & 1][k] for k in range(3)]
+                            for i in range(8)]) - center
+        right, up, forward = self.basis()
+        half = math.tan(math.radians(self.fov) / 2) * margin
+        need = np.maximum(np.abs(corners @ right) / (half * aspect), np.abs(corners @ up) / half)
+        return center, float(max(np.max(need - corners @ forward), 1e-3))
+
+    def follow(self, lower, upper, aspect, ease=0.15):
+        """Move a step of `ease` towards the view that fits the box (the first call jumps):
+        a camera that keeps the action in frame as it spreads or gathers."""
+        center, distance = self.fit(lower, upper, aspect)
+        k = ease if self._following else 1.0
+        self._following = True
+        self.lookat = self.lookat + k * (center - self.lookat)
+        self.distance += k * (distance - self.distance)
+
     def project(self, points, res):
         """Pixel coordinates (n, 2) of `points` in an image of `res` (width, height), and
         whether each lies in the image in front of the camera (GGUI's perspective: `fov`
         is the vertical angle)."""
         eye = self.position()
-        forward = self.lookat - eye
-        forward /= np.linalg.norm(forward)
-        right = np.cross(forward, self.up)
-        right /= np.linalg.norm(right)
-        up = np.cross(right, forward)
+        right, up, forward = self.basis()
         rel = np.asarray(points, float) - eye
         depth = rel @ forward
         half = math.tan(math.radians(self.fov) / 2)
@@ -168,10 +195,11 @@ IMGUI_INI = "imgui.ini"     # GGUI's ImGui saves its window layout there, in the
 class Renderer:
     def __init__(self, world, res=(1280, 720), camera=None, show_window=False,
                  title="unified", background=(0.93, 0.94, 0.96), fluid="surface", color=None,
-                 shadows=True, position=(100, 100)):
+                 shadows=True, follow=False, position=(100, 100)):
         """fluid: 'surface' or 'particles'; color: None (each body as its scene chose) or
-        one of COLOR_MODES for all; shadows: the ground's contact shadows; position: the
-        window's top-left corner on the screen."""
+        one of COLOR_MODES for all; shadows: the ground's contact shadows; follow: the
+        camera keeps its direction and moves to keep every particle in frame; position:
+        the window's top-left corner on the screen."""
         if fluid not in FLUID_MODES:
             raise ValueError(f"fluid={fluid!r}: expected one of {', '.join(FLUID_MODES)}")
         if color is not None and color not in COLOR_MODES:
@@ -201,6 +229,8 @@ class Renderer:
         self.ground = Ground.of(world)
         self.shadows = bool(shadows) and self.ground is not None
         self.coarse = False     # the window sets it while the camera moves
+        self.follow, self._followed = bool(follow), None
+        self._segment_field = None
         self._colors()
         self._colliders()
         self._meshes()
@@ -486,7 +516,7 @@ class Renderer:
         """Fields for the shadows (discs under particles, rods and spheres; the cloth's and
         the rigid bodies' meshes flattened) and for pins (dark knobs on fixed particles)."""
         n = self.world.particles.count
-        self.pin_kinds = ("particles", "chain", "cloth", "balloon", "rod")
+        self.pin_kinds = ("chain", "cloth", "balloon", "rod")    # not markers (orbit)
         self.pins = ti.Vector.field(3, ti.f32, n)
         if not self.shadows:
             return
@@ -569,15 +599,16 @@ class Renderer:
             self.pole_shadow_normals = self._vectors(np.tile(g.normal, (len(p), 1)))
 
     def out_of_frame(self):
-        """The share of the scene's released particles that lie outside this view's image."""
+        """The share of the scene's particles that lie outside this view's image (those an
+        emitter has not released yet are not drawn, and count as in frame)."""
         x = self.world.particles.x.to_numpy()
-        ids = np.concatenate([np.arange(h.start, h.start + (h.emitter.emitted if h.emitter
-                                                            else h.count))
-                              for h in self.world.bodies.values()])
+        if self.follow:
+            self._follow(x)
+        ids = self._released()
         if len(ids) == 0:
             return 0.0
         _, inside = self.camera.project(x[ids], self.res)
-        return float(1 - inside.mean())
+        return float((~inside).sum() / len(x))
 
     def _drawn_particles(self, x):
         """(centres, radii) of every particle drawn as a sphere, for their shadows: the
@@ -632,6 +663,18 @@ class Renderer:
                        normals=self.rigid_shadow_normals,
                        per_vertex_color=self.rigid_shadow_colors, two_sided=True)
 
+    def _draw_segments(self):
+        """The lines the constraint groups ask for (Constraint.segments): strings,
+        tethers, a moving box's edges."""
+        segs = [s for s in (g.segments(self.world) for g in self.world.groups) if s is not None]
+        if not segs:
+            return
+        points = np.concatenate(segs).reshape(-1, 3).astype(np.float32)
+        if self._segment_field is None or self._segment_field.shape[0] < len(points):
+            self._segment_field = ti.Vector.field(3, ti.f32, max(2 * len(points), 64))
+        self._segment_field.from_numpy(_padded(points, self._segment_field.shape[0]))
+        self.scene.lines(self._segment_field, width=2.0, color=SEGMENT, vertex_count=len(points))
+
     def _draw_pins(self, x):
         """Fixed particles of cloth, chains, rods and particle sets, as dark knobs."""
         fixed = self.world.particles.inv_mass.to_numpy() == 0
@@ -639,7 +682,7 @@ class Renderer:
         for h in self.world.bodies.values():
             if h.kind in self.pin_kinds:
                 mine = h.start + np.nonzero(fixed[h.slice])[0]
-                if len(mine):
+                if 0 < len(mine) < h.count:     # all fixed: held (sticks), not pinned
                     draws.append((sum(map(len, ids)), len(mine),
                                   1.6 * (h.draw_radius or self.world.radius)))
                     ids.append(mine)
@@ -657,17 +700,35 @@ class Renderer:
                     s.update(self.world.particles.x, x, coarse=self.coarse)
             self._surface_key = key
 
+    def _follow(self, x):
+        key = (self.world.frame, self.world.time)
+        if key == self._followed:
+            return
+        self._followed = key
+        ids = self._released()
+        if len(ids):
+            pts = x[ids]
+            self.camera.follow(pts.min(axis=0), pts.max(axis=0), self.res[0] / self.res[1])
+
+    def _released(self):
+        """Ids of the particles drawn: all but those an emitter has not released yet."""
+        return np.concatenate([np.arange(h.start, h.start + (h.emitter.emitted if h.emitter
+                                                             else h.count))
+                               for h in self.world.bodies.values()])
+
     def draw(self, surface=True):
         """Draw the current state; surface=False leaves the fluid out (see frame())."""
         self.canvas.set_background_color(self.background)
+        x_device = self.world.particles.x
+        host = x_device.to_numpy().astype(np.float32)
+        if self.follow:
+            self._follow(host)
         self.camera.apply(self.cam)
         self.scene.set_camera(self.cam)
         self.scene.ambient_light((0.35, 0.35, 0.35))
         p = self.camera.position()
         self.scene.point_light(tuple(p + np.array([0.0, 2.0 * self.camera.distance, 0.0])),
                                (0.9, 0.9, 0.9))
-        x_device = self.world.particles.x
-        host = x_device.to_numpy().astype(np.float32)
         x = self.centers if self.centers is not None else x_device
         if self.centers is not None:
             self.centers.from_numpy(host)
@@ -706,6 +767,7 @@ class Renderer:
                            normals=self.pole_shadow_normals,
                            per_vertex_color=self.pole_shadow_colors, two_sided=True)
         self._draw_pins(host)
+        self._draw_segments()
         for h in self.particle_handles:
             count = h.emitter.emitted if h.emitter else h.count
             if count:
@@ -721,6 +783,20 @@ class Renderer:
                 self._mesh(s.vertices, indices=s.indices, normals=s.normals, color=color,
                            vertex_count=s.vertex_count, index_count=s.index_count)
         self.canvas.scene(self.scene)
+        self._legend()
+
+    def _legend(self):
+        """The labelled bodies (Handle.label), each in its colour, top right."""
+        labelled = [h for h in self.world.bodies.values() if h.label]
+        if not labelled:
+            return
+        lines = [(f"* {h.label}", tuple(float(c) for c in h.color)) for h in labelled]
+        width = (7 * max(len(t) for t, _ in lines) + 24) / self.res[0]
+        height = (18 * len(lines) + 30) / self.res[1]
+        gui = self.window.get_gui()
+        with gui.sub_window("legend", 0.99 - width, 0.01, width, height):
+            for text, color in lines:
+                gui.text(text, color=color)
 
     def frame(self, tries=4, tolerance=0.002):
         """Draw the current state and return it as an image (for captures). With a fluid
@@ -843,8 +919,10 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
                     show_help = not show_help
                 elif e.key in ("=", "+"):
                     r.camera.zoom(0.9)
+                    r.follow = False        # the user frames it now
                 elif e.key == "-":
                     r.camera.zoom(1.1)
+                    r.follow = False
                 elif e.key == ti.ui.ESCAPE:
                     win.running = False
             cursor = np.array(win.get_cursor_pos())
@@ -855,6 +933,7 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
                     r.camera.orbit(-3.0 * d[0], -3.0 * d[1])
                 elif win.is_pressed(ti.ui.RMB):
                     r.camera.zoom(math.exp(-2.0 * d[1]))
+                    r.follow = False
             last = cursor
             r.coarse = dragging
             if not paused:

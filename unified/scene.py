@@ -32,6 +32,7 @@ class Handle:
     kind: str = "particles"
     color: tuple = (0.5, 0.5, 0.5)
     colors: np.ndarray = None           # (count, 3) per-particle colours, drawn instead
+    label: str = None                   # drawn in the image's legend, in the body's colour
     constraints: list = field(default_factory=list)
     # Cloth and balloons (unified/cloth.py) fill these in:
     triangles: np.ndarray = None        # (m, 3) particle ids of the surface
@@ -253,11 +254,13 @@ class Scene:
         self.groups.append(group)
         return group
 
-    def add_distance_constraints(self, pairs, rest=None, compliance=0.0, name="distance"):
+    def add_distance_constraints(self, pairs, rest=None, compliance=0.0, name="distance",
+                                 drawn=False):
         """Keep each pair (i, j) of particle ids at `rest` [m] (default: the current distance).
 
         compliance [m/N]: 0 is inextensible. Pairs that form chains (no particle in more than
-        two pairs, no loops) are solved directly, a whole chain per pass.
+        two pairs, no loops) are solved directly, a whole chain per pass. drawn: draw each
+        pair as a line (strings, links a viewer should see).
         """
         pairs = np.asarray(pairs)
         if pairs.ndim != 2 or pairs.shape[1] != 2 or not np.issubdtype(pairs.dtype, np.integer):
@@ -277,10 +280,11 @@ class Scene:
         # Pairs that form chains are solved directly (constraints/chain.py): exact per pass.
         walk = path_walk(pairs)
         if walk is None:
-            return self.add_constraint(DistanceConstraints(pairs, rest[:, None], compliance,
-                                                           name))
-        return self.add_constraint(ChainConstraints(pairs, rest[:, None], compliance, name,
-                                                    walk=walk))
+            group = DistanceConstraints(pairs, rest[:, None], compliance, name)
+        else:
+            group = ChainConstraints(pairs, rest[:, None], compliance, name, walk=walk)
+        group.drawn = bool(drawn)
+        return self.add_constraint(group)
 
     def add_chain(self, start, end, links=None, compliance=0.0, fixed="first", name="chain",
                   **kw):

@@ -68,6 +68,11 @@ class Constraint:
         """A dict of error measures (floats) for the stats, e.g. {"max_stretch": 0.004}."""
         return {}
 
+    def segments(self, world):
+        """What to draw of this group as lines, (m, 2, 3) end points [m], or None (the
+        default): strings, tethers, a moving box's edges. Called once per drawn frame."""
+        return None
+
 
 def _build_kernels(cls):
     """Compile-once kernels for one ScalarConstraint subclass (closed over its evaluate).

@@ -2,6 +2,7 @@
 
 The stretch springs of chains, cloth edges and soft links; compliance 0 is an inextensible link.
 """
+import numpy as np
 import taichi as ti
 
 from .base import ScalarConstraint
@@ -28,3 +29,11 @@ class DistanceConstraints(ScalarConstraint):
     @ti.func
     def error(C, q):
         return ti.abs(C) / q[0] if q[0] > 0 else ti.abs(C)
+
+    drawn = False       # Scene.add_distance_constraints(..., drawn=True): strings, drawn
+
+    def segments(self, world):
+        if not self.drawn:
+            return None
+        x = world.positions()
+        return np.stack([x[self.indices[:, 0]], x[self.indices[:, 1]]], axis=1)

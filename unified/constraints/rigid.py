@@ -464,6 +464,14 @@ class ShapeMatching(Constraint):
         return {"max_goal_deviation": float(_deviation(ps.x, self.body, self.rigid,
                                                        self.bodies))}
 
+    def add_velocity(self, body, dv, dw=(0.0, 0.0, 0.0)):
+        """Add dv [m/s] to body `body`'s velocity and dw [rad/s] to its angular velocity (a
+        throw, a kick): before a substep's prediction, e.g. from a group's begin_substep."""
+        a = self.bodies.to_numpy()
+        a[body, V:V + 3] += np.asarray(dv, float)
+        a[body, W:W + 3] += np.asarray(dw, float)
+        self.bodies.from_numpy(a)
+
     def states(self):
         """Per body: centre of mass, quaternion (w, x, y, z), velocity, angular velocity."""
         a = self.bodies.to_numpy()
