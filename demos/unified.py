@@ -10,18 +10,24 @@ import unified as u
 name = "unified"
 description = "a hammock of water, sand and boxes sagging onto a balloon, with a rope"
 frames = 240
-camera = dict(position=(0.8, 0.95, 0.95), lookat=(0.0, 0.5, 0.0))
+camera = dict(position=(0.82, 0.79, 0.87), lookat=(0.09, 0.38, 0.00))
 
 
-def build(size=0.6, radius=0.01, water_time=1.5, substeps=15, iterations=None, **settings):
-    """A size x size m hammock 0.6 m up, as in fluid_cloth; `radius` sets every particle's
-    size."""
+def build(size=0.6, radius=0.01, water_time=1.5, slack=0.14, substeps=15, iterations=None,
+          **settings):
+    """A size x size m hammock held by its edges 0.6 m up, cut (as in fluid_cloth) to hang
+    `slack` m deep empty, so that it rests on the balloon's top; `radius` sets every
+    particle's size."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.2, **settings)
     h = size / 2
-    scene.add_cloth((size, size), origin=(-h, 0.6, -h), plane="xz", density=1.5,
-                    pinned=lambda p: np.max(np.abs(p[:, [0, 2]]), axis=1) > h - 1e-6,
-                    name="hammock", color=(0.80, 0.45, 0.30), self_collide=False)
+    n = int(round(size / (2 * radius))) + 1
+    sheet = u.geometry.grid((size, size), (n, n), origin=(-h, 0.6, -h), plane="xz")
+    x, z = sheet.vertices[:, 0] / h, sheet.vertices[:, 2] / h
+    sheet.vertices[:, 1] -= slack * (1 - x * x) * (1 - z * z)     # the slack: a bowl
+    scene.add_cloth_mesh(sheet, density=1.5,
+                         pinned=lambda p: np.max(np.abs(p[:, [0, 2]]), axis=1) > h - 1e-6,
+                         name="hammock", color=(0.80, 0.45, 0.30), self_collide=False)
     # The balloon sits on the floor under the hammock, which sags onto it.
     scene.add_balloon(center=(0.0, 0.23, 0.0), radius=0.22, subdivisions=3, pressure=1.2,
                       density=0.2, name="balloon", color=(0.85, 0.25, 0.35))
@@ -42,7 +48,8 @@ def build(size=0.6, radius=0.01, water_time=1.5, substeps=15, iterations=None, *
 
 def check(world):
     """Nothing leaks through the cloth, the balloon keeps its target volume within 5 %,
-    rigid bodies stay rigid, no NaN."""
+    rigid bodies stay rigid, the hammock rests on the balloon, which stays under it, no
+    NaN."""
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the showcase"
     cloth = world.positions("hammock")
@@ -66,3 +73,11 @@ def check(world):
     rigid = world.stats()["residuals"]["rigid"]
     worst = max(v for k, v in rigid.items() if k.startswith("max_goal_deviation"))
     assert worst < 0.1 * 0.06, f"a box deformed by {worst * 1e3:.1f} mm"
+    # The hammock rests on the balloon, which stays under it.
+    balloon = world.positions("balloon")
+    middle = cloth[np.hypot(cloth[:, 0], cloth[:, 2]) < 0.12]
+    gap = min(np.linalg.norm(middle[:, None] - b[None], axis=2).min()
+              for b in np.array_split(balloon, 4))
+    assert gap < 2 * world.radius + 3e-3, f"the hammock is {gap * 1e3:.0f} mm off the balloon"
+    off = float(np.hypot(*balloon.mean(axis=0)[[0, 2]]))
+    assert off < 0.1, f"the balloon rolled {off:.2f} m out from under the hammock"
