@@ -33,7 +33,18 @@ def build(width=1.0, height=0.6, radius=0.01, wind_speed=5.0, substeps=18, itera
                            color=(0.20, 0.40, 0.80))
     scene.add_aerodynamics(flag, wind=gusts(wind_speed), drag=1.2, lift=0.4)
     scene.add_plane((0, 0, 0), (0, 1, 0))
+    scene.on_frame(_watch)
     return scene
+
+
+def _watch(world):
+    """The free bottom corner (picked at the first frame, still near the rest shape) and
+    its height over the run after the first second, for the check: a flapping flag moves
+    it."""
+    x = world.positions("flag")
+    k = world.notes.setdefault("corner", int(np.argmax(x[:, 0] - x[:, 1])))
+    if world.time > 1.0:
+        world.notes.setdefault("corner_heights", []).append(float(x[k, 1]))
 
 
 def check(world):
@@ -43,5 +54,9 @@ def check(world):
         strain = world.stats()["residuals"]["flag.stretch"]["max_strain"]
         assert strain < 0.05, f"flag stretched by {strain:.1%} (more than 5%)"
         assert x[:, 0].mean() > 0.3, "the wind does not hold the flag out"
+        heights = world.notes.get("corner_heights", [])
+        if world.time > 3.0 and heights:
+            swing = max(heights) - min(heights)
+            assert swing > 0.05, f"the flag's free corner moved only {swing * 100:.1f} cm"
     else:
         assert world.stats()["residuals"]["flag.stretch"]["max_strain"] < 0.15

@@ -38,3 +38,9 @@ def check(world):
         top = world.rigid_transforms()["box7"]["position"] if "box7" in world.bodies else None
         if top is not None:
             assert abs(top[0]) < 0.02, "the tower leaned before the ball arrived"
+    boxes = [n for n in world.bodies if n.startswith("box")]
+    if world.time > 3.0 and len(boxes) >= 4:    # knocked over: no box high up any more
+        size = float(np.ptp(world.positions("box0")[:, 1])) + 2 * world.radius
+        highest = max(world.rigid_transforms()[n]["position"][1] for n in boxes)
+        assert highest < 0.5 * len(boxes) * size, \
+            f"the tower still stands ({highest:.2f} m high) after the ball struck"

@@ -11,7 +11,7 @@ frames = 360
 camera = dict(position=(0.15, 0.8, 1.05), lookat=(0.0, 0.62, 0.0))
 
 
-def build(length=1.2, span=0.8, radius=0.01, turns=8.0, turn_time=5.0, young_modulus=1e7,
+def build(length=1.2, span=0.5, radius=0.01, turns=8.0, turn_time=5.0, young_modulus=1e7,
           substeps=40, iterations=2, damping=4.0, **settings):
     """A rod of `length` m between clamps `span` m apart (the slack lets it coil), with no
     gravity; the right end turns `turns` times over `turn_time` s."""
@@ -47,3 +47,14 @@ def check(world):
     assert np.all(np.isfinite(x)), "NaN in the rod"
     res = world.stats()["residuals"]["rods"]
     assert res["max_stretch"] < 0.05, f"the rod stretched {res['max_stretch']:.1%}"
+    if world.time > 3.0:        # twisted well past buckling: it has coiled round itself
+        contacts = self_contacts(x, world.radius)
+        assert contacts >= 10, f"the rod touches itself at only {contacts} pairs: no coils"
+
+
+def self_contacts(x, r):
+    """Pairs of rod particles at least 4 apart along it that touch (closer than 2.5 r):
+    where the plectoneme's strands wrap round each other."""
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    i, j = np.triu_indices(len(x), 4)
+    return int((d[i, j] < 2.5 * r).sum())

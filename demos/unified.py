@@ -73,6 +73,8 @@ def check(world):
     rigid = world.stats()["residuals"]["rigid"]
     worst = max(v for k, v in rigid.items() if k.startswith("max_goal_deviation"))
     assert worst < 0.1 * 0.06, f"a box deformed by {worst * 1e3:.1f} mm"
+    if world.time < 1.0:        # the hammock settles onto the balloon in the first second
+        return
     # The hammock rests on the balloon, which stays under it.
     balloon = world.positions("balloon")
     middle = cloth[np.hypot(cloth[:, 0], cloth[:, 2]) < 0.12]

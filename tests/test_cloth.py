@@ -228,6 +228,9 @@ def test_balloon_bursts_when_the_membrane_tears():
     assert not b.stretch.active_mask().all()
     bend = world.group("balloon.bend")
     assert not bend.active_mask().all()            # hinges across torn edges are gone
+    assert not bend.enabled                        # and the burst skin has gone limp ...
+    world.reset()
+    assert bend.enabled and volume.enabled         # ... until a reset
 
 
 def test_tearing_removes_overstretched_edges_and_reset_restores_them():

@@ -156,3 +156,17 @@ def test_the_demos_camera_keeps_every_particle_in_frame_for_its_whole_run(name):
         world.step()
         worst = max(worst, share_out_of_frame(module, world))
     assert worst == 0.0, f"{worst:.1%} of the particles left the frame"
+
+
+@pytest.mark.parametrize("name", ["balloon", "balloon_burst", "rigid_stack", "twisted_rod",
+                                  "chain", pytest.param("unified", marks=pytest.mark.slow)])
+def test_the_demo_delivers_its_claim_over_its_default_run(name):
+    """The whole default run, then the demo's check, which asserts what the README's table
+    says of it at the end: the balloon knocked about by the volley and still in the
+    picture; the burst skin collapsed (under 30% of its peak volume, below 60% of its height)
+    with the confetti spilled; the tower knocked over; the twisted rod coiled round itself;
+    the chain piled on the floor; the showcase's hammock resting on the balloon."""
+    module = demos.find(name)
+    world = module.build().build()
+    world.step(module.frames)
+    module.check(world)

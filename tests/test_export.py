@@ -94,7 +94,8 @@ def test_obj_frames_hold_the_surfaces_rigid_shapes_and_rope(showcase):
 
 
 def test_obj_leaves_out_torn_triangles(tmp_path):
-    world = demos.build_scene(demos.find("balloon_burst")).build()
+    # a weaker skin, so it tears within a few frames
+    world = demos.build_scene(demos.find("balloon_burst"), tear_strain=0.08).build()
     world.step(16)
     torn = world.group("balloon.tearing").torn
     assert torn > 0

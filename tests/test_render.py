@@ -188,3 +188,20 @@ def test_the_camera_projection_puts_points_where_ggui_draws_them():
     pixels, inside = camera.project([(0.3, 0.1, -0.2)], (320, 180))
     assert inside[0] and np.hypot(*(red.mean(axis=0)[::-1] - pixels[0])) < 3
     assert not camera.project([(0, 0, 3.0)], (320, 180))[1][0]          # behind the eye
+
+
+def test_the_follow_camera_fits_what_it_follows_and_keeps_its_direction():
+    from unified.render import OrbitCamera
+    camera = OrbitCamera((2.0, 1.0, 3.0), (0, 0.5, 0))
+    yaw, pitch = camera.yaw, camera.pitch
+    lower, upper = np.array([-0.3, 0.0, -0.2]), np.array([0.5, 2.5, 0.4])
+    camera.follow(lower, upper, 16 / 9)                 # the first call jumps to the fit
+    corners = np.array([[(lower, upper)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+    pixels, inside = camera.project(corners, (1600, 900))
+    assert inside.all()
+    ndc = np.abs(pixels / (1600, 900) * 2 - 1)
+    assert np.isclose(ndc.max(), 0.85, atol=1e-6)       # tight at the margin
+    assert (camera.yaw, camera.pitch) == (yaw, pitch)
+    far = camera.distance
+    camera.follow(lower, lower + 0.1, 16 / 9)           # then eases towards a new fit
+    assert 0.5 * far < camera.distance < far

@@ -26,11 +26,11 @@ def _same_run(name, before, after, tmp_path, **settings):
 
 # The showcase holds every kind of state (cloth, a balloon's pressure, rigid poses, a rod, an
 # emitter part way through its release, fluid lambdas); balloon_burst is saved after its
-# first tears (torn edges, the tear threshold); particle_dreams recycles particles with its
+# burst (torn edges, the tear threshold, its limp skin); particle_dreams recycles particles with its
 # own random numbers; granular runs its neighbour lists in parallel.
 @pytest.mark.parametrize("name, before, settings", [
     ("unified", 40, {}),
-    ("balloon_burst", 14, {}),
+    ("balloon_burst", 100, {}),
     ("particle_dreams", 20, dict(count=600, lifetime=0.15)),
     ("granular", 10, dict(particles=6000)),
 ])

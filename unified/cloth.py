@@ -194,7 +194,7 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
     if tear_strain is not None:         # last: it checks the strain everything else leaves
         torn_by = [stretch] + ([shear_group] if shear == "diagonal" else [])
         handle.tearing = Tearing(torn_by, tear_strain, bend_group, hinge_edges, on_tear,
-                                 tear_spread, name=f"{name}.tearing")
+                                 tear_spread, name=f"{name}.tearing", limp=closed)
         groups.append(handle.tearing)
     for g in groups:
         scene.add_constraint(g)

@@ -426,14 +426,16 @@ class Tearing(Constraint):
     hinge of `bending` to its edge in groups[0], -1 for none); `on_tear(world)` runs at the first tear
     (a balloon bursts). After the first tear the threshold becomes `spread` x threshold:
     a torn membrane rips on at lower strain (the stress concentrates at the crack tips,
-    which a coarse mesh cannot resolve). The stats report how many edges are torn."""
+    which a coarse mesh cannot resolve). limp: at the first tear the bending lets go too (a
+    burst balloon's rubber folds instead of keeping its round shape; World.reset restores
+    it). The stats report how many edges are torn."""
 
     def __init__(self, groups, threshold, bending=None, hinge_edges=None, on_tear=None,
-                 spread=1.0, name="tearing"):
+                 spread=1.0, name="tearing", limp=False):
         self.groups, self.initial_threshold = list(groups), float(threshold)
         self.threshold, self.spread = float(threshold), float(spread)
         self.bending, self.hinge_edges = bending, hinge_edges
-        self.on_tear, self.name = on_tear, name
+        self.on_tear, self.name, self.limp = on_tear, name, bool(limp) and bending is not None
         self.torn = 0
         self.first_tear_time = None
 
@@ -444,6 +446,8 @@ class Tearing(Constraint):
         self.torn = 0
         self.first_tear_time = None
         self.threshold = self.initial_threshold
+        if self.limp:
+            self.bending.enabled = True
 
     def _tear(self, world):
         x = world.particles.x
@@ -457,6 +461,8 @@ class Tearing(Constraint):
             self.first_tear_time = world.time + h
             self.threshold *= self.spread
             new += self._tear(world)
+            if self.limp:
+                self.bending.enabled = False
             if self.on_tear is not None:
                 self.on_tear(world)
         self.torn += new
