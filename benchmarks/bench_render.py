@@ -79,11 +79,10 @@ def main():
     for name in args.demos.split(","):
         n, row = measure(name, res, args.frames)
         surface = row.get(("surface", True))
-        lines.append(
-            f"| {name} | {n} | {row['sim']:.0f} | {row['particles', False]:.0f} "
-            f"| {row['particles', True]:.0f} | {f'{surface:.0f}' if surface else '-'} "
-            f"| {f'{row['extract']:.0f}' if surface else '-'} "
-            f"| {row['triangles'] if surface else '-'} |")
+        fluid = (f"{surface:.0f} | {row['extract']:.0f} | {row['triangles']}" if surface
+                 else "- | - | -")
+        lines.append(f"| {name} | {n} | {row['sim']:.0f} | {row['particles', False]:.0f} "
+                     f"| {row['particles', True]:.0f} | {fluid} |")
         print(lines[-1], flush=True)
     publish(lines, "RENDER", args.write)
 
