@@ -218,14 +218,31 @@ CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloo
             "unified": (_saturated, 0.01, 5)}
 
 
+@pytest.fixture(scope="module")
+def captures(tmp_path_factory):
+    """`unified run NAME --headless --frames 5 --out DIR --res 320x240` for every demo of
+    CAPTURED, through the command line's main() in one child process (one Taichi runtime:
+    the kernels they share compile once): {name: (exit status, its frames folder)}."""
+    folder = tmp_path_factory.mktemp("captures")
+    code = ("from unified.cli import main\n"
+            f"for name in {sorted(CAPTURED)!r}:\n"
+            "    rc = main(['run', name, '--headless', '--frames', '5', '--out', "
+            f"{str(folder)!r} + '/' + name, '--res', '320x240'])\n"
+            "    print('captured', name, rc, flush=True)\n")
+    out = run_python(code, timeout=900)
+    status = dict(line.split()[1:] for line in out.stdout.splitlines()
+                  if line.startswith("captured "))
+    return {name: (int(status.get(name, -1)), folder / name, out.stderr[-2000:])
+            for name in CAPTURED}
+
+
 @pytest.mark.parametrize("name", sorted(CAPTURED))
-def test_demos_capture_headless_frames(tmp_path, name):
+def test_demos_capture_headless_frames(captures, name):
     """Five headless frames of each cloth, fluid, rigid and rod demo, its subject visible."""
     import imageio.v3 as iio
-    out = run_cli("run", name, "--headless", "--frames", 5, "--out", tmp_path,
-                  "--res", "320x240")
-    assert out.returncode == 0, out.stderr
-    pngs = sorted(tmp_path.glob("frame_*.png"))
+    rc, folder, stderr = captures[name]
+    assert rc == 0, stderr
+    pngs = sorted(folder.glob("frame_*.png"))
     assert len(pngs) == 5
     img = iio.imread(pngs[-1]).astype(float)
     shows, least, contrast = CAPTURED[name]

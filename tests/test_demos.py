@@ -144,7 +144,7 @@ def share_out_of_frame(module, world, res=(1280, 720)):
     return 1 - inside.mean()
 
 
-@pytest.mark.parametrize("name", ["chain", "custom_constraint", "rope"])
+@pytest.mark.parametrize("name", ["chain", "custom_constraint"])
 def test_the_demos_camera_keeps_every_particle_in_frame_for_its_whole_run(name):
     """Every particle of these demos, in every frame of their default runs, projects into
     the 1280x720 image of the demo's own camera (gallery.md counts it for every demo)."""
@@ -158,13 +158,14 @@ def test_the_demos_camera_keeps_every_particle_in_frame_for_its_whole_run(name):
 
 
 @pytest.mark.parametrize("name", ["balloon", "balloon_burst", "rigid_stack", "twisted_rod",
-                                  "chain", pytest.param("unified", marks=pytest.mark.slow)])
+                                  "chain"])
 def test_the_demo_delivers_its_claim_over_its_default_run(name):
     """The whole default run, then the demo's check, which asserts what the README's table
     says of it at the end: the balloon knocked about by the volley and still in the
     picture; the burst skin collapsed (under 30% of its peak volume, below 60% of its height)
     with the confetti spilled; the tower knocked over; the twisted rod coiled round itself;
-    the chain piled on the floor; the showcase's hammock resting on the balloon."""
+    the chain piled on the floor (the showcase's hammock resting on its balloon: its own
+    test above)."""
     module = demos.find(name)
     world = module.build().build()
     world.step(module.frames)

@@ -339,7 +339,8 @@ class Renderer:
         self.rigid_colors = ti.Vector.field(3, ti.f32, offset)
         self.rigid_group_colors = np.concatenate(owner_colors).astype(np.float32)
         self._rigid_colors()
-        idx = np.concatenate(tris).reshape(-1).astype(np.int32)
+        self.rigid_tris = np.concatenate(tris).astype(np.int32)
+        idx = self.rigid_tris.reshape(-1)
         self.rigid_indices = ti.field(ti.i32, len(idx))
         self.rigid_indices.from_numpy(idx)
 
@@ -501,14 +502,7 @@ class Renderer:
         self.quads = self._vectors(quads)
         self.lines = self._vectors(lines)
         self.sphere_centers = self._vectors([s[0] for s in self.spheres])
-        self.tiles = None
-        if g is not None:
-            verts, colors, tris = g.tiles(self.background, self.camera.distance)
-            self.tiles = self._vectors(verts)
-            self.tile_colors = self._vectors(colors)
-            self.tile_normals = self._vectors(np.tile(g.normal, (len(verts), 1)))
-            self.tile_indices = ti.field(ti.i32, tris.size)
-            self.tile_indices.from_numpy(tris.reshape(-1))
+        self.tiles = None if g is None else g.tiles(self.background, self.camera.distance)
 
     def _fluid_surface(self):
         """Fluid drawn as its free surface (fluid_surface.py) instead of particles, and so
@@ -531,35 +525,36 @@ class Renderer:
                                  if h.kind not in ("fluid", "mpm")]
 
     def _shadows(self):
-        """Fields for the shadows (discs under particles, rods and spheres; the cloth's and
-        the rigid bodies' meshes flattened) and for pins (dark knobs on fixed particles)."""
+        """The ground and every shadow on it as one mesh (see _draw_ground), and a field for
+        pins (dark knobs on fixed particles)."""
         n = self.world.particles.count
         self.pin_kinds = ("chain", "cloth", "balloon", "rod")    # not markers (orbit)
         self.pins = ti.Vector.field(3, ti.f32, n)
-        if not self.shadows:
+        self.ground_mesh = None
+        if self.tiles is None:
             return
-        casters = n + (len(self.rod_segments) if self.rod_handles else 0) + len(self.spheres)
-        ring = np.array([(math.cos(a), math.sin(a)) for a in
-                         np.linspace(0, 2 * math.pi, DISC_SIDES, endpoint=False)])
-        self.disc_ring = ring
-        self.disc_vertices = ti.Vector.field(3, ti.f32, casters * (DISC_SIDES + 1))
-        self.disc_colors = ti.Vector.field(3, ti.f32, casters * (DISC_SIDES + 1))
-        self.disc_normals = self._vectors(np.tile(self.ground.normal,
-                                                  (casters * (DISC_SIDES + 1), 1)))
-        k = np.arange(DISC_SIDES)
-        fan = np.stack([np.zeros(DISC_SIDES, int), 1 + k, 1 + (k + 1) % DISC_SIDES], axis=1)
-        tris = (fan[None] + (DISC_SIDES + 1) * np.arange(casters)[:, None, None]).reshape(-1)
-        self.disc_indices = ti.field(ti.i32, tris.size)
-        self.disc_indices.from_numpy(tris.astype(np.int32))
-        if self.triangles is not None:
-            self.cloth_shadow = ti.Vector.field(3, ti.f32, n)
-            self.cloth_shadow_colors = ti.Vector.field(3, ti.f32, n)
-            self.cloth_shadow_normals = self._vectors(np.tile(self.ground.normal, (n, 1)))
-        if self.rigid_handles:
-            m = len(self.rigid_rest)
-            self.rigid_shadow = ti.Vector.field(3, ti.f32, m)
-            self.rigid_shadow_colors = ti.Vector.field(3, ti.f32, m)
-            self.rigid_shadow_normals = self._vectors(np.tile(self.ground.normal, (m, 1)))
+        verts, tris = len(self.tiles[0]), len(self.tiles[2])
+        if self.shadows:
+            casters = n + (len(self.rod_segments) if self.rod_handles else 0) + \
+                len(self.spheres)
+            angles = np.linspace(0, 2 * math.pi, DISC_SIDES, endpoint=False)
+            self.disc_ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+            k = np.arange(DISC_SIDES)
+            self.disc_fan = np.stack([np.zeros(DISC_SIDES, int), 1 + k,
+                                      1 + (k + 1) % DISC_SIDES], axis=1)
+            verts += casters * (DISC_SIDES + 1)
+            tris += casters * DISC_SIDES
+            if self.triangles is not None:
+                verts, tris = verts + n, tris + len(self.triangles)
+            if self.rigid_handles:
+                verts += len(self.rigid_rest)
+                tris += len(self.rigid_tris)
+            verts += 1024       # the poles' shadows (made after this)
+            tris += 2048
+        self.ground_mesh = (ti.Vector.field(3, ti.f32, verts), ti.Vector.field(3, ti.f32, verts),
+                            self._vectors(np.tile(self.ground.normal, (verts, 1))),
+                            ti.field(ti.i32, 3 * tris))
+        self._ground_counts = None
 
     @staticmethod
     def _vectors(points):
@@ -583,7 +578,7 @@ class Renderer:
     def _poles(self):
         """A pole under each body pinned along a vertical line (the flag's edge): a capsule
         from the ground to just above the top pin, and its shadow."""
-        self.pole = None
+        self.pole, self.pole_shadow = None, None
         g = self.ground
         fixed = self.world.particles.inv_mass.to_numpy() == 0
         x = self.world.particles.x.to_numpy()
@@ -612,9 +607,7 @@ class Renderer:
         self.pole_indices.from_numpy(tris.reshape(-1).astype(np.int32))
         if self.shadows:
             p, h = g.project(verts)
-            self.pole_shadow = self._vectors(p)
-            self.pole_shadow_colors = self._vectors(g.shade(h))
-            self.pole_shadow_normals = self._vectors(np.tile(g.normal, (len(p), 1)))
+            self.pole_shadow = (p[:1024], g.shade(h)[:1024], tris[np.all(tris < 1024, axis=1)])
 
     def out_of_frame(self):
         """The share of the scene's particles that lie outside this view's image (those an
@@ -645,8 +638,10 @@ class Renderer:
                                          for h in self.rod_handles]))
         return centres, radii
 
-    def _draw_shadows(self, x):
+    def _shadow_pieces(self, x):
+        """(vertices, colours, triangles) of every shadow on the ground this frame."""
         g = self.ground
+        pieces = []
         centres, radii = self._drawn_particles(x)
         centres += [np.array([c for c, _ in self.spheres]).reshape(-1, 3)]
         radii += [np.array([r for _, r in self.spheres])]
@@ -659,27 +654,41 @@ class Renderer:
             ring = self.disc_ring[:, :1] * t + self.disc_ring[:, 1:] * b
             verts = np.concatenate([p[:, None], p[:, None] + r[:, None, None] * ring], axis=1)
             colors = np.repeat(g.shade(h - r)[:, None], DISC_SIDES + 1, axis=1)
-            self.disc_vertices.from_numpy(_padded(verts.reshape(-1, 3),
-                                                  self.disc_vertices.shape[0]))
-            self.disc_colors.from_numpy(_padded(colors.reshape(-1, 3),
-                                                self.disc_colors.shape[0]))
-            self._mesh(self.disc_vertices, indices=self.disc_indices, normals=self.disc_normals,
-                       per_vertex_color=self.disc_colors, index_count=3 * DISC_SIDES * len(p),
-                       vertex_count=len(p) * (DISC_SIDES + 1))
+            fans = self.disc_fan[None] + (DISC_SIDES + 1) * np.arange(len(p))[:, None, None]
+            pieces.append((verts.reshape(-1, 3), colors.reshape(-1, 3), fans.reshape(-1, 3)))
         if self.triangles is not None:
             p, h = g.project(x)
-            self.cloth_shadow.from_numpy(p.astype(np.float32))
-            self.cloth_shadow_colors.from_numpy(g.shade(h))
-            self._mesh(self.cloth_shadow, indices=self.mesh_indices,
-                       normals=self.cloth_shadow_normals,
-                       per_vertex_color=self.cloth_shadow_colors, two_sided=True)
+            pieces.append((p, g.shade(h), self.visible_triangles))
         if self.rigid_handles:
             p, h = g.project(self.rigid_vertices.to_numpy())
-            self.rigid_shadow.from_numpy(p.astype(np.float32))
-            self.rigid_shadow_colors.from_numpy(g.shade(h))
-            self._mesh(self.rigid_shadow, indices=self.rigid_indices,
-                       normals=self.rigid_shadow_normals,
-                       per_vertex_color=self.rigid_shadow_colors, two_sided=True)
+            pieces.append((p, g.shade(h), self.rigid_tris))
+        if self.pole_shadow is not None:
+            pieces.append(self.pole_shadow)
+        return pieces
+
+    def _draw_ground(self, x):
+        """The ground's tiles and the shadows on them, in one mesh: with Mesa's software
+        Vulkan a mesh draw is now and then lost from a frame (see __init__). A lost
+        shadow mesh of its own left the ground as it was, so nothing told that frame from a
+        good one and the shadows flickered; a lost ground uncovers the background, which
+        frame() reads again."""
+        vertices, colors, normals, indices = self.ground_mesh
+        if self.shadows or self._ground_counts is None:
+            pieces = [self.tiles] + (self._shadow_pieces(x) if self.shadows else [])
+            offsets = np.cumsum([0] + [len(v) for v, _, _ in pieces])
+            v = np.concatenate([p[0] for p in pieces])[:vertices.shape[0]]
+            tris = np.concatenate([p[2] + o for p, o in zip(pieces, offsets)])
+            tris = tris[np.all(tris < len(v), axis=1)][:indices.shape[0] // 3]
+            vertices.from_numpy(_padded(v, vertices.shape[0]))
+            colors.from_numpy(_padded(np.concatenate([p[1] for p in pieces])[:len(v)],
+                                      colors.shape[0]))
+            flat = np.zeros(indices.shape[0], np.int32)
+            flat[:tris.size] = tris.reshape(-1)
+            indices.from_numpy(flat)
+            self._ground_counts = (len(v), tris.size)
+        self._mesh(vertices, indices=indices, normals=normals, per_vertex_color=colors,
+                   two_sided=True, vertex_count=self._ground_counts[0],
+                   index_count=self._ground_counts[1])
 
     def _draw_segments(self):
         """The lines the constraint groups ask for (Constraint.segments): strings,
@@ -757,9 +766,6 @@ class Renderer:
             self._update_rigid_meshes()
         if self.fluid_handles or self.color_mode == "velocity":
             self._update_colors()
-        if self.tiles is not None:
-            self._mesh(self.tiles, indices=self.tile_indices, normals=self.tile_normals,
-                       per_vertex_color=self.tile_colors)
         if self.quads is not None:
             self._mesh(self.quads, color=(0.78, 0.80, 0.84), two_sided=True)
         if self.lines is not None:
@@ -776,14 +782,10 @@ class Renderer:
                        normals=self.rigid_normals, per_vertex_color=self.rigid_colors)
         if self.rod_handles:
             self._draw_rods(host)
-        if self.shadows:
-            self._draw_shadows(host)
+        if self.ground_mesh is not None:
+            self._draw_ground(host)
         if self.pole is not None:
             self._mesh(self.pole, indices=self.pole_indices, color=POLE)
-            if self.shadows:
-                self._mesh(self.pole_shadow, indices=self.pole_indices,
-                           normals=self.pole_shadow_normals,
-                           per_vertex_color=self.pole_shadow_colors, two_sided=True)
         self._draw_pins(host)
         self._draw_segments()
         for h in self.particle_handles:

@@ -522,7 +522,7 @@ def sweep_demos(quick):
         base = demos.build_scene(module)
         subs = [base.substeps] if quick else \
             sorted({max(1, base.substeps // 2), base.substeps, 2 * base.substeps})
-        its = sorted({1, base.iterations})
+        its = [base.iterations] if quick else sorted({1, base.iterations})
         print(f"### {name}", flush=True)
         try:
             rows = sweep.sweep(module, 3 if quick else 20, subs, its)
