@@ -137,7 +137,7 @@ def test_fluid_cloth_holds_its_water_as_a_level_pool():
 
 def share_out_of_frame(module, world, res=(1280, 720)):
     """The share of the world's particles outside the image of the demo's camera."""
-    from unified.render import OrbitCamera
+    from unified.camera import OrbitCamera
     camera = OrbitCamera(**module.camera) if getattr(module, "camera", None) else \
         OrbitCamera.framing(*world.bounds)
     _, inside = camera.project(world.positions(), res)

@@ -115,7 +115,7 @@ def test_see_through_blends_the_surface_only_where_it_covers_something():
 
 
 def test_a_window_larger_than_the_screen_is_shrunk_to_fit_inside_it():
-    from unified.render import fit_window
+    from unified.camera import fit_window
     size, pos = fit_window((1920, 1080), (1366, 768))
     assert size[0] <= 0.9 * 1366 and size[1] <= 0.9 * 768
     assert abs(size[0] / size[1] - 16 / 9) < 0.01
@@ -191,7 +191,7 @@ def test_the_camera_projection_puts_points_where_ggui_draws_them():
 
 
 def test_the_follow_camera_fits_what_it_follows_and_keeps_its_direction():
-    from unified.render import OrbitCamera
+    from unified.camera import OrbitCamera
     camera = OrbitCamera((2.0, 1.0, 3.0), (0, 0.5, 0))
     yaw, pitch = camera.yaw, camera.pitch
     lower, upper = np.array([-0.3, 0.0, -0.2]), np.array([0.5, 2.5, 0.4])

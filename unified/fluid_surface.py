@@ -8,7 +8,6 @@ edges, and one quad for each grid edge it crosses, joining the four cells around
 Unlike marching cubes it needs no case table and gives about half the triangles; normals are
 -grad phi, so the shading is smooth. All of it is one kernel launch.
 """
-import math
 
 import numpy as np
 import taichi as ti
