@@ -38,7 +38,7 @@ images: setup
 	$(BIN)/unified run unified --headless --frames 90 --out out/images/unified --res 960x540
 	cp out/images/unified/frame_00089.png docs/images/unified.png
 
-# docs/gallery.md: every demo's early, middle and last frames and its cost (about 30 min).
+# docs/gallery.md: every demo's early, middle and last frames and its cost (about 10 min).
 gallery: setup
 	$(BIN)/python benchmarks/gallery.py
 

@@ -30,7 +30,7 @@ INTRO = """# Gallery
 
 Every demo at its defaults, as `unified run NAME --headless` captures it: a frame a tenth of
 the way in, the middle frame and the last one, at 640x360. Regenerate with `make gallery`
-(benchmarks/gallery.py, about half an hour on 2 cores); `python benchmarks/gallery.py
+(benchmarks/gallery.py, about 10 minutes on 2 cores); `python benchmarks/gallery.py
 --demos NAME` redoes one. *Most out of frame* is the largest share of the scene's particles
 that lay outside the image in any frame of the run; *check* is the demo's own `check()` at
 the end (particle_dreams keeps its unborn particles waiting 50 m up, out of the
