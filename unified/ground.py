@@ -14,10 +14,10 @@ from .constraints.colliders import BOX, PLANE
 
 TILES_PER_SIZE = 6      # tiles across the scene's size
 REACH = 6.0             # the ground's least half-width in scene sizes
-MAX_TILES = 160         # across its width at most (coarser tiles beyond)
+MAX_TILES = 160         # across its width at most (larger tiles where it reaches far)
 # Albedos: GGUI's lights (render.py) brighten a face towards them by about 1.2.
 CHECKER = (0.70, 0.72, 0.75), (0.64, 0.66, 0.70)
-HORIZON = 1.1          # the far ground's albedo, as a share of the background colour
+HORIZON = 1.1           # the far ground's albedo, as a share of the background colour
 SHADOW = 0.4            # the darkest shadow, as a share of the ground's colour
 SHADOW_FADE = 1.0       # in scene sizes: a point this high casts no shadow
 LIFT = 1e-3             # shadows sit this far above the ground, in scene sizes
