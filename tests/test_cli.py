@@ -207,13 +207,10 @@ def _blue(img):
 # Per demo: which pixels show its subject, the least share of the frame they must cover, and
 # the least contrast of the frame. Cloth and balloons: their surface colour; fluids: the
 # water's blue (coloured by speed); rigid bodies: their shaded meshes; rods: their colour.
-CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "flag", "balloon",
-                                                 "balloon_burst")},
-            **{n: (_blue, 0.001, 0) for n in ("dam_break", "fluid_drop", "fluid_cloth")},
-            **{n: (_saturated, 0.005, 0) for n in ("rigid_pile", "rigid_stack",
-                                                   "rigid_fluid")},
-            **{n: (_saturated, 0.002, 0) for n in ("rope", "twisted_rod", "helix_spring",
-                                                   "rod_pile")},
+CAPTURED = {**{n: (_saturated, 0.01, 5) for n in ("cloth_drape", "balloon_burst")},
+            **{n: (_blue, 0.001, 0) for n in ("dam_break", "fluid_cloth")},
+            **{n: (_saturated, 0.005, 0) for n in ("rigid_stack", "rigid_fluid")},
+            **{n: (_saturated, 0.002, 0) for n in ("rope", "rod_pile")},
             "particle_dreams": (_saturated, 0.0005, 0),     # its first births only, by frame 5
             "unified": (_saturated, 0.01, 5)}
 

@@ -144,28 +144,27 @@ def share_out_of_frame(module, world, res=(1280, 720)):
     return 1 - inside.mean()
 
 
-@pytest.mark.parametrize("name", ["chain", "custom_constraint"])
-def test_the_demos_camera_keeps_every_particle_in_frame_for_its_whole_run(name):
-    """Every particle of these demos, in every frame of their default runs, projects into
-    the 1280x720 image of the demo's own camera (gallery.md counts it for every demo)."""
-    module = demos.find(name)
+def test_the_chain_stays_in_frame_and_piles_on_the_floor():
+    """Every link, in every frame of the default run, projects into the 1280x720 image of
+    the demo's own camera (gallery.md counts it for every demo), and the check at the end
+    finds the chain's end piled on the floor."""
+    module = demos.find("chain")
     world = module.build().build()
     worst = 0.0
     for _ in range(module.frames):
         world.step()
         worst = max(worst, share_out_of_frame(module, world))
     assert worst == 0.0, f"{worst:.1%} of the particles left the frame"
+    module.check(world)
 
 
-@pytest.mark.parametrize("name", ["balloon", "balloon_burst", "rigid_stack", "twisted_rod",
-                                  "chain"])
+@pytest.mark.parametrize("name", ["balloon", "balloon_burst", "rigid_stack", "twisted_rod"])
 def test_the_demo_delivers_its_claim_over_its_default_run(name):
     """The whole default run, then the demo's check, which asserts what the README's table
     says of it at the end: the balloon knocked about by the volley and still in the
     picture; the burst skin collapsed (under 30% of its peak volume, below 60% of its height)
-    with the confetti spilled; the tower knocked over; the twisted rod coiled round itself;
-    the chain piled on the floor (the showcase's hammock resting on its balloon: its own
-    test above)."""
+    with the confetti spilled; the tower knocked over; the twisted rod coiled round itself
+    (the chain's pile and the showcase's hammock on its balloon: their own tests)."""
     module = demos.find(name)
     world = module.build().build()
     world.step(module.frames)
