@@ -131,7 +131,7 @@ class FluidSurface:
     """The surface of the particles of `handles` (the renderer's fluid bodies, or material
     point bodies of one colour), which lie about `spacing` apart.
 
-    update(x_host) rebuilds it from the particle positions; then `vertices`, `normals` and
+    update(x, x_host) rebuilds it from the particle positions; then `vertices`, `normals` and
     `indices` (Taichi fields, as GGUI's scene.mesh takes them) hold `vertex_count` vertices
     and `index_count` indices. coarse=True doubles the cell (an interactive window while the
     camera moves)."""
@@ -154,7 +154,6 @@ class FluidSurface:
         self.counts = ti.field(ti.i32, 2)
         self.members = None
         self.vertex_count = self.index_count = 0
-        self.cost = {}
 
     def _members(self):
         counts = tuple(h.emitter.emitted if h.emitter else h.count for h in self.handles)
@@ -189,6 +188,6 @@ class FluidSurface:
         self.index_count = int(min(3 * nt, self.indices.shape[0] // 6 * 6))
 
     def triangles(self):
-        """(m, 3) vertex ids and (n, 3) vertex positions of the current surface (numpy)."""
+        """The current surface as numpy: vertex positions (n, 3) and triangles (m, 3)."""
         tris = self.indices.to_numpy()[:self.index_count].reshape(-1, 3)
         return self.vertices.to_numpy()[:self.vertex_count], tris
