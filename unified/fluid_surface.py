@@ -156,7 +156,7 @@ class FluidSurface:
         self.vertex_count = self.index_count = 0
 
     def _members(self):
-        counts = tuple(h.emitter.emitted if h.emitter else h.count for h in self.handles)
+        counts = tuple(h.released for h in self.handles)
         if self.members is None or counts != self._member_counts:
             ids = np.concatenate([np.arange(h.start, h.start + c, dtype=np.int32)
                                   for h, c in zip(self.handles, counts)])

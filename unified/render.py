@@ -542,7 +542,7 @@ class Renderer:
         drawn = {h.name for h in self.particle_handles}
         for h in self.world.bodies.values():
             if h.name in drawn or h.kind in ("fluid", "mpm"):
-                count = h.emitter.emitted if h.emitter else h.count
+                count = h.released
                 centres.append(x[h.start:h.start + count])
                 radii.append(np.full(count, h.draw_radius or self.world.radius))
         if self.rod_handles:
@@ -653,8 +653,7 @@ class Renderer:
 
     def _released(self):
         """Ids of the particles drawn: all but those an emitter has not released yet."""
-        return np.concatenate([np.arange(h.start, h.start + (h.emitter.emitted if h.emitter
-                                                             else h.count))
+        return np.concatenate([np.arange(h.start, h.start + h.released)
                                for h in self.world.bodies.values()])
 
     def draw(self, surface=True):
@@ -703,7 +702,7 @@ class Renderer:
         self._draw_pins(host)
         self._draw_segments()
         for h in self.particle_handles:
-            count = h.emitter.emitted if h.emitter else h.count
+            count = h.released
             if count:
                 self.scene.particles(x, radius=self._sprite(h.draw_radius or self.world.radius),
                                      per_vertex_color=self.color, index_offset=h.start,

@@ -57,6 +57,11 @@ class Handle:
     mpm: object = None                  # the scene's MaterialPoints group
     material: object = None             # its unified.NeoHookean / HerschelBulkley
 
+    @property
+    def released(self):
+        """How many of its particles are out: all but those its emitter holds back yet."""
+        return self.emitter.emitted if self.emitter else self.count
+
     def intact_triangles(self):
         """(m,) bool: the surface's triangles none of whose stretch edges has torn."""
         if self.tearing is None or not self.tearing.torn:
