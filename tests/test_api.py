@@ -53,6 +53,7 @@ def test_bad_input_raises_value_error_naming_it(call, match):
 
 @pytest.mark.parametrize("kw, match", [
     (dict(radius=0), "radius"), (dict(radius=-1), "radius"), (dict(substeps=0), "substeps"),
+    (dict(substeps="fast"), "'auto'"),
     (dict(iterations=0), "iterations"), (dict(solver="newton"), "solver"),
     (dict(sor=2.5), "sor"), (dict(dt=0), "dt"), (dict(gravity=(0, np.nan, 0)), "gravity"),
 ])

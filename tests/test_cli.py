@@ -26,12 +26,12 @@ def test_list_shows_demos_with_frames_length_and_descriptions():
 
 
 def test_describe_lists_settings_bodies_and_groups():
-    out = run_cli("run", "rope", "--describe")
+    out = run_cli("run", "rope", "--describe", "--substeps", "auto")
     assert out.returncode == 0, out.stderr
     text = out.stdout
     from unified import demos
     module = demos.find("rope")
-    assert f"frames: {module.frames}" in text and "substeps x" in text
+    assert f"frames: {module.frames}" in text and "auto substeps (at least 2;" in text
     world = demos.build_scene(module).build()
     for name, h in world.bodies.items():
         assert f"{name}" in text and f"{h.count} particles" in text
@@ -99,6 +99,7 @@ def test_headless_capture_end_to_end(tmp_path):
     (["run", "granular", "--video", "out.avi"], ".mp4 or .gif"),
     (["run", "granular", "--res", "321x240", "--video", "x.mp4"], "even"),
     (["run", "granular", "--substeps", "0"], "--substeps"),
+    (["run", "granular", "--substeps", "many"], "or auto"),
     (["list", "--path", "/nonexistent"], "/nonexistent"),
 ])
 def test_bad_arguments_exit_2_with_a_message(args, needle, tmp_path):

@@ -216,6 +216,80 @@ def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():
     assert np.linalg.norm(x[solid.start] - x[solid.start + 1]) > 0.04 - 1e-4
 
 
+def _shot_at_a_particle_wall(substeps):
+    """A 2 cm particle at 20 m/s (8 radii per substep at 4 substeps) at a wall of fixed
+    particles 4 cm apart: (the shot's x after 10 frames, every frame's (substeps, speed at
+    its start))."""
+    s = u.Scene(radius=0.02, substeps=substeps, gravity=(0, 0, 0))
+    ys, zs = np.meshgrid(np.arange(-5, 6) * 0.04, np.arange(-5, 6) * 0.04)
+    wall = np.stack([np.zeros(ys.size), ys.ravel(), zs.ravel()], 1)
+    s.add_particles(wall, name="wall", fixed=np.ones(len(wall), bool))
+    s.add_particles([[-0.5, 0.01, 0.005]], velocities=[[20.0, 0.0, 0.0]], name="shot")
+    world = s.build()
+    frames, speed = [], 20.0
+    for _ in range(10):
+        stats = world.step()
+        frames.append((stats["substeps"], speed))
+        speed = stats["max_speed"]
+    return float(world.positions("shot")[0][0]), frames
+
+
+def test_auto_substeps_keep_a_fast_particle_from_passing_a_wall_of_particles():
+    """substeps="auto" (World.frame_substeps): each frame runs as many substeps as keep the
+    fastest particle within its radius per substep, so the shot meets the wall and comes
+    back; at a fixed 4 substeps it steps through it."""
+    through, _ = _shot_at_a_particle_wall(4)
+    assert through > 0.1
+    x, frames = _shot_at_a_particle_wall("auto")
+    assert x < 0.0
+    for substeps, speed in frames:
+        assert substeps >= u.World.AUTO_MIN
+        assert speed / 60 / substeps < 0.02         # v h < r at the frame's start
+    assert frames[0][0] == math.ceil(20.0 / 60 / 0.02)   # no more than the rule asks
+
+
+def _stiff_chain(integrator, substeps):
+    """Ten 10 g particles on springs of 1e4 N/m (omega up to 2800 rad/s), pinned at one
+    end and released stretched 10%: (energy at the start, the largest over the first 30
+    frames, over the next 30)."""
+    n = 10
+    s = u.Scene(substeps=substeps, gravity=(0, 0, 0), integrator=integrator,
+                particle_collisions=False, check_nan=False)
+    fixed = np.zeros(n, bool)
+    fixed[0] = True
+    s.add_particles(np.stack([np.arange(n) * 0.11, np.zeros(n), np.zeros(n)], 1), mass=0.01,
+                    fixed=fixed)
+    s.add_springs(np.stack([np.arange(n - 1), np.arange(1, n)], 1), 1e4, rest=0.1)
+    world = s.build()
+    start, most = world.solver_impl.energy(), [0.0, 0.0]
+    for frame in range(60):
+        world.step()
+        with np.errstate(all="ignore"):         # the fixed-step run overflows
+            e = world.solver_impl.energy()
+        half = frame // 30
+        most[half] = max(most[half], e) if np.isfinite(e) else np.inf
+    return start, most[0], most[1]
+
+
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "verlet"])
+def test_auto_substeps_keep_an_explicit_integrator_stable_on_stiff_springs(integrator):
+    """At 4 substeps (h omega = 11) the chain blows up; "auto" keeps h omega below 2 by the
+    Gershgorin bound on the springs (Integrator.max_step): the energy oscillates about its
+    start within 15% (a symplectic scheme's error near its limit) and does not grow."""
+    start, first, second = _stiff_chain(integrator, 4)
+    assert not second < 10 * start
+    start, first, second = _stiff_chain(integrator, "auto")
+    assert first < 1.15 * start and second < 1.01 * first
+
+
+def test_auto_substeps_warn_that_forward_euler_cannot_be_kept_stable():
+    with pytest.warns(RuntimeWarning, match="forward_euler"):
+        s = u.Scene(substeps="auto", integrator="forward_euler", particle_collisions=False)
+        s.add_particles([[0, 0, 0], [0.1, 0, 0]], mass=0.01)
+        s.add_springs([[0, 1]], 100.0)
+        s.build()
+
+
 @pytest.mark.parametrize("offset", [0.0, 0.05])
 def test_fast_particle_does_not_tunnel_through_a_sphere_collider(offset):
     """100 m/s at a 10 cm sphere collider, 0.42 m per substep (four times its diameter): it

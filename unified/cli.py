@@ -39,6 +39,17 @@ def _pos_int(text):
     return v
 
 
+def _substeps(text):
+    """--substeps: a count >= 1, or auto (World.frame_substeps)."""
+    if text == "auto":
+        return text
+    try:
+        return _pos_int(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1 or auto") \
+            from None
+
+
 def _resolution(text):
     try:
         w, h = (int(p) for p in text.lower().split("x"))
@@ -103,9 +114,10 @@ def _parser():
     run.add_argument("--no-audio", action="store_true",
                      help="leave the sound track out of the MP4")
     _runtime_options(run)
-    run.add_argument("--substeps", type=_pos_int,
-                     help="override the scene's substeps (default: the scene's, "
-                     "`--describe` shows it)")
+    run.add_argument("--substeps", type=_substeps,
+                     help="override the scene's substeps: a count, or auto (each frame as "
+                     "many as keep the fastest particle within its radius per substep; "
+                     "default: the scene's, `--describe` shows it)")
     run.add_argument("--iterations", type=_pos_int,
                      help="override the scene's iterations (default: the scene's)")
     run.add_argument("--integrator", help="a force-driven scene's integrator: one of "
@@ -358,9 +370,9 @@ def cmd_run(args):
     if args.no_render and (args.out or args.video):
         raise UsageError("--no-render cannot be combined with --out or --video")
     module = demos.find(args.scene, args.path)
-    if args.describe:
+    if args.describe:       # with the step the run would take (--substeps, --iterations)
         u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-        print(describe(module, demos.build_scene(module).build()))
+        print(describe(module, _stepped_as_asked(demos.build_scene(module), args).build()))
         return 0
     formats = _export_formats(args)
     resume = _read_state_header(args.resume, module) if args.resume else None
@@ -382,11 +394,7 @@ def cmd_run(args):
     if args.stats:
         _writable_file(args.stats, "--stats", " (.jsonl)")
     u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-    scene = demos.build_scene(module)
-    if args.substeps:
-        scene.substeps = args.substeps
-    if args.iterations:
-        scene.iterations = args.iterations
+    scene = _stepped_as_asked(demos.build_scene(module), args)
     if args.integrator:
         from .integrators import check_integrator
         check_integrator(args.integrator, "--integrator")
@@ -497,10 +505,21 @@ def _writable_file(path, option, kind=""):
         raise UsageError(f"{option} {path}: cannot write ({e.strerror})") from None
 
 
+def _stepped_as_asked(scene, args):
+    """The scene with the command line's --substeps and --iterations, where given."""
+    if args.substeps:
+        scene.substeps = args.substeps
+    if args.iterations:
+        scene.iterations = args.iterations
+    return scene
+
+
 def _substeps_said(world):
     """The substeps asked for, and what the first frame will run where a group raises them
     (the MPM phase's elastic waves, the fluid's step limits)."""
     runs = world.frame_substeps()
+    if world.substeps == "auto":
+        return f"auto substeps (at least {world.AUTO_MIN}; the first frame runs {runs})"
     said = f"{world.substeps} substeps"
     return said if runs == world.substeps else f"{said} (the first frame runs {runs})"
 

@@ -29,6 +29,12 @@ INTEGRATORS = ("forward_euler", "symplectic_euler", "verlet", "rk4", "backward_e
                "newmark")
 ORDER = dict(forward_euler=1, symplectic_euler=1, verlet=2, rk4=4, backward_euler=1,
              newmark=2)
+# h omega up to which each explicit scheme keeps an undamped oscillation bounded: the
+# symplectic ones are stable below 2, RK4 below 2 sqrt(2) on the imaginary axis. Forward
+# Euler grows the energy by (1 + (h omega)^2) every step at any h (no entry: no step is
+# stable), and the implicit schemes are stable at any h (no entry: no bound).
+STABLE_H_OMEGA = dict(symplectic_euler=2.0, verlet=2.0, rk4=2.8)
+SAFETY = 0.9
 
 
 def check_integrator(name, what="integrator"):
@@ -185,6 +191,26 @@ class Integrator:
         self.time = 0.0
         self.cg_iterations = 0          # in the last step, for the report
         self._step = getattr(self, "_" + integrator)
+
+    def max_step(self):
+        """The longest substep [s] at which this scheme stays stable on the scene's springs
+        (np.inf for the implicit schemes or without springs): SAFETY x STABLE_H_OMEGA /
+        omega_max, omega_max^2 bounded by Gershgorin's circles of M^-1/2 K M^-1/2, max over
+        particles i of sum over its springs of k (w_i + sqrt(w_i w_j)). Field forces are left
+        out (their stiffness is not known)."""
+        limit = STABLE_H_OMEGA.get(self.integrator)
+        if limit is None or not self.springs:
+            return np.inf
+        w = self.world.particles.inv_mass.to_numpy().astype(float)
+        pairs = np.concatenate([s.pairs for s in self.springs])
+        k = np.concatenate([s.rows[:, 0] for s in self.springs])
+        wi, wj = w[pairs[:, 0]], w[pairs[:, 1]]
+        cross = np.sqrt(wi * wj)
+        rows = np.zeros(len(w))
+        np.add.at(rows, pairs[:, 0], k * (wi + cross))
+        np.add.at(rows, pairs[:, 1], k * (wj + cross))
+        omega = float(np.sqrt(rows.max()))
+        return SAFETY * limit / omega if omega > 0 else np.inf
 
     # ---------------------------------------------------------------- forces
     def forces(self, x, v, t, out, acceleration=False):

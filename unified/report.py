@@ -520,6 +520,8 @@ def sweep_demos(quick):
     for name in sorted(demos.available()):
         module = demos.find(name)
         base = demos.build_scene(module)
+        if base.substeps == "auto":     # the sweep sets counts: start from auto's least
+            base.substeps = u.World.AUTO_MIN
         subs = [base.substeps] if quick else \
             sorted({max(1, base.substeps // 2), base.substeps, 2 * base.substeps})
         its = [base.iterations] if quick else sorted({1, base.iterations})

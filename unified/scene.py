@@ -91,7 +91,9 @@ def _material(friction, static_friction, restitution):
 class Scene:
     """A simulation description. Units: SI (m, kg, s), y up.
 
-    dt: frame time [s]; substeps: substeps per frame; iterations: solver passes per substep
+    dt: frame time [s]; substeps: substeps per frame, or "auto" (each frame as many as keep
+    the fastest particle within its radius per substep and an explicit integrator stable on
+    the springs, at least 2: World.frame_substeps); iterations: solver passes per substep
     (default 2, or 4 in a scene with fluid: Jacobi density needs them to keep the compression
     of a still tank under 1 %);
     radius: particle radius r [m] (rest spacing 2r); gravity [m/s^2]; solver: "jacobi",
@@ -147,7 +149,12 @@ class Scene:
 
     def _validate_settings(self):
         self.dt = positive(self.dt, "dt")
-        self.substeps = count(self.substeps, "substeps")
+        if not (isinstance(self.substeps, str) and self.substeps == "auto"):
+            try:
+                self.substeps = count(self.substeps, "substeps")
+            except ValueError:
+                raise ValueError(f"substeps={self.substeps!r}: expected an integer >= 1 or "
+                                 f"'auto'") from None
         self.iterations = count(self.iterations, "iterations")
         self.radius = positive(self.radius, "radius")
         self.gravity = vec3(self.gravity, "gravity")

@@ -1,6 +1,7 @@
 """World: a built scene. Step it, read positions and stats, look up bodies by name."""
 import atexit
 import time
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -69,6 +70,12 @@ class World:
         self._travel_limit = min(limits) if limits else None
         self._longest_step = min([g.max_step for g in self.groups
                                   if getattr(g, "max_step", None)], default=np.inf)
+        # substeps="auto" also keeps an explicit integrator stable on the springs
+        self._stable_step = predict.max_step() if predict is not None else np.inf
+        if self.substeps == "auto" and scene.integrator == "forward_euler" and scene.springs:
+            warnings.warn("substeps='auto' cannot keep forward_euler stable on springs: it "
+                          "gains energy at any step (use symplectic_euler, verlet or an "
+                          "implicit integrator)", RuntimeWarning, stacklevel=3)
         self.compiled = True    # False: launch every kernel from Python (solver.py)
         self.frame, self.time = 0, 0.0
         for g in self.groups:
@@ -125,6 +132,7 @@ class World:
         return self.stats()
 
     MAX_SUBSTEPS = 64       # frame_substeps never asks for more
+    AUTO_MIN = 2            # substeps="auto" never runs fewer
 
     def frame_substeps(self):
         """`substeps`, or more where a group limits the substep (max_step: the fluid's,
@@ -133,20 +141,30 @@ class World:
         cell): enough that the fastest particle (its speed at the last frame plus what
         gravity adds over this one) stays within it. The travel limit asks for at most
         MAX_SUBSTEPS; a group's max_step is a stability bound and is always met. The
-        frame's stats report the count used."""
-        steps = int(np.ceil(self.dt / self._longest_step * (1 - 1e-6))) \
-            if np.isfinite(self._longest_step) else 1
-        if self._travel_limit is None:
-            return max(self.substeps, steps)
+        frame's stats report the count used.
+
+        substeps="auto": at least AUTO_MIN, and every frame as many as keep the fastest
+        particle within its radius per substep (max |v| h < r: contacts cannot be stepped
+        over) and an explicit integrator inside its stable range on the scene's springs
+        (Integrator.max_step); the groups' own limits hold as always."""
+        auto = isinstance(self.substeps, str)      # "auto" (Scene checked it)
+        least = self.AUTO_MIN if auto else self.substeps
+        longest, reach = self._longest_step, self._travel_limit
+        if auto:
+            longest = min(longest, self._stable_step)
+            reach = min(reach or np.inf, self.radius)
+        steps = int(np.ceil(self.dt / longest * (1 - 1e-6))) if np.isfinite(longest) else 1
+        if reach is None:
+            return max(least, steps)
         if self._last_stats is not None:
             speed = float(self._last_stats["max_speed"])
         else:
             speed = float(np.sqrt((self.particles.v.to_numpy() ** 2).sum(axis=1).max()))
         speed = speed + float(np.linalg.norm(self.gravity)) * self.dt
         if not np.isfinite(speed):
-            return max(self.substeps, steps)
-        travel = int(np.ceil(speed * self.dt / self._travel_limit))
-        return max(self.substeps, min(travel, self.MAX_SUBSTEPS), steps)
+            return max(least, steps)
+        travel = int(np.ceil(speed * self.dt / reach))
+        return max(least, min(travel, self.MAX_SUBSTEPS), steps)
 
     def _grow_neighbors(self):
         """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for
