@@ -206,6 +206,62 @@ def test_volume_gradient_matches_finite_differences():
             assert abs(fd - grad[i, d]) < 1e-3 * np.abs(grad).max()
 
 
+def _masses(world, name="balloon"):
+    h = world.bodies[name]
+    return 1.0 / world.particles.inv_mass.to_numpy()[h.start:h.start + h.count]
+
+
+@pytest.mark.parametrize("substeps", [10, 40])
+def test_a_pressured_balloon_does_not_spin_itself_up(substeps):
+    """Issue 18: in zero gravity a balloon at 1.4 x its rest volume (the balloon demo's skin:
+    stretch compliance 2e-4, 0.1 kg/m^2) spun up by itself, |L| 6.6e-3 kg m^2/s after 1 s
+    at 10 substeps and 8.5e-2 at 40 (the sequential corrections of the hard gas and the
+    near-inextensible skin; VolumeConstraint._attach_spin). Its forces are internal: L
+    stays below 2e-4 (measured 1.1e-5 and 6e-5)."""
+    scene = u.Scene(radius=0.02, gravity=ZERO_G, substeps=substeps, iterations=2)
+    scene.add_balloon(center=(0, 1, 0), radius=0.25, subdivisions=3, pressure=1.4,
+                      stretch_compliance=2e-4, density=0.1)
+    world = scene.build()
+    world.step(60)
+    x, v, m = world.positions(), world.velocities(), _masses(world)
+    c = (m[:, None] * x).sum(0) / m.sum()
+    spin = np.linalg.norm((m[:, None] * np.cross(x - c, v)).sum(0))
+    assert spin < 2e-4
+    assert abs(volume_ratio(world) - 1.4) < 0.01
+
+
+@pytest.mark.parametrize("substeps, iterations", [(10, 3), (20, 2)])
+def test_a_balloon_at_rest_on_a_floor_stays_at_rest(substeps, iterations):
+    """Issue 18: settled on a floor with friction (damped for 2 s, then undamped for 10 s),
+    the pressured balloon rolled away, faster as substeps or iterations grew (drift 5.5, 6.0
+    and 8.5 m at 10 x 2, 20 x 2 and 10 x 4; its energy rose by 0.12-0.69 J). Now it stays:
+    its centre moves under 1 cm and slower than 5 mm/s (measured 0.4 mm and 0.6 mm/s at
+    10 x 3, 0.0 mm and 2.9 mm/s at 20 x 2), and kinetic plus potential energy never exceeds
+    the settled state's by 1e-4 J (measured 3e-6 J). At the demo default 10 x 2 it still
+    wanders (docs/ARCHITECTURE.md)."""
+    scene = u.Scene(radius=0.015, substeps=substeps, iterations=iterations, damping=5.0)
+    scene.add_balloon(center=(0, 0.25 * 1.4 ** (1 / 3) + 0.016, 0), radius=0.25,
+                      subdivisions=3, pressure=1.4, stretch_compliance=2e-4, density=0.1)
+    scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.5)
+    world = scene.build()
+    m = _masses(world)
+    world.step(120)
+    world.damping = 0.0
+
+    def state():
+        x, v = world.positions(), world.velocities()
+        centre = (m[:, None] * x).sum(0) / m.sum()
+        speed = np.linalg.norm((m[:, None] * v).sum(0) / m.sum())
+        return centre, speed, 0.5 * (m * (v ** 2).sum(1)).sum() + 9.81 * (m * x[:, 1]).sum()
+    start, _, energy = state()
+    for _ in range(10):
+        world.step(60)
+        centre, speed, e = state()
+        assert np.linalg.norm((centre - start)[[0, 2]]) < 0.01
+        assert speed < 5e-3
+        assert e < energy + 1e-4
+
+
 def test_balloon_bursts_when_the_membrane_tears():
     scene = u.Scene(radius=0.015, substeps=10, iterations=2)
     b = scene.add_balloon(center=(0, 0.3, 0), radius=0.25, subdivisions=3,

@@ -125,6 +125,7 @@ class ParticleSet:
         self.dx = ti.Vector.ndarray(3, real, n)
         self.step = ti.Vector.ndarray(3, real, n)
         self.dn = ti.ndarray(real, n)
+        self.no_spin = ti.Vector.ndarray(3, real, 1)     # Constraint.spin's stand-in
         self.inv_mass = ti.ndarray(real, n)
         self.phase = ti.ndarray(ti.i32, n)
         pushed = np.any(phase & RIGID) and np.any(phase & FLUID)

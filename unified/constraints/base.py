@@ -40,6 +40,11 @@ class Constraint:
     # records them once and replays them (solver.py, launch.py). False (the default, safe
     # for any group): the methods run from Python every substep.
     captured = False
+    # A (1,) vector ndarray, or None: an owner of closed bodies (VolumeConstraint) sets it on
+    # the groups that act inside one. Their Gauss-Seidel passes then add up sum m D x dx
+    # over their corrections dx (D: how far the particle had moved in the substep when it
+    # was corrected); the owner takes the spin this put into the body back out.
+    spin = None
 
     def attach(self, world):
         """Allocate this group's arrays, once, when the world is built."""
@@ -116,15 +121,19 @@ def _build_kernels(cls):
         return ids, dl, grad
 
     @kernel
-    def project_direct(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                       idx: ti.types.ndarray(), data: ti.types.ndarray(), start: ti.i32,
-                       end: ti.i32, inv_h2: float, reset: ti.i32, serial: ti.template()):
+    def project_direct(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                       inv_mass: ti.types.ndarray(), idx: ti.types.ndarray(),
+                       data: ti.types.ndarray(), spin: ti.types.ndarray(), start: ti.i32,
+                       end: ti.i32, inv_h2: float, reset: ti.i32, serial: ti.template(),
+                       track: ti.template()):
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(start, end):
             ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
             if dl != 0:
                 for k in ti.static(range(arity)):
+                    if ti.static(track):    # sum m D x dx (Constraint.spin)
+                        spin[0] += (x[ids[k]] - x_prev[ids[k]]).cross(dl * grad[k, :])
                     x[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
 
     @kernel
@@ -385,9 +394,11 @@ class ScalarConstraint(Constraint):
         self._reset = 0
         if self.mode == "gauss-seidel":
             offs = self.color_offsets
+            spin = self.spin if self.spin is not None else ps.no_spin
             for c in range(len(offs) - 1):
-                k["project_direct"](ps.x, ps.inv_mass, self.idx, self.data, offs[c],
-                                    offs[c + 1], inv_h2, reset, self.serial_sweep)
+                k["project_direct"](ps.x, ps.x_prev, ps.inv_mass, self.idx, self.data, spin,
+                                    offs[c], offs[c + 1], inv_h2, reset, self.serial_sweep,
+                                    self.spin is not None)
         elif self.mode == "jacobi":
             k["project_jacobi"](ps.x, ps.inv_mass, self.idx, self.data, ps.dx, ps.dn, inv_h2,
                                 reset, world.sor, self.serial, ps.serial)

@@ -180,10 +180,11 @@ BENDING_MODELS = {"dihedral": DihedralBending, "isometric": IsometricBending}
 
 # ---------------------------------------------------------------------- volume
 @kernel
-def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.types.ndarray(),
-                 grad: ti.types.ndarray(), state: ti.types.ndarray(), start: ti.i32,
-                 target: float, alpha_h: float, reset: ti.i32, apply: ti.i32, gas: float,
-                 ambient: float, inv_h2: float, serial: ti.template()):
+def _volume_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                 inv_mass: ti.types.ndarray(), tri: ti.types.ndarray(),
+                 grad: ti.types.ndarray(), state: ti.types.ndarray(), spin: ti.types.ndarray(),
+                 start: ti.i32, target: float, alpha_h: float, reset: ti.i32, apply: ti.i32,
+                 gas: float, ambient: float, inv_h2: float, serial: ti.template()):
     # V = sum over triangles (a, b, c) of a . (b x c) / 6 about a reference point (exact for a
     # closed surface, and keeps f32 round-off small); dV/dx_a = (b x c) / 6 summed over the
     # triangles at a. One XPBD update: dl = (-(V - target) - alpha~ lambda) / (sum w |dV|^2 +
@@ -230,7 +231,47 @@ def _volume_pass(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), tri: ti.ty
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(grad.shape[0]):
-        x[i + start] += inv_mass[i + start] * dl * grad[i]
+        j = i + start
+        if dl != 0 and inv_mass[j] > 0:
+            spin[0] += (x[j] - x_prev[j]).cross(dl * grad[i])     # sum m D x dx (_remove_spin)
+            x[j] += inv_mass[j] * dl * grad[i]
+
+
+@kernel
+def _remove_spin(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                 spin: ti.types.ndarray(), sums: ti.types.ndarray(), start: ti.i32,
+                 count: ti.i32, inv_h: float, serial: ti.template()):
+    """v += omega x (x - c), omega = I^-1 S / h: takes back out the angular momentum -S / h
+    that the substep's sequential corrections inside the body put in (VolumeConstraint)."""
+    for k in range(10):
+        sums[k] = 0.0
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):
+        m = 1.0 / ti.max(inv_mass[start + i], 1e-30)
+        sums[0] += m
+        for k in ti.static(range(3)):
+            sums[1 + k] += m * x[start + i][k]
+    c = ti.Vector([sums[1], sums[2], sums[3]]) / sums[0]
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):      # the inertia tensor about c: xx, yy, zz, xy, yz, zx
+        m = 1.0 / ti.max(inv_mass[start + i], 1e-30)
+        r = x[start + i] - c
+        sums[4] += m * (r[1] * r[1] + r[2] * r[2])
+        sums[5] += m * (r[2] * r[2] + r[0] * r[0])
+        sums[6] += m * (r[0] * r[0] + r[1] * r[1])
+        sums[7] -= m * r[0] * r[1]
+        sums[8] -= m * r[1] * r[2]
+        sums[9] -= m * r[2] * r[0]
+    inertia = ti.Matrix([[sums[4], sums[7], sums[9]], [sums[7], sums[5], sums[8]],
+                         [sums[9], sums[8], sums[6]]])
+    omega = inertia.inverse() @ spin[0] * inv_h
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(count):
+        v[start + i] += omega.cross(x[start + i] - c)
+    spin[0] = ti.Vector([0.0, 0.0, 0.0])
 
 
 AMBIENT = 101_325.0     # [Pa] the air outside a balloon, by default
@@ -240,8 +281,8 @@ AMBIENT = 101_325.0     # [Pa] the air outside a balloon, by default
 def _breathe(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), step: ti.types.ndarray(),
              inv_mass: ti.types.ndarray(), skin: ti.types.ndarray(),
              skin_data: ti.types.ndarray(), state: ti.types.ndarray(),
-             sums: ti.types.ndarray(), start: ti.i32, count: ti.i32, inv_h2: float,
-             serial: ti.template()):
+             sums: ti.types.ndarray(), spin: ti.types.ndarray(), start: ti.i32, count: ti.i32,
+             inv_h2: float, serial: ti.template()):
     """One Newton step of the substep's implicit energy along the balloon's breathing mode,
     x_i = c + (1 + e)(x_i - c) (see VolumeConstraint). skin_data[k] = (rest, compliance)."""
     for k in range(5):
@@ -280,6 +321,7 @@ def _breathe(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), step: ti.types.n
     for i in range(count):
         j = start + i
         if inv_mass[j] > 0:
+            spin[0] += (x[j] - x_prev[j]).cross(de * (x[j] - c)) / inv_mass[j]
             x[j] += de * (x[j] - c)
     vol_new = vol * (1.0 + de) ** 3
     state[0] = -(vol_new - state[3]) / alpha_v      # the gas's multiplier, consistent again
@@ -344,13 +386,37 @@ class VolumeConstraint(Constraint):
         self.state.fill(0)
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
+        self._attach_spin(world, real)
         # A constant pressure makes the same launches every substep; a schedule (ramp) is
         # evaluated in Python each substep.
         self.captured = not callable(self.pressure)
 
+    def _attach_spin(self, world, real):
+        """The gas and the skin are forces inside the body: they cannot turn it. Their
+        corrections, made one after another, do: a correction dx of a particle that has
+        already moved D in the substep adds -m D x dx / h to the angular momentum of the
+        velocities (dx alone keeps sum m x x dx = 0, the constraint being unchanged by
+        rotation), and the hard gas and the near-inextensible skin make millimetre moves
+        against each other every pass, in the sweep's order: a pressured balloon in zero
+        gravity spun up by itself, and one on a floor rolled away (issue 18). So every
+        Gauss-Seidel group whose particles all lie in the body adds up S = sum m D x dx
+        (Constraint.spin), and end_substep takes -S / h back out as a rigid spin
+        (_remove_spin). A body with pinned particles is held from outside, and keeps it."""
+        self.spin = ti.Vector.ndarray(3, real, 1)
+        self.spin.fill(0)
+        self.spin_sums = ti.ndarray(real, 10)
+        lo, hi = self.start, self.start + self.n
+        self._free = bool(np.all(world.particles.inv_mass.to_numpy()[lo:hi] > 0))
+        for g in world.groups:
+            idx = getattr(g, "indices", None)
+            if isinstance(g, ScalarConstraint) and g.count and idx.min() >= lo and \
+                    idx.max() < hi:
+                g.spin = self.spin
+
     def reset(self, world):
         self.time, self.enabled = 0.0, True
         self.state.fill(0)
+        self.spin.fill(0)
 
     def gas_amount(self, t):
         """n R T [J] of the ideal gas at time t (0 in the target-volume model)."""
@@ -366,18 +432,25 @@ class VolumeConstraint(Constraint):
 
     def project(self, world, h):
         ps = world.particles
-        _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start,
-                     self._target, self.compliance / (h * h), self._reset, 1, self._gas,
-                     self.ambient, 1.0 / (h * h), self.serial)
+        _volume_pass(ps.x, ps.x_prev, ps.inv_mass, self.tri, self.grad, self.state, self.spin,
+                     self.start, self._target, self.compliance / (h * h), self._reset, 1,
+                     self._gas, self.ambient, 1.0 / (h * h), self.serial)
         self._reset = 0
         if self._breathes:
             _breathe(ps.x, ps.x_prev, ps.step, ps.inv_mass, self.skin_ids, self.skin_data,
-                     self.state, self.sums, self.start, self.n, 1.0 / (h * h), self.serial)
+                     self.state, self.sums, self.spin, self.start, self.n, 1.0 / (h * h),
+                     self.serial)
+
+    def end_substep(self, world, h):
+        if self._free:
+            ps = world.particles
+            _remove_spin(ps.x, ps.v, ps.inv_mass, self.spin, self.spin_sums, self.start,
+                         self.n, 1.0 / h, self.serial)
 
     def volume(self, world):
         ps = world.particles
-        _volume_pass(ps.x, ps.inv_mass, self.tri, self.grad, self.state, self.start, 0.0, 0.0,
-                     0, 0, 0.0, 0.0, 0.0, self.serial)
+        _volume_pass(ps.x, ps.x_prev, ps.inv_mass, self.tri, self.grad, self.state,
+                     self.spin, self.start, 0.0, 0.0, 0, 0, 0.0, 0.0, 0.0, self.serial)
         return float(self.state.to_numpy()[1])
 
     def gas_pressure(self, world):
