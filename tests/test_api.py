@@ -98,12 +98,29 @@ def test_nan_check_can_be_turned_off():
 def test_stats_have_the_documented_fields():
     world = small_scene().build()
     s = world.step(2)
-    for key in ("frame", "time", "wall", "particles", "kinetic_energy", "max_speed",
-                "nan_count", "residuals"):
+    for key in ("frame", "time", "wall", "particles", "kinetic_energy", "potential_energy",
+                "elastic_energy", "energy", "max_speed", "nan_count", "residuals"):
         assert key in s
     assert s["frame"] == 2 and s["time"] == pytest.approx(2 / 60)
     assert set(s["residuals"]) == {"colliders", "contacts"}
     assert s["kinetic_energy"] > 0
+    x, m = world.positions(), 1 / world.particles.inv_mass.to_numpy()
+    assert s["potential_energy"] == pytest.approx(9.81 * (m * x[:, 1]).sum(), rel=1e-4)
+    assert s["energy"] == pytest.approx(s["kinetic_energy"] + s["potential_energy"])
+
+
+def test_elastic_energy_is_what_a_compliant_spring_stores():
+    """A 0.1 kg bob hanging from a spring of compliance 1e-3 m/N (k = 1000 N/m) at rest
+    stretches m g / k, storing (m g)^2 / 2k; stats["energy"] counts it (f32)."""
+    s = u.Scene(substeps=20, iterations=4, particle_collisions=False, damping=20.0)
+    s.add_particles([[0, 1, 0], [0, 0.7, 0]], fixed=np.array([True, False]), mass=0.1)
+    s.add_distance_constraints([[0, 1]], compliance=1e-3)
+    world = s.build()
+    world.step(120)
+    stats = world.stats()
+    stored = (0.1 * 9.81) ** 2 / 2 / 1000
+    assert stats["residuals"]["distance"]["elastic_energy"] == pytest.approx(stored, rel=0.05)
+    assert stats["elastic_energy"] == pytest.approx(stored, rel=0.05)
 
 
 def test_reset_returns_to_the_initial_state():

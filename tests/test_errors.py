@@ -117,4 +117,5 @@ def test_stats_stay_strict_json_with_nan(tmp_path):
     writer.close()
     back = json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(c))
     assert back["nan_count"] == 1 and back["max_speed"] is None
-    assert back["kinetic_energy"] is None and back["null_count"] == 2
+    assert back["kinetic_energy"] is None and back["potential_energy"] is None
+    assert back["energy"] is None and back["null_count"] == 4     # and max_speed

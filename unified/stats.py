@@ -11,10 +11,13 @@ class SimulationError(RuntimeError):
 
 @ti.kernel
 def _reduce(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-            overflow: ti.types.ndarray(), serial: ti.template()) -> ti.types.vector(5, ti.f64):
-    """(kinetic energy, max speed, NaN count, first bad particle, neighbour overflow), as a
-    return value: one launch and no read-back kernel per frame."""
-    ke, vmax, bad, first = 0.0, 0.0, 0, x.shape[0]
+            overflow: ti.types.ndarray(), gravity: ti.types.ndarray(),
+            serial: ti.template()) -> ti.types.vector(6, ti.f64):
+    """(kinetic energy, max speed, NaN count, first bad particle, neighbour overflow,
+    gravity's potential energy -sum m g . x), as a return value: one launch and no
+    read-back kernel per frame."""
+    ke, vmax, bad, first, pe = 0.0, 0.0, 0, x.shape[0], 0.0
+    g = gravity[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -27,26 +30,38 @@ def _reduce(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.nda
         if finite:
             if inv_mass[i] > 0:
                 ke += 0.5 * vi.norm_sqr() / inv_mass[i]
+                pe -= g.dot(xi) / inv_mass[i]
             ti.atomic_max(vmax, vi.norm())
         else:
             bad += 1
             ti.atomic_min(first, i)
-    return ti.Vector([ke, vmax, bad, first, overflow[0]], ti.f64)
+    return ti.Vector([ke, vmax, bad, first, overflow[0], pe], ti.f64)
 
 
 def residuals(world):
     return {g.name: g.residual(world) for g in world.active_groups()}
 
 
+def add_energy(stats):
+    """stats["elastic_energy"]: the groups' stored elastic energy (each compliant group's
+    "elastic_energy" residual), and stats["energy"] = kinetic + gravity's potential +
+    elastic [J]; needs the residuals."""
+    elastic = sum(r.get("elastic_energy", 0.0) for r in stats["residuals"].values())
+    stats["elastic_energy"] = float(elastic)
+    stats["energy"] = stats["kinetic_energy"] + stats["potential_energy"] + float(elastic)
+    return stats
+
+
 def frame_stats(world, wall):
     ps, grid = world.particles, world.grid
     overflow = grid.cut_counts if grid is not None else world._no_cut_counts
-    ke, vmax, bad, first, over = _reduce(ps.x, ps.v, ps.inv_mass, overflow, ps.serial)
+    ke, vmax, bad, first, over, pe = _reduce(ps.x, ps.v, ps.inv_mass, overflow,
+                                             world.gravity_vec, ps.serial)
     if bad:         # with NaN particles there is no true energy or top speed: say so
-        ke = vmax = float("nan")
+        ke = vmax = pe = float("nan")
     stats = dict(frame=world.frame, time=world.time, wall=wall, particles=ps.count,
-                 kinetic_energy=float(ke), max_speed=float(vmax), nan_count=int(bad),
-                 residuals=None)
+                 kinetic_energy=float(ke), potential_energy=float(pe), max_speed=float(vmax),
+                 nan_count=int(bad), residuals=None)
     if grid is not None:        # particles whose list was cut short, and the slots each has
         stats["neighbor_overflow"] = int(over)
         stats["neighbor_slots"] = grid.max_neighbors

@@ -13,7 +13,7 @@ from .particles import ParticleSet, any_pair_collides, vector_arg
 from .fields import Gravity
 from .integrators import Integrator
 from .solver import Solver
-from .stats import SimulationError, frame_stats, residuals
+from .stats import SimulationError, add_energy, frame_stats, residuals
 
 
 class World:
@@ -192,13 +192,16 @@ class World:
 
     def stats(self):
         """The last frame's stats: frame, time [s], wall [s] (simulation only), particles,
-        kinetic_energy [J], max_speed [m/s], nan_count, residuals {group: {measure: value}}.
-        Residuals are measured when asked for, on the current state, so stepping without
+        kinetic_energy, potential_energy (gravity's, -sum m g . x), elastic_energy (the
+        compliant groups': sum C^2 / 2 alpha) and energy (their sum) [J], max_speed [m/s],
+        nan_count, residuals {group: {measure: value}}. Residuals (and so the elastic and
+        total energy) are measured when asked for, on the current state, so stepping without
         reading stats does not pay for them."""
         if self._last_stats is None:
             self._last_stats = frame_stats(self, 0.0)[0]
         if self._last_stats["residuals"] is None:
             self._last_stats["residuals"] = residuals(self)
+            add_energy(self._last_stats)
         return self._last_stats
 
     def _select(self, arr, name):

@@ -156,7 +156,7 @@ def _build_kernels(cls):
     @kernel
     def errors(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
                out: ti.types.ndarray()):
-        m, total, count = 0.0, 0.0, 0
+        m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
             if idx[j][arity] != 0:
                 C, _ = constraint(x, idx, data, j)
@@ -164,7 +164,9 @@ def _build_kernels(cls):
                 ti.atomic_max(m, e)
                 total += e
                 count += 1
-        out[0], out[1] = m, total / ti.max(count, 1)
+                if data[j, A] > 0:      # the stored energy C^2 / 2 alpha of a compliant one
+                    energy += 0.5 * C * C / data[j, A]
+        out[0], out[1], out[2] = m, total / ti.max(count, 1), energy
 
     @kernel
     def evaluate_all(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
@@ -346,6 +348,7 @@ class ScalarConstraint(Constraint):
             bad = self.indices[(self.indices < 0) | (self.indices >= n)][0]
             raise ValueError(f"{self.name}: particle index {bad} out of range [0, {n})")
         self.mode = world.solver
+        self._compliant = bool(np.any(self.compliance > 0))    # stores elastic energy
         self.serial = runtime.serial(self.count)
         self.serial_sweep = runtime.serial(self.count, self.serial_limit)
         order, self.color_offsets = self.constraint_order(ps.inv_mass)
@@ -363,7 +366,7 @@ class ScalarConstraint(Constraint):
             data[:, -2] = self.compliance[order]
         self.idx.from_numpy(idx)
         self.data.from_numpy(data)
-        self._out = ti.ndarray(real, 2)
+        self._out = ti.ndarray(real, 3)
         if self.mode == "cg":
             self.jac = ti.Vector.ndarray(3, real, (m, self.arity))
             self.rhs, self.diag = ti.ndarray(real, m), ti.ndarray(real, m)
@@ -470,8 +473,11 @@ class ScalarConstraint(Constraint):
         if not self.count:
             return {self.residual_key: 0.0, self.mean_key: 0.0}
         self.kernels()["errors"](world.particles.x, self.idx, self.data, self._out)
-        worst, mean = self._out.to_numpy().tolist()
-        return {self.residual_key: float(worst), self.mean_key: float(mean)}
+        worst, mean, energy = self._out.to_numpy().tolist()
+        out = {self.residual_key: float(worst), self.mean_key: float(mean)}
+        if self._compliant:
+            out["elastic_energy"] = float(energy)
+        return out
 
 
 @kernel
