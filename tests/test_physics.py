@@ -216,6 +216,29 @@ def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():
     assert np.linalg.norm(x[solid.start] - x[solid.start + 1]) > 0.04 - 1e-4
 
 
+@pytest.mark.parametrize("speed", [20.0, 100.0])
+def test_fast_particle_does_not_pass_through_a_cloth(speed):
+    """A 1 cm shot at 20 and 100 m/s (1.7 and 8 m per frame, 8 and 40 radii per substep)
+    down onto a 40 cm cloth pinned round its edge: it used to pass straight through (found
+    6 and 33 m below it); swept against the cloth's triangles (constraints/crossing.py) it
+    is stopped on it, the stats count the stop, and the cloth takes the blow."""
+    s = u.Scene(radius=0.01, substeps=4, iterations=2, gravity=(0, 0, 0))
+    cloth = s.add_cloth((0.4, 0.4), origin=(-0.2, 0.0, -0.2), plane="xz",
+                        pinned=lambda p: (np.abs(p[:, 0]) > 0.199) | (np.abs(p[:, 2]) > 0.199))
+    s.add_particles([[0.013, 0.5, 0.007]], velocities=[[0.0, -speed, 0.0]], name="shot",
+                    mass=0.01)
+    world = s.build()
+    lowest, stopped, dent = np.inf, 0, 0.0
+    for _ in range(10):
+        stats = world.step()
+        lowest = min(lowest, float(world.positions("shot")[0][1]))
+        stopped += stats["residuals"]["cloth_crossings"]["stopped"]
+        dent = min(dent, float(world.positions(cloth.name)[:, 1].min()))
+    assert lowest > dent
+    assert stopped >= 1
+    assert dent < -1e-3                 # the cloth was pushed down where it was struck
+
+
 def _shot_at_a_particle_wall(substeps):
     """A 2 cm particle at 20 m/s (8 radii per substep at 4 substeps) at a wall of fixed
     particles 4 cm apart: (the shot's x after 10 frames, every frame's (substeps, speed at

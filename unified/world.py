@@ -8,6 +8,7 @@ import taichi as ti
 
 from .constraints.colliders import Colliders
 from .constraints.contact import ParticleContacts
+from .constraints.crossing import ClothCrossings
 from .grid import NeighborGrid
 from .particles import ParticleSet, any_pair_collides, vector_arg
 from .fields import Gravity
@@ -40,6 +41,12 @@ class World:
         groups, last = [], []
         if scene.colliders:
             last.append(Colliders(scene.colliders, scene.radius, scene.gravity))
+        # fast particles against cloth (constraints/crossing.py): where something else
+        # could cross a cloth that cannot tear
+        sheets = [h.triangles for h in scene.handles.values()
+                  if h.triangles is not None and len(h.triangles) and h.tearing is None]
+        if scene.particle_collisions and sheets and len(scene.handles) > 1:
+            last.append(ClothCrossings(np.concatenate(sheets), scene.radius))
         if scene.particle_collisions and any_pair_collides(phase):
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
