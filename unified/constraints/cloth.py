@@ -237,13 +237,12 @@ def _volume_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
             x[j] += inv_mass[j] * dl * grad[i]
 
 
-@kernel
-def _remove_spin(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                 spin: ti.types.ndarray(), sums: ti.types.ndarray(), start: ti.i32,
-                 count: ti.i32, inv_h: float, serial: ti.template()):
-    """v += omega x (x - c), omega = I^-1 S / h: takes back out the angular momentum -S / h
-    that the substep's sequential corrections inside the body put in (VolumeConstraint)."""
-    for k in range(10):
+@ti.func
+def _mass_centre(x: ti.template(), inv_mass: ti.template(), sums: ti.template(), start,
+                 count, serial: ti.template()):
+    """The centre of mass of particles start..start+count, summed in sums[0:4] (mass, mass
+    moment). Top-level loops: call at a kernel's top level."""
+    for k in range(4):
         sums[k] = 0.0
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -252,7 +251,18 @@ def _remove_spin(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.type
         sums[0] += m
         for k in ti.static(range(3)):
             sums[1 + k] += m * x[start + i][k]
-    c = ti.Vector([sums[1], sums[2], sums[3]]) / sums[0]
+    return ti.Vector([sums[1], sums[2], sums[3]]) / sums[0]
+
+
+@kernel
+def _remove_spin(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                 spin: ti.types.ndarray(), sums: ti.types.ndarray(), start: ti.i32,
+                 count: ti.i32, inv_h: float, serial: ti.template()):
+    """v += omega x (x - c), omega = I^-1 S / h: takes back out the angular momentum -S / h
+    that the substep's sequential corrections inside the body put in (VolumeConstraint)."""
+    for k in range(4, 10):
+        sums[k] = 0.0
+    c = _mass_centre(x, inv_mass, sums, start, count, serial)
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(count):      # the inertia tensor about c: xx, yy, zz, xy, yz, zx
@@ -285,16 +295,7 @@ def _breathe(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), step: ti.types.n
              inv_h2: float, serial: ti.template()):
     """One Newton step of the substep's implicit energy along the balloon's breathing mode,
     x_i = c + (1 + e)(x_i - c) (see VolumeConstraint). skin_data[k] = (rest, compliance)."""
-    for k in range(5):
-        sums[k] = 0.0
-    if ti.static(serial):
-        ti.loop_config(serialize=True)
-    for i in range(count):
-        m = 1.0 / ti.max(inv_mass[start + i], 1e-30)
-        sums[0] += m
-        for k in ti.static(range(3)):
-            sums[1 + k] += m * x[start + i][k]
-    c = ti.Vector([sums[1], sums[2], sums[3]]) / sums[0]
+    c = _mass_centre(x, inv_mass, sums, start, count, serial)
     grad, hess = 0.0, 0.0
     if ti.static(serial):
         ti.loop_config(serialize=True)
