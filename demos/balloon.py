@@ -37,8 +37,9 @@ class Throws(u.Constraint):
 
 def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=10, iterations=2,
           solver="jacobi", **settings):
-    """The Jacobi solver: in Gauss-Seidel order a pressured balloon resting on a floor with
-    friction rolls away by itself (issue 18; Jacobi and a frictionless floor do not)."""
+    """The Jacobi solver: at 10 x 2 in Gauss-Seidel order a pressured balloon resting on a
+    floor with friction still wanders by itself at a few cm/s (issue 18; it no longer
+    rolls away, and at 10 x 3 or 20 x 2 it stays put: docs/ARCHITECTURE.md)."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.3, solver=solver, **settings)
     scene.add_balloon(center=(0.0, balloon_radius + 0.02, 0.0), radius=balloon_radius,
