@@ -3,6 +3,7 @@ floor: 60 links of 4 cm from 1.4 m up, so about a third of it ends on the floor.
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "chain"
 description = "a hanging chain of distance constraints swinging into the floor and itself"
@@ -17,10 +18,12 @@ def build(links=60, radius=0.02, substeps=12, iterations=3, **settings):
     scene.add_chain((-0.05, 1.4, 0.0), (-0.05 + length, 1.4, 0.02), links=links, name="chain")
     scene.add_sphere_collider((0.35, 0.45, 0.0), 0.2)
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.5)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
 def check(world):
+    assert_no_energy_gain(world)
     x = world.positions("chain")
     assert np.all(np.isfinite(x)), "NaN in the chain"
     assert x[:, 1].min() > -1e-3, "chain below the floor"

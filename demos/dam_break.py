@@ -3,6 +3,7 @@ far wall (Martin & Moyce 1952; Ritter's solution bounds the front speed at 2 sqr
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "dam_break"
 description = "a column of water collapsing in a tank, surging and splashing (PBF)"
@@ -19,10 +20,12 @@ def build(radius=0.01, width=0.4, height=0.6, depth=0.4, length=1.6, substeps=4,
     scene.add_fluid_block((0, 0, 0), (width, height, depth), name="water", viscosity=0.02,
                           vorticity=0.02)
     scene.add_box_container((0, 0, 0), (length, 1.5 * height, depth), friction=0.0)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
 def check(world):
+    assert_no_energy_gain(world)
     x = world.positions("water")
     lo, hi = world.colliders[0]["a"], world.colliders[0]["b"]
     assert np.all(np.isfinite(x)), "NaN in the water"

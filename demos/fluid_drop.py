@@ -13,6 +13,7 @@ each frame by _watch)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "fluid_drop"
 description = "a ball of water hitting a thin film: a crown splash breaking into round drops"
@@ -46,6 +47,7 @@ def build(radius=0.004, pool=0.4, depth=0.024, ball=0.06, impact_speed=3.0, subs
     layout = dict(centre=np.array([pool / 2, 0.0, pool / 2]), film_top=depth, ball=ball,
                   pool=pool, air=settled + 3 * spacing, lifted=depth + 3 * spacing)
     scene.on_frame(lambda world: _watch(world, layout))
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
@@ -89,6 +91,7 @@ def _watch(world, layout):
 
 
 def check(world):
+    assert_no_energy_gain(world)
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the water"
     assert x[:, 1].min() > -1e-3, "water below the floor"

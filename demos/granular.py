@@ -2,6 +2,7 @@
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "granular"
 description = "about 20k sand particles poured into a box, piling up with friction"
@@ -24,6 +25,7 @@ def build(particles=20000, radius=0.01, substeps=3, iterations=2, friction=0.5, 
     sand = scene.add_particle_block(lower, upper, spacing=spacing, jitter=0.4, name="sand")
     sand.colors = layers(scene.positions(sand)[:, 1], lower[1], upper[1])
     scene.add_box_container((0, 0, 0), (1, 1.2, 1), friction=friction)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
@@ -36,6 +38,7 @@ def layers(height, bottom, top, count=6):
 
 
 def check(world):
+    assert_no_energy_gain(world)
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the sand"
     assert x[:, 1].min() > -1e-3, "sand below the floor"

@@ -109,6 +109,25 @@ def test_stats_have_the_documented_fields():
     assert s["energy"] == pytest.approx(s["kinetic_energy"] + s["potential_energy"])
 
 
+def test_an_undriven_scene_check_fails_on_energy_from_nowhere():
+    """watch_energy / assert_no_energy_gain, as chain, dam_break, granular and fluid_drop
+    check: a ball dropped on a floor only loses energy and passes; given 2 m/s upwards
+    from nowhere after it lands (0.2 J, where 0.5 J had been released), it fails."""
+    from unified.stats import assert_no_energy_gain, watch_energy
+    s = u.Scene(particle_collisions=False)
+    s.add_particles([[0.0, 0.5, 0.0]], mass=0.1)
+    s.add_plane()
+    watch_energy(s)
+    world = s.build()
+    world.step(60)
+    assert_no_energy_gain(world)
+    assert world.notes["energy_released"] > 0.4
+    world.particles.v.from_numpy(np.array([[0.0, 2.0, 0.0]], dtype=np.float32))
+    world.step(5)
+    with pytest.raises(AssertionError, match="from nowhere"):
+        assert_no_energy_gain(world)
+
+
 def test_elastic_energy_is_what_a_compliant_spring_stores():
     """A 0.1 kg bob hanging from a spring of compliance 1e-3 m/N (k = 1000 N/m) at rest
     stretches m g / k, storing (m g)^2 / 2k; stats["energy"] counts it (f32)."""

@@ -68,6 +68,35 @@ def frame_stats(world, wall):
     return stats, int(first)
 
 
+def watch_energy(scene):
+    """After every frame, in world.notes: "energy_gain", the largest rise of the total energy
+    (stats["energy"]) above its lowest value since the first frame, and "energy_released",
+    how far it has fallen below the first frame's [J]. For the checks of scenes that
+    nothing drives (assert_no_energy_gain); benchmarks/energy_audit.py measures every demo
+    the same way, from before the first frame."""
+    def watch(world):
+        e, n = world.stats()["energy"], world.notes
+        if not math.isfinite(e):
+            return
+        if "energy_first" not in n:
+            n.update(energy_first=e, energy_low=e, energy_gain=0.0)
+        n["energy_low"] = min(n["energy_low"], e)
+        n["energy_gain"] = max(n["energy_gain"], e - n["energy_low"])
+        n["energy_released"] = n["energy_first"] - n["energy_low"]
+    scene.on_frame(watch)
+
+
+def assert_no_energy_gain(world, share=0.01, slack=1e-3):
+    """A scene's check (with watch_energy): nothing drives it, so its total energy may not
+    rise by more than `share` of what it has released plus `slack` [J]."""
+    n = world.notes
+    if "energy_gain" in n:
+        allowed = share * n["energy_released"] + slack
+        assert n["energy_gain"] <= allowed, \
+            f"the energy rose by {n['energy_gain']:.3g} J from nowhere (allowed " \
+            f"{allowed:.3g} J: {share:.0%} of the {n['energy_released']:.3g} J released)"
+
+
 def json_safe(stats):
     """The stats with every NaN or infinite number as None (null: strict JSON, which has no
     NaN), and how many were replaced under "null_count" when any were."""
