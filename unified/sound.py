@@ -467,8 +467,7 @@ class RodSounds(Constraint):
         ids = np.concatenate([h.indices for h, _, _ in self.specs])
         self.ids = ti.ndarray(ti.i32, len(ids))
         self.ids.from_numpy(ids.astype(np.int32))
-        least = world.AUTO_MIN if world.substeps == "auto" else world.substeps
-        rows = max(world.MAX_SUBSTEPS, 4 * least)       # a frame's substeps
+        rows = max(world.MAX_SUBSTEPS, 4 * world.least_substeps())     # a frame's substeps
         self.history = ti.ndarray(runtime.real(), (rows, len(ids), 6))
         self.row = ti.ndarray(ti.i32, 1)
         world.observers.insert(0, self._after_frame)

@@ -154,8 +154,7 @@ class World:
         particle within its radius per substep (max |v| h < r: contacts cannot be stepped
         over) and an explicit integrator inside its stable range on the scene's springs
         (Integrator.max_step); the groups' own limits hold as always."""
-        auto = isinstance(self.substeps, str)      # "auto" (Scene checked it)
-        least = self.AUTO_MIN if auto else self.substeps
+        auto, least = self.substeps == "auto", self.least_substeps()
         longest, reach = self._longest_step, self._travel_limit
         if auto:
             longest = min(longest, self._stable_step)
@@ -172,6 +171,10 @@ class World:
             return max(least, steps)
         travel = int(np.ceil(speed * self.dt / reach))
         return max(least, min(travel, self.MAX_SUBSTEPS), steps)
+
+    def least_substeps(self):
+        """The fewest substeps a frame runs: `substeps`, or AUTO_MIN for "auto"."""
+        return self.AUTO_MIN if self.substeps == "auto" else self.substeps
 
     def _grow_neighbors(self):
         """Neighbour lists that were cut short grow (a quarter beyond the longest needed) for

@@ -40,11 +40,6 @@ class Constraint:
     # records them once and replays them (solver.py, launch.py). False (the default, safe
     # for any group): the methods run from Python every substep.
     captured = False
-    # A (1,) vector ndarray, or None: an owner of closed bodies (VolumeConstraint) sets it on
-    # the groups that act inside one. Their Gauss-Seidel passes then add up sum m D x dx
-    # over their corrections dx (D: how far the particle had moved in the substep when it
-    # was corrected); the owner takes the spin this put into the body back out.
-    spin = None
 
     def attach(self, world):
         """Allocate this group's arrays, once, when the world is built."""
@@ -132,7 +127,7 @@ def _build_kernels(cls):
             ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
             if dl != 0:
                 for k in ti.static(range(arity)):
-                    if ti.static(track):    # sum m D x dx (Constraint.spin)
+                    if ti.static(track):    # sum m D x dx (ScalarConstraint.spin)
                         spin[0] += (x[ids[k]] - x_prev[ids[k]]).cross(dl * grad[k, :])
                     x[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
 
@@ -300,6 +295,11 @@ class ScalarConstraint(Constraint):
     mean_key = "mean_error"
     cg_iterations = 20          # conjugate-gradient steps per projection in the global mode
     serial_limit = 500_000
+    # A (1,) vector ndarray, or None: an owner of closed bodies (VolumeConstraint) sets it on
+    # the groups that act inside one. Their Gauss-Seidel passes then add up sum m D x dx
+    # over their corrections dx (D: how far the particle had moved in the substep when it
+    # was corrected); the owner takes the spin this put into the body back out.
+    spin = None
 
     @staticmethod
     @ti.func

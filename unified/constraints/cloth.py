@@ -401,7 +401,7 @@ class VolumeConstraint(Constraint):
         against each other every pass, in the sweep's order: a pressured balloon in zero
         gravity spun up by itself, and one on a floor rolled away (issue 18). So every
         Gauss-Seidel group whose particles all lie in the body adds up S = sum m D x dx
-        (Constraint.spin), and end_substep takes -S / h back out as a rigid spin
+        (ScalarConstraint.spin), and end_substep takes -S / h back out as a rigid spin
         (_remove_spin). A body with pinned particles is held from outside, and keeps it."""
         self.spin = ti.Vector.ndarray(3, real, 1)
         self.spin.fill(0)

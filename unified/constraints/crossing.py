@@ -37,8 +37,8 @@ def _sweep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), inv_mass: ti.types
             first, hit, side = 2.0, ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 0.0])
             for t in range(tri.shape[0]):
                 ids = tri[t]
-                if ids[0] != i and ids[1] != i and ids[2] != i and \
-                        (phase[i] & GROUP_MASK) != (tri_phase[t] & GROUP_MASK) and \
+                # never its own cloth (so never a vertex of the triangle)
+                if (phase[i] & GROUP_MASK) != (tri_phase[t] & GROUP_MASK) and \
                         collides(phase[i], tri_phase[t]):
                     a = x[ids[0]]
                     e1, e2 = x[ids[1]] - a, x[ids[2]] - a
