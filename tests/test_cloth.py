@@ -343,6 +343,55 @@ def test_self_collision_keeps_folds_apart():
     assert d[far].min() > 2 * r - 0.03 * r, d[far].min()
 
 
+def test_a_cloth_draped_over_a_ball_is_not_pushed_off_it():
+    """A round cloth dropped 10 cm onto a raised ball drapes and stays centred, gaining no
+    energy. Its self-contacts between mesh neighbours (at 2r and 2.8r at rest) once fought
+    its edges and shear every substep, and mass scaling, which does not keep momentum,
+    turned that into a push: the cloth left the ball at 5 m/s by frame 60 (centre 0.8 m off
+    the axis; still 5 cm in 90 frames with mass scaling off). Measured with the rest-pose
+    filter: 1-2 mm off the axis after 90 frames."""
+    r = 0.02
+    scene = u.Scene(radius=r, substeps=10, iterations=3, friction=0.4)
+    mesh = geometry.disc(0.6, 2 * r, (0.0, 1.0, 0.0))
+    scene.add_cloth_mesh(mesh, shear="triangle", name="cloth")
+    scene.add_sphere_collider((0.0, 0.6, 0.0), 0.3, friction=0.6)
+    world = scene.build()
+    start = world.stats()["potential_energy"]
+    for _ in range(90):
+        world.step()
+        stats = world.stats()
+        released = start - stats["potential_energy"]
+        assert stats["kinetic_energy"] <= released + 1e-4, (stats["kinetic_energy"], released)
+    off = np.hypot(*world.positions("cloth").mean(axis=0)[[0, 2]])
+    assert off < 0.01, off
+
+
+def test_a_disc_has_a_round_rim_and_even_edges():
+    mesh = geometry.disc(0.5, 0.04, center=(1.0, 2.0, 3.0))
+    x = mesh.vertices - (1.0, 2.0, 3.0)
+    assert np.allclose(x[:, 1], 0.0)
+    reach = np.hypot(x[:, 0], x[:, 2])
+    assert reach.max() == pytest.approx(0.5) and np.sum(np.isclose(reach, 0.5)) > 30
+    lengths = np.linalg.norm(np.diff(mesh.vertices[mesh.edges()], axis=1)[:, 0], axis=1)
+    assert lengths.max() <= np.sqrt(2) * 0.04 + 1e-9    # no longer than a grid's diagonal
+    assert mesh.triangle_areas().sum() == pytest.approx(np.pi * 0.5 ** 2, rel=0.05)
+
+
+def test_a_cloth_finer_than_its_particles_lies_flat():
+    """Edges shorter than 2r (a 0.3 m cloth at 1 cm edges, r = 2 cm) were refused: the
+    particles of neighbouring vertices overlap at rest. Its own particles closer than 3r at
+    rest never meet through contacts now, so it falls flat onto the floor and stays there."""
+    scene = u.Scene(radius=0.02, substeps=10, iterations=2)
+    scene.add_cloth((0.3, 0.3), resolution=(31, 31), origin=(0, 0.2, 0), name="cloth")
+    scene.add_plane()
+    world = scene.build()
+    world.step(60)
+    x = world.positions("cloth")
+    assert np.ptp(x[:, 1]) < 1e-3 and abs(x[:, 1].mean() - 0.02) < 1e-3
+    assert world.stats()["max_speed"] < 0.01
+    assert world.stats()["residuals"]["cloth.stretch"]["max_strain"] < 0.01
+
+
 @pytest.mark.parametrize("make, message", [
     (lambda: geometry.grid((1, 1), (3, 3)), "not closed"),
     (lambda: geometry.TriangleMesh(geometry.icosphere(0).vertices,
@@ -370,7 +419,6 @@ def _flip_one(mesh):
 @pytest.mark.parametrize("call, message", [
     (lambda s: s.add_cloth((0, 1)), "size"),
     (lambda s: s.add_cloth((1, 1), resolution=(1, 5)), "resolution"),
-    (lambda s: s.add_cloth((1, 1), resolution=(100, 100)), "shorter than the particle"),
     (lambda s: s.add_cloth((1, 1), resolution=(5, 5)), "slip through"),
     (lambda s: s.add_cloth((1, 1), bending="spline"), "bending"),
     (lambda s: s.add_cloth((1, 1), density=-1), "density"),

@@ -3,9 +3,9 @@ groups (stretch, shear, bending, volume, tearing). Used by Scene.add_cloth / add
 add_balloon; nothing here runs during a step.
 
 Particle spacing rule: a cloth that collides with itself or with other particles through the
-shared contacts needs every mesh edge between 2r and about 2.8r. Shorter edges would put
-neighbouring particles inside each other (contacts would fight the stretch constraints); longer
-ones open gaps (a quad of side s lets a particle of radius r through once s / sqrt(2) > 2r).
+shared contacts needs every mesh edge under about 2.8r: longer ones open gaps (a quad of side s
+lets a particle of radius r through once s / sqrt(2) > 2r). Shorter edges are fine: a cloth's
+own particles closer than 3r at rest never meet through contacts (particles.REST_FILTER).
 At demo speeds a particle must also move less than about r per substep (v h < r).
 """
 import numpy as np
@@ -15,6 +15,7 @@ from .constraints.cloth import (AMBIENT, BENDING_MODELS, Tearing, Tethers, Trian
                                 VolumeConstraint, ramp)
 from .constraints.chain import ChainConstraints
 from .constraints.distance import DistanceConstraints
+from .particles import REST_FILTER
 
 MAX_EDGE_RATIO = 2.8    # longest self-colliding edge / r before particles slip through
 # Woven cloth resists stretch along its threads far more than shear: soft diagonal springs
@@ -120,12 +121,6 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
     # are shear springs, so the cloth can shear and drape over curved shapes.
     grid_shear = shear == "diagonal" and mesh.grid_shape is not None
     edges = geometry.grid_structural_edges(mesh) if grid_shear else mesh.edges()
-    lengths = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
-    r = scene.radius
-    if self_collide and lengths.min() < 1.98 * r:
-        raise ValueError(f"{what}: its shortest edge ({lengths.min():.4g} m) is shorter than the "
-                         f"particle diameter 2r = {2 * r:.4g} m, so neighbours would overlap; "
-                         f"use a coarser mesh, a smaller scene radius, or self_collide=False")
     if mass is not None:
         if not np.isfinite(mass) or mass <= 0:
             raise ValueError(f"{what}: mass={mass!r} must be > 0")
@@ -154,7 +149,8 @@ def add_cloth_mesh(scene, mesh, density=0.2, mass=None, stretch_compliance=0.0,
     hops = _hops_from(pins, edges, len(x))
     edges = edges[np.argsort(np.minimum(hops[edges[:, 0]], hops[edges[:, 1]]), kind="stable")]
     handle = scene.add_particles(x, velocities=velocity, mass=masses, fixed=pins, name=name,
-                                 self_collide=self_collide, color=color, kind=kind)
+                                 self_collide=self_collide, color=color, kind=kind,
+                                 phase_flags=REST_FILTER)
     s = handle.start
     name = handle.name
     stretch = _distance_group(edges, x, s, stretch_compliance, f"{name}.stretch", "strain",

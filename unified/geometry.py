@@ -165,6 +165,32 @@ def grid(size=(1.0, 1.0), resolution=(16, 16), origin=(0.0, 0.0, 0.0), plane="xz
     return mesh
 
 
+def disc(radius=0.5, spacing=0.04, center=(0.0, 0.0, 0.0), plane="xz"):
+    """A round sheet (a tablecloth) of `radius` [m] in `plane` about `center`: the square grid
+    of `spacing` [m] cut to half a spacing outside the circle, the vertices outside it then
+    moved in onto it, so the rim is round rather than stepped."""
+    radius, spacing = float(radius), float(spacing)
+    if not (np.isfinite(radius) and np.isfinite(spacing) and 0 < spacing < radius):
+        raise ValueError(f"disc: need 0 < spacing ({spacing!r}) < radius ({radius!r})")
+    n = 2 * int(np.ceil(radius / spacing)) + 1
+    half = (n - 1) / 2 * spacing
+    u_axis, v_axis = (np.asarray(a, dtype=float) for a in (PLANES[plane] if isinstance(
+        plane, str) else plane))
+    sheet = grid((2 * half, 2 * half), (n, n), (0.0, 0.0, 0.0), "xz")
+    uv = sheet.vertices[:, [0, 2]] - half
+    inside = np.hypot(uv[:, 0], uv[:, 1]) <= radius + 0.5 * spacing
+    tris = sheet.triangles[inside[sheet.triangles].all(axis=1)]
+    used = np.zeros(len(uv), bool)
+    used[tris.ravel()] = True
+    ids = np.cumsum(used) - 1
+    uv, tris = uv[used], ids[tris]
+    reach = np.hypot(uv[:, 0], uv[:, 1])
+    out = reach > radius
+    uv[out] *= (radius / reach[out])[:, None]
+    x = np.asarray(center, dtype=float) + uv[:, :1] * u_axis + uv[:, 1:] * v_axis
+    return TriangleMesh(x, tris)
+
+
 def grid_structural_edges(mesh):
     """For a grid sheet: the edges along its two axes (warp and weft), sorted (low, high)."""
     nu, nv = mesh.grid_shape

@@ -4,6 +4,7 @@ Arrays are Taichi ndarrays rather than fields: kernels that take ndarrays compil
 process and are shared by every World (fields would recompile each kernel per World).
 Shapes: x, x_prev, v, dx, step are (n, 3) [m, m, m/s, m, m]; inv_mass (n,) [1/kg], 0 =
 pinned; phase (n,) int32 = group id | flags; dn (n,) the Jacobi correction counts.
+rest (n, 3) [m]: the starting positions, where a cloth is at rest (one row without cloth).
 push (n, 3) [m]: the displacements the fluid's pressure gives rigid particles as their own
 masses' share (momentum, not a target): their body sums them as impulses. Only a scene with
 both fluid and rigid bodies has it (else one row, never read).
@@ -25,7 +26,9 @@ ROD = 1 << 26              # rod particles: neighbours within two links along th
 GRAIN = 1 << 27            # loose particles (add_particles): piles of them get shock propagation
 RIGID = 1 << 28            # particles of a rigid body: the fluid's pressure pushes them (push)
 MPM = 1 << 29              # material points: the continuum's stress separates them, not contacts
+REST_FILTER = 1 << 30      # cloth: own particles near each other in the rest pose never collide
 ROD_SKIP = 2
+REST_REACH = 1.5           # x 2r: the rest distance under which REST_FILTER pairs never collide
 
 
 @ti.func
@@ -45,12 +48,19 @@ def collides(phase_i, phase_j):
 
 
 @ti.func
-def collides_ij(phase_i, phase_j, i, j):
+def collides_ij(phase_i, phase_j, i, j, rest: ti.template(), reach2):
     """collides(), and along a rod (particles in order) the two next links on either side are
-    left out: a bent rod brings them closer than 2r, and its own constraints hold them."""
-    near_on_rod = (phase_i & phase_j & ROD) != 0 and (phase_i & GROUP_MASK) == (
-        phase_j & GROUP_MASK) and ti.abs(i - j) <= ROD_SKIP
-    return collides(phase_i, phase_j) and not near_on_rod
+    left out: a bent rod brings them closer than 2r, and its own constraints hold them. So
+    are a cloth's own particles that lie closer than reach2 ** 0.5 in the rest pose (its
+    diagonal neighbours: FleX's self-collide filter): the cloth shears and folds below 2r
+    there, held by its own constraints, and a contact that fought them every substep drove
+    a draped cloth off its sphere."""
+    same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)
+    near_on_rod = (phase_i & phase_j & ROD) != 0 and same and ti.abs(i - j) <= ROD_SKIP
+    near_at_rest = False
+    if (phase_i & phase_j & REST_FILTER) != 0 and same:
+        near_at_rest = (rest[i] - rest[j]).norm_sqr() < reach2
+    return collides(phase_i, phase_j) and not near_on_rod and not near_at_rest
 
 
 @ti.kernel
@@ -131,6 +141,10 @@ class ParticleSet:
         pushed = np.any(phase & RIGID) and np.any(phase & FLUID)
         self.push = ti.Vector.ndarray(3, real, n if pushed else 1)
         npr = runtime.np_real()
+        # The rest pose, read by collides_ij for REST_FILTER pairs only (else one row).
+        filtered = np.any(phase & REST_FILTER)
+        self.rest = ti.Vector.ndarray(3, real, n if filtered else 1)
+        self.rest.from_numpy(x.astype(npr) if filtered else np.zeros((1, 3), npr))
         self._initial = (x.astype(npr), v.astype(npr))
         self.inv_mass.from_numpy(inv_mass.astype(npr))
         self.phase.from_numpy(phase.astype(np.int32))

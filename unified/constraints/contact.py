@@ -17,7 +17,7 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID, GRAIN, collides_ij, jacobi_apply
+from ..particles import FLUID, GRAIN, REST_REACH, collides_ij, jacobi_apply
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
@@ -89,6 +89,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                   phase: ti.template(), order: ti.template(), nbr: ti.template(),
                   nbr_count: ti.template(), dx: ti.template(), dn: ti.template(), rest, mu_s,
                   mu_k, up, k_scale, dep_step, omega, x_other: ti.template(),
+                  x_rest: ti.template(), reach2,
                   body: ti.template(), rigid: ti.template(), bodies: ti.template(),
                   slip: ti.template(), first: ti.template(), friction: ti.template(),
                   sdf: ti.template(), also_other: ti.template(), shock: ti.template(),
@@ -110,7 +111,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
             cnt = 0.0
             for k in range(nbr_count[i]):
                 j = nbr[i, k]
-                if collides_ij(phase[i], phase[j], i, j):
+                if collides_ij(phase[i], phase[j], i, j, x_rest, reach2):
                     d = x[i] - x[j]
                     dist = d.norm()
                     n = ti.Vector([0.0, 0.0, 0.0])
@@ -205,11 +206,11 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
                   rest: float, mu_s: float, mu_k: float, ux: float, uy: float, uz: float,
                   k_scale: float, dep_step: float, omega: float, slip: ti.types.ndarray(),
-                  first: ti.template(), friction: ti.template(), also_other: ti.template(),
+                  x_rest: ti.types.ndarray(), reach2: float, first: ti.template(), friction: ti.template(), also_other: ti.template(),
                   shock: ti.template(), serial: ti.template(), serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
-                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x, x, x, slip,
-                  first, friction, False, also_other, shock, serial)
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x_rest, reach2,
+                  x, x, x, slip, first, friction, False, also_other, shock, serial)
     if ti.static(not shock):
         jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
@@ -222,28 +223,29 @@ def _contact_pass_sdf(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                       dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
                       mu_k: float, ux: float, uy: float, uz: float, k_scale: float,
                       dep_step: float, omega: float, slip: ti.types.ndarray(),
-                      body: ti.types.ndarray(), rigid: ti.types.ndarray(),
+                      x_rest: ti.types.ndarray(), reach2: float, body: ti.types.ndarray(), rigid: ti.types.ndarray(),
                       bodies: ti.types.ndarray(), first: ti.template(),
                       friction: ti.template(), also_other: ti.template(),
                       shock: ti.template(), serial: ti.template(),
                       serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
-                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, body, rigid,
-                  bodies, slip, first, friction, True, also_other, shock, serial)
+                  ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x_rest, reach2,
+                  body, rigid, bodies, slip, first, friction, True, also_other, shock, serial)
     if ti.static(not shock):
         jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
 
 @kernel
 def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                 nbr_count: ti.types.ndarray(), rest: float, serial: ti.template()) -> float:
+                 nbr_count: ti.types.ndarray(), rest: float, x_rest: ti.types.ndarray(),
+                 reach2: float, serial: ti.template()) -> float:
     m = 0.0
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
         for k in range(nbr_count[i]):
             j = nbr[i, k]
-            if collides_ij(phase[i], phase[j], i, j):
+            if collides_ij(phase[i], phase[j], i, j, x_rest, reach2):
                 ti.atomic_max(m, rest - (x[i] - x[j]).norm())
     return m
 
@@ -266,6 +268,7 @@ class ParticleContacts(Constraint):
                  max_depenetration_speed=0.1, up=(0.0, 1.0, 0.0), margin=0.1,
                  shock_propagation=True):
         self.rest = 2.0 * radius
+        self.reach2 = (REST_REACH * self.rest) ** 2   # a cloth's own pairs closer never meet
         self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
         self.mu_k = float(friction)
         self.mu_s = float(friction if static_friction is None else static_friction)
@@ -297,7 +300,7 @@ class ParticleContacts(Constraint):
         order = g.height_ids if shock else g.sorted_ids
         args = (x, x_ref, x_other, ps.inv_mass, ps.phase, order, g.nbr, g.nbr_count,
                 ps.dx, ps.dn, self.rest, mu_s, mu_k, *self.up, self.k_scale, dep_step,
-                world.sor, self.slip)
+                world.sor, self.slip, ps.rest, self.reach2)
         flags = (first, friction, also_other, shock,
                  self.serial_shock if shock else self.serial, ps.serial)
         if self.sdf:
@@ -336,5 +339,6 @@ class ParticleContacts(Constraint):
 
     def residual(self, world):
         ps, g = world.particles, world.grid
-        over = _max_overlap(ps.x, ps.phase, g.nbr, g.nbr_count, self.rest, self.serial)
+        over = _max_overlap(ps.x, ps.phase, g.nbr, g.nbr_count, self.rest, ps.rest,
+                            self.reach2, self.serial)
         return {"max_overlap": max(float(over), 0.0)}
