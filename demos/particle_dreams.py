@@ -2,7 +2,8 @@
 (1988). Three fountains spray particles into a vortex stirred by curl-noise turbulence;
 gravity pulls them down, air drag slows them, they bounce on the floor, and each is
 recycled to its fountain at the end of its lifetime. No constraints between particles:
-forces, a symplectic Euler step and a floor."""
+forces, a symplectic Euler step and a floor. Each particle is drawn with a short trail (its
+velocity over the last 0.05 s), as Sims drew his."""
 import numpy as np
 import taichi as ti
 
@@ -11,7 +12,9 @@ import unified as u
 name = "particle_dreams"
 description = "fountains of particles in a vortex and turbulence, bouncing, recycled"
 frames = 480
-camera = dict(position=(0.0, 2.8, 5.2), lookat=(0.0, 0.8, 0.0))
+camera = dict(position=(0.0, 3.0, 5.6), lookat=(0.0, 0.8, 0.0))
+SPREAD = 0.25          # the width of a fountain's cone (its horizontal speed over its vertical)
+TRAIL = 0.05           # [s]: each particle is drawn with the path of its last 0.05 s behind it
 FOUNTAINS = [((-0.9, 0.05, 0.0), (0.95, 0.45, 0.2)), ((0.9, 0.05, 0.0), (0.3, 0.6, 0.95)),
              ((0.0, 0.05, -0.9), (0.95, 0.85, 0.35))]
 
@@ -33,12 +36,12 @@ def _uniform(i, life, k, seed):
 def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray(),
              lives: ti.types.ndarray(), source: ti.types.ndarray(), lifetime: float,
              speed: float, h: float, seed: ti.i32):
-    """Age every particle by h. Before its birth (age < 0) it waits, held still, high above
-    the scene; one past its lifetime starts again at its fountain."""
+    """Age every particle by h. Before its birth (age < 0) it waits, held still, at its
+    fountain; one past its lifetime starts again there."""
     for i in range(x.shape[0]):
         age[i] += h
-        if age[i] < 0:
-            x[i] = ti.Vector([source[i, 0], 50.0, source[i, 2]])
+        if age[i] < 0:              # not born yet: waiting, still, in its fountain's mouth
+            x[i] = ti.Vector([source[i, 0], source[i, 1], source[i, 2]])
             v[i] = ti.Vector([0.0, 0.0, 0.0])
         elif age[i] > lifetime or age[i] < h:          # recycled, or just born
             if age[i] > lifetime:
@@ -46,7 +49,7 @@ def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray
             lives[i] += 1
             x[i] = ti.Vector([source[i, 0], source[i, 1], source[i, 2]])
             r = ti.Vector([_uniform(i, lives[i], k, seed) for k in ti.static(range(3))])
-            spread = ti.Vector([r[0] - 0.5, 0.0, r[1] - 0.5]) * 0.6
+            spread = ti.Vector([r[0] - 0.5, 0.0, r[1] - 0.5]) * SPREAD
             v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * r[2])
 
 
@@ -56,8 +59,9 @@ class Lifetimes(u.Constraint):
 
     name = "lifetimes"
 
-    def __init__(self, sources, lifetime, speed, rng):
+    def __init__(self, sources, lifetime, speed, rng, colors=None):
         self.sources = np.asarray(sources, dtype=float)
+        self.colors = None if colors is None else np.asarray(colors, dtype=float)
         self.lifetime, self.speed = float(lifetime), float(speed)
         # Births staggered over the first lifetime, so the flow is steady from then on.
         self.ages = -rng.uniform(0, lifetime, len(self.sources))
@@ -84,26 +88,38 @@ class Lifetimes(u.Constraint):
     def residual(self, world):
         return {"oldest": float(self.age.to_numpy().max())}
 
+    def segments(self, world):
+        """Trails: from each born particle back along its velocity for TRAIL s, in its
+        fountain's colour."""
+        ps = world.particles
+        born = self.age.to_numpy() > 0
+        x, v = ps.x.to_numpy()[born], ps.v.to_numpy()[born]
+        lines = np.stack([x, x - TRAIL * v], axis=1)
+        return lines, None if self.colors is None else self.colors[born]
 
-def build(count=6000, lifetime=4.0, speed=4.0, substeps=2, seed=1, **settings):
+
+def build(count=6000, lifetime=3.0, speed=6.0, substeps=2, seed=1, **settings):
     """`count` particles (a third per fountain) living `lifetime` s each, shot up at about
-    `speed` m/s."""
+    `speed` m/s (a jet 1.8 m high without the air)."""
     scene = u.Scene(name=name, substeps=substeps, radius=0.012, integrator="symplectic_euler",
                     particle_collisions=False, seed=seed, **settings)
     rng = np.random.default_rng(seed)
     per = count // len(FOUNTAINS)
     sources = []
     for (origin, color) in FOUNTAINS:
-        start = np.tile(origin, (per, 1)) + [0.0, 50.0, 0.0]    # waiting to be born
+        start = np.tile(origin, (per, 1))           # waiting to be born
         scene.add_particles(start, mass=[0.01] * per, name=f"fountain{len(sources) // per}",
                             color=color).draw_radius = 0.02
         sources += [origin] * per
-    scene.add_force(u.Vortex(center=(0, 0, 0), axis=(0, 1, 0), strength=6.0, radius=0.8,
-                             inflow=1.5))
-    scene.add_force(u.Turbulence(strength=3.0, scale=0.6, speed=0.7))
+    # The vortex's inward pull and a rough floor keep the landed spray near the fountains
+    # (with 1.5 m/s^2 and friction 0.1 it slid 4.5 m out, and half of it left the picture).
+    scene.add_force(u.Vortex(center=(0, 0, 0), axis=(0, 1, 0), strength=5.0, radius=0.8,
+                             inflow=4.0))
+    scene.add_force(u.Turbulence(strength=2.0, scale=0.6, speed=0.7))
     scene.add_force(u.Drag(linear=0.004, quadratic=0.002))
-    scene.add_plane(friction=0.1, restitution=0.6)
-    scene.add_constraint(Lifetimes(sources, lifetime, speed, rng))
+    scene.add_plane(friction=0.8, restitution=0.6)
+    colors = np.repeat([c for _, c in FOUNTAINS], per, axis=0)
+    scene.add_constraint(Lifetimes(sources, lifetime, speed, rng, colors))
     return scene
 
 
@@ -111,5 +127,12 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the particles"
     assert x[:, 1].min() > -1e-3, "a particle went through the floor"
-    oldest = world.group("lifetimes").residual(world)["oldest"]
-    assert oldest <= 4.0 + 1e-6 or world.time == 0, "a particle outlived its lifetime"
+    group = world.group("lifetimes")
+    oldest = group.residual(world)["oldest"]
+    assert oldest <= group.lifetime + 1e-6 or world.time == 0, "a particle outlived its lifetime"
+    if world.time > group.lifetime:         # the flow is steady: every fountain stands high
+        for k, (origin, _) in enumerate(FOUNTAINS):
+            jet = world.positions(f"fountain{k}")
+            jet = jet[np.hypot(*(jet - origin)[:, [0, 2]].T) < 0.3]
+            top = np.percentile(jet[:, 1], 90) if len(jet) > 20 else 0.0
+            assert top > 0.75, f"fountain {k} rises only {top:.2f} m (90% of its jet lower)"

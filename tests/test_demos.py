@@ -74,9 +74,9 @@ def test_helix_spring_demo_bounces_and_keeps_its_shape():
 
 
 def test_particle_dreams_recycles_its_particles():
-    """With 1 s lifetimes, after 1.5 s every particle has been born (none waits above the
-    scene), none is older than its lifetime, some were just reborn at their fountains, and
-    all are above the floor."""
+    """With 1 s lifetimes, after 1.5 s every particle has been born, none is older than its
+    lifetime, some were just reborn at their fountains, all are above the floor, and (the
+    check) each fountain's jet stands more than 0.75 m high."""
     module = demos.find("particle_dreams")
     world = module.build(count=600, lifetime=1.0).build()
     world.step(90)

@@ -205,3 +205,35 @@ def test_the_follow_camera_fits_what_it_follows_and_keeps_its_direction():
     far = camera.distance
     camera.follow(lower, lower + 0.1, 16 / 9)           # then eases towards a new fit
     assert 0.5 * far < camera.distance < far
+
+
+def test_a_group_draws_its_lines_in_the_colours_it_gives():
+    """Constraint.segments may return (lines, colours): particle_dreams' trails take their
+    fountain's colour. Ten pure green lines across the view give green pixels; the same
+    lines without colours give none (they take the one segment colour, a dark grey)."""
+    import unified as u
+    from unified.render import Renderer
+
+    class Lines(u.Constraint):
+        name = "lines"
+
+        def __init__(self, coloured):
+            self.coloured = coloured
+
+        def segments(self, world):
+            ends = np.array([[[-0.5, 0.1 * k, 0.0], [0.5, 0.1 * k, 0.0]] for k in range(10)])
+            return (ends, np.tile([0.0, 1.0, 0.0], (10, 1))) if self.coloured else ends
+
+    green = {}
+    for coloured in (True, False):
+        scene = u.Scene(particle_collisions=False, gravity=(0, 0, 0))
+        scene.add_particles([[0.0, 0.5, 0.0]])
+        scene.add_constraint(Lines(coloured))
+        world = scene.build()
+        r = Renderer(world, (160, 120), dict(position=(0.0, 0.5, 1.6), lookat=(0.0, 0.5, 0.0)),
+                     shadows=False)
+        r.warm_up()
+        img = r.frame().astype(int)
+        r.close()
+        green[coloured] = ((img[..., 1] > 150) & (img[..., 0] < 80) & (img[..., 2] < 80)).sum()
+    assert green[True] > 100 and green[False] == 0, green

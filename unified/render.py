@@ -610,11 +610,23 @@ class Renderer:
         segs = [s for s in (g.segments(self.world) for g in self.world.groups) if s is not None]
         if not segs:
             return
-        points = np.concatenate(segs).reshape(-1, 3).astype(np.float32)
+        segs = [s if isinstance(s, tuple) else (s, None) for s in segs]
+        points = np.concatenate([p for p, _ in segs]).reshape(-1, 3).astype(np.float32)
+        coloured = any(c is not None for _, c in segs)
         if self._segment_field is None or self._segment_field.shape[0] < len(points):
-            self._segment_field = ti.Vector.field(3, ti.f32, max(2 * len(points), 64))
+            size = max(2 * len(points), 64)
+            self._segment_field = ti.Vector.field(3, ti.f32, size)
+            self._segment_colors = ti.Vector.field(3, ti.f32, size)
         self._segment_field.from_numpy(_padded(points, self._segment_field.shape[0]))
-        self.scene.lines(self._segment_field, width=2.0, color=SEGMENT, vertex_count=len(points))
+        colors = None
+        if coloured:        # each segment's colour at both of its ends
+            rgb = np.concatenate([np.repeat(np.broadcast_to(
+                SEGMENT if c is None else c, (len(p), 3)), 2, axis=0) for p, c in segs])
+            self._segment_colors.from_numpy(_padded(rgb.astype(np.float32),
+                                                    self._segment_colors.shape[0]))
+            colors = self._segment_colors
+        self.scene.lines(self._segment_field, width=2.0, color=SEGMENT, per_vertex_color=colors,
+                         vertex_count=len(points))
 
     def _draw_pins(self, x):
         """Fixed particles of cloth, chains, rods and particle sets, as dark knobs."""

@@ -70,7 +70,8 @@ class Constraint:
 
     def segments(self, world):
         """What to draw of this group as lines, (m, 2, 3) end points [m], or None (the
-        default): strings, tethers, a moving box's edges. Called once per drawn frame."""
+        default): strings, tethers, a moving box's edges; or (points, colors) with an RGB
+        colour (m, 3) per line (trails). Called once per drawn frame."""
         return None
 
 

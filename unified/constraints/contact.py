@@ -206,8 +206,9 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                   nbr_count: ti.types.ndarray(), dx: ti.types.ndarray(), dn: ti.types.ndarray(),
                   rest: float, mu_s: float, mu_k: float, ux: float, uy: float, uz: float,
                   k_scale: float, dep_step: float, omega: float, slip: ti.types.ndarray(),
-                  x_rest: ti.types.ndarray(), reach2: float, first: ti.template(), friction: ti.template(), also_other: ti.template(),
-                  shock: ti.template(), serial: ti.template(), serial_apply: ti.template()):
+                  x_rest: ti.types.ndarray(), reach2: float, first: ti.template(),
+                  friction: ti.template(), also_other: ti.template(), shock: ti.template(),
+                  serial: ti.template(), serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
                   ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x_rest, reach2,
                   x, x, x, slip, first, friction, False, also_other, shock, serial)
@@ -223,8 +224,8 @@ def _contact_pass_sdf(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                       dx: ti.types.ndarray(), dn: ti.types.ndarray(), rest: float, mu_s: float,
                       mu_k: float, ux: float, uy: float, uz: float, k_scale: float,
                       dep_step: float, omega: float, slip: ti.types.ndarray(),
-                      x_rest: ti.types.ndarray(), reach2: float, body: ti.types.ndarray(), rigid: ti.types.ndarray(),
-                      bodies: ti.types.ndarray(), first: ti.template(),
+                      x_rest: ti.types.ndarray(), reach2: float, body: ti.types.ndarray(),
+                      rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), first: ti.template(),
                       friction: ti.template(), also_other: ti.template(),
                       shock: ti.template(), serial: ti.template(),
                       serial_apply: ti.template()):
