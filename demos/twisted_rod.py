@@ -25,10 +25,38 @@ def build(length=1.2, span=0.5, radius=0.01, turns=8.0, turn_time=5.0, young_mod
     pts = np.stack([span * (s - 0.5), 0.55 + rise * np.sin(np.pi * s),
                     0.001 * np.sin(np.pi * s)], axis=1)
     angle = 2 * np.pi * turns
+    twist = lambda t: angle * min(t / turn_time, 1.0)      # noqa: E731
     scene.add_rod(pts, radius=radius, rest_shape="straight", young_modulus=young_modulus,
-                  clamp="both", twist_end=lambda t: angle * min(t / turn_time, 1.0),
-                  name="rod", color=(0.3, 0.65, 0.45))
+                  clamp="both", twist_end=twist, name="rod", color=(0.3, 0.65, 0.45))
+    scene.add_constraint(Clamps(pts[[0, -1]], pts[[1, -1]] - pts[[0, -2]], twist))
     return scene
+
+
+class Clamps(u.Constraint):
+    """What the rod is clamped in, drawn (it constrains nothing: the rod's own clamps hold
+    it): a square jaw across each end and a crank on the turned one that shows its twist."""
+
+    name = "clamps"
+
+    def __init__(self, ends, tangents, twist, size=0.03):
+        self.ends, self.twist, self.size = np.asarray(ends, float), twist, float(size)
+        self.axes = [t / np.linalg.norm(t) for t in np.asarray(tangents, float)]
+
+    def segments(self, world):
+        lines = []
+        for k, (c, t) in enumerate(zip(self.ends, self.axes)):
+            a = np.cross(t, [0.0, 0.0, 1.0])
+            a /= np.linalg.norm(a)
+            b = np.cross(t, a)
+            turn = self.twist(world.time) if k == 1 else 0.0
+            a, b = np.cos(turn) * a + np.sin(turn) * b, np.cos(turn) * b - np.sin(turn) * a
+            s = self.size
+            corners = [c + s * (i * a + j * b) for i, j in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+            lines += [(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+            lines += [(c - 0.02 * t, c + 0.02 * t)]                     # the jaw's depth
+            if k == 1:
+                lines += [(c, c + 2.5 * s * a), (c + 2.5 * s * a, c + 2.5 * s * a + s * t)]
+        return np.asarray(lines)
 
 
 def _rise(length, span):

@@ -169,3 +169,24 @@ def test_the_demo_delivers_its_claim_over_its_default_run(name):
     world = module.build().build()
     world.step(module.frames)
     module.check(world)
+
+
+def test_twisted_rods_clamps_are_drawn_and_the_crank_turns_with_the_twist():
+    """The clamps are drawn (a square jaw at each end, a crank on the turned one), and after
+    0.5 s the crank has turned about the end tangent as the rod's end frame did (right-handed,
+    8 turns over 5 s: 5.03 rad)."""
+    module = demos.find("twisted_rod")
+    world = module.build().build()
+    clamps = world.group("clamps")
+
+    def crank():
+        lines = clamps.segments(world)
+        assert lines.shape == (4 + 1 + 4 + 1 + 2, 2, 3)
+        return lines[-2, 1] - lines[-2, 0]
+    before = crank()
+    world.step(30)
+    after = crank()
+    axis = clamps.axes[1]
+    turned = np.arctan2(np.dot(np.cross(before, after), axis), np.dot(before, after))
+    expected = (2 * np.pi * 8 * 0.5 / 5.0 + np.pi) % (2 * np.pi) - np.pi
+    assert abs(turned - expected) < 1e-6, (turned, expected)
