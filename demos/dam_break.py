@@ -8,7 +8,7 @@ from unified.stats import assert_no_energy_gain, watch_energy
 name = "dam_break"
 description = "a column of water collapsing in a tank, surging and splashing (PBF)"
 frames = 180
-camera = dict(position=(0.8, 0.9, 2.0), lookat=(0.8, 0.2, 0.2))
+camera = dict(position=(0.8, 1.1, 2.5), lookat=(0.8, 0.35, 0.2))   # the run-up on the far wall in view
 
 
 def build(radius=0.01, width=0.4, height=0.6, depth=0.4, length=1.6, substeps=4,
