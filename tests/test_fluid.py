@@ -322,15 +322,21 @@ def test_still_tank_density_and_height_do_not_depend_on_the_step():
 
 
 def test_density_error_reports_expansion_too():
-    """An artificial pressure ten times the default expands the tank; the stats, which
-    counted only compression (the constraint is unilateral), report it: the interior's
-    signed mean is negative and its mean |error| is not zero, while the compression stays
-    near zero."""
-    world = lab.still_tank(4, seconds=1.0, artificial_pressure=(1.0, 4, 0.2))["world"]
-    res = world.stats()["residuals"]["fluid"]
-    assert res["density_error_signed"] < -0.01
-    assert res["density_error_mean"] > 0.01
-    assert res["compression_mean"] < 0.01
+    """A settled tank spread out by 8% about its centre holds 1 / 1.08^3 = 0.79 of its rest
+    density inside; the density report, which once counted only compression (the
+    constraint is unilateral), reports it: the interior's signed mean near -0.21 and its
+    mean |error| as large (the compression is where the spread pushed the outer layers into
+    the walls). (This test once expanded the
+    tank with ten times the artificial pressure: the tank erupts to ten times its height
+    there, and what it reported changed with the machine.)"""
+    world = lab.still_tank(4, seconds=0.5)["world"]
+    x = world.particles.x.to_numpy()
+    centre = x.mean(axis=0)
+    world.particles.x.from_numpy((centre + 1.08 * (x - centre)).astype(x.dtype))
+    res = world.group("fluid").density_report(world)
+    expected = 1 / 1.08 ** 3 - 1
+    assert abs(res["density_error_signed"] - expected) < 0.05, res
+    assert abs(res["density_error_mean"] + res["density_error_signed"]) < 0.01, res
 
 
 @pytest.mark.slow
@@ -362,14 +368,17 @@ def test_sweep_headline_error_of_a_fluid_is_its_density_error():
     density_error_max (the sweep scored every fluid demo 0 before, as it looked only for
     "max_..." keys). A block dropped onto the floor compresses: the headline is its error."""
     from unified.sweep import headline_error
-    scene = u.Scene(radius=0.01, substeps=2)
+    scene = u.Scene(radius=0.01, substeps=4)
     scene.add_fluid_block((0, 0.1, 0), (0.1, 0.2, 0.1), velocity=(0, -2, 0))
     scene.add_box_container((0, 0, 0), (0.1, 0.4, 0.1), friction=0.0)
     world = scene.build()
-    world.step(8)
-    res = world.stats()["residuals"]["fluid"]
-    assert res["density_error_max"] > 0.01
-    assert headline_error(world) >= res["density_error_max"]
+    worst = 0.0
+    for _ in range(8):
+        world.step()
+        res = world.stats()["residuals"]["fluid"]
+        assert headline_error(world) >= res["density_error_max"]
+        worst = max(worst, res["density_error_max"])
+    assert worst > 0.01
 
 
 @pytest.mark.slow

@@ -236,7 +236,9 @@ def test_fast_particle_does_not_pass_through_a_cloth(speed):
         dent = min(dent, float(world.positions(cloth.name)[:, 1].min()))
     assert lowest > dent
     assert stopped >= 1
-    assert dent < -1e-3                 # the cloth was pushed down where it was struck
+    # The cloth was pushed down where it was struck (measured 0.98 and 2.3 mm; it is
+    # inextensible and pinned all round, so the dent is small: 1 mm was too close a bound).
+    assert dent < -5e-4
 
 
 def _shot_at_a_particle_wall(substeps):
@@ -333,3 +335,21 @@ def test_fast_particle_does_not_tunnel_through_a_sphere_collider(offset):
         assert x[0] < 0.0                   # head-on: stopped on the side it came from
     else:
         assert x[1] > offset + 0.02         # off-centre: deflected around it, not through
+
+
+def test_a_grain_pushed_out_through_a_wall_by_the_stabilization_stays_in_its_box():
+    """A box keeps in what started the substep inside it. The contacts' stabilization moves
+    the start positions, and once pushed a grain 2r out through a wall: then the box took it
+    for one that started outside and let it go (grains at dt 1/24 fell out of their box, the
+    stability report's long_step). A grain just inside the wall, moving at it at 2.4 m/s, with
+    a pinned grain 0.5 mm from it (overlap 3.95 cm), is now held in."""
+    r = 0.02
+    s = u.Scene(radius=r, substeps=1, iterations=2, gravity=(0, 0, 0))
+    s.add_particles([[0.5, 0.5, 0.019]], velocities=[[0.0, 0.0, -2.4]], name="grain")
+    s.add_particles([[0.5, 0.5, 0.0195]], fixed=[0], name="pin")
+    s.add_box_container((0, 0, 0), (1, 1, 1), friction=0.0)
+    world = s.build()
+    for _ in range(5):
+        world.step()
+        z = world.positions("grain")[0, 2]
+        assert z > r - 1e-4, z

@@ -86,7 +86,7 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                   phase: ti.template(), sh: ti.template(), r, body: ti.template(),
                   rigid: ti.template(), bodies: ti.template(), friction: ti.template(),
                   move_ref: ti.template(), bodies_here: ti.template(), skip_mpm: ti.template(),
-                  serial: ti.template()):
+                  serial: ti.template(), x_start: ti.template(), has_start: ti.template()):
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -105,9 +105,16 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                     if ti.static(friction):     # only friction needs the turn
                         turn = quat_to_matrix(quat_at(bodies, b, Q0)) @ \
                             quat_to_matrix(quat_at(bodies, b, Q)).transpose()
+            # Where the particle started the substep (a box keeps in what started inside):
+            # with a box container the positions at begin_substep, since the contacts'
+            # stabilization moves x_prev (it once pushed a grain 2r out through a wall at
+            # dt 1/24, and the box then let it fall away).
+            start = x_ref[i]
+            if ti.static(has_start):
+                start = x_start[i]
             for c in range(sh.shape[0]):
                 kind, a, bb, s, mat = collider_shape(sh, c)
-                normals, pens = collider_contacts(kind, a, bb, s, x[i], x_ref[i], radius,
+                normals, pens = collider_contacts(kind, a, bb, s, x[i], start, radius,
                                                   friction)
                 for m in ti.static(range(3)):
                     pen = pens[m]
@@ -141,9 +148,9 @@ def _collide_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
 def _collide(x: ti.types.ndarray(), x_ref: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
              phase: ti.types.ndarray(), sh: ti.types.ndarray(), r: float,
              friction: ti.template(), move_ref: ti.template(), skip_mpm: ti.template(),
-             serial: ti.template()):
+             serial: ti.template(), x_start: ti.types.ndarray(), has_start: ti.template()):
     _collide_loop(x, x_ref, inv_mass, phase, sh, r, x, x, x, friction, move_ref, False,
-                  skip_mpm, serial)
+                  skip_mpm, serial, x_start, has_start)
 
 
 @kernel
@@ -152,9 +159,10 @@ def _collide_bodies(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                     sh: ti.types.ndarray(), r: float, body: ti.types.ndarray(),
                     rigid: ti.types.ndarray(), bodies: ti.types.ndarray(),
                     friction: ti.template(), move_ref: ti.template(), skip_mpm: ti.template(),
-                    serial: ti.template()):
+                    serial: ti.template(), x_start: ti.types.ndarray(),
+                    has_start: ti.template()):
     _collide_loop(x, x_ref, inv_mass, phase, sh, r, body, rigid, bodies, friction, move_ref,
-                  True, skip_mpm, serial)
+                  True, skip_mpm, serial, x_start, has_start)
 
 
 @kernel
@@ -224,20 +232,26 @@ class Colliders(Constraint):
         self._rigid = next((g for g in world.groups if g.name == "rigid"), None)
         # Pre-solve velocities are kept only when something can bounce.
         self.v_pre = ti.Vector.ndarray(3, real, world.particles.count) if self.bouncy else None
+        # The substep's start positions only where a box container asks what started inside.
+        boxes = any(sh["kind"] == BOX for sh in self.shapes)
+        self.x_start = ti.Vector.ndarray(3, real, world.particles.count) if boxes else None
 
     def begin_substep(self, world, h):
         if self.bouncy:
             copy_vectors(world.particles.v, self.v_pre)
+        if self.x_start is not None:
+            copy_vectors(world.particles.x_prev, self.x_start)
 
     def _pass(self, x, x_ref, friction, move_ref):
+        start = (self.x_start, True) if self.x_start is not None else (x_ref, False)
         if self._rigid is not None:
             r = self._rigid
             _collide_bodies(x, x_ref, self._inv_mass, self._phase, self.sh, self.radius,
                             r.body, r.rigid, r.bodies, friction, move_ref, self.skip_mpm,
-                            self.serial)
+                            self.serial, *start)
         else:
             _collide(x, x_ref, self._inv_mass, self._phase, self.sh, self.radius, friction,
-                     move_ref, self.skip_mpm, self.serial)
+                     move_ref, self.skip_mpm, self.serial, *start)
 
     def stabilize(self, world, h):
         # Push start positions out of the colliders, moving x with them, so a particle
