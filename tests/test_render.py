@@ -89,6 +89,35 @@ def test_a_lone_drop_still_shows_and_a_coarse_grid_gives_fewer_triangles():
     assert 0 < s.index_count < 0.5 * fine
 
 
+def test_the_fluid_surface_takes_the_colours_of_the_particles_under_it():
+    """--color paints the surface: each vertex takes the kernel-weighted mean colour of the
+    particles near it. A ball whose left half is red and right half blue comes out red on
+    the left and blue on the right (pure away from the seam), and painting leaves the
+    geometry as it was."""
+    import taichi as ti
+    from unified.fluid_surface import FluidSurface
+    w = ball_of_water()
+    x = w.particles.x.to_numpy()
+    rgb = np.where(x[:, :1] < 0, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]]).astype(np.float32)
+    colors = ti.Vector.ndarray(3, ti.f32, len(x))
+    colors.from_numpy(rgb)
+    s = FluidSurface([w.bodies["fluid"]], w.bounds)
+    s.update(w.particles.x, x)
+    plain = s.triangles()
+    s.update(w.particles.x, x, colors=colors)
+    v, tris = s.triangles()
+    # The same surface (its vertices come in thread order, and the splat's sums round in
+    # it: each vertex lies on one of the unpainted surface's).
+    gap = np.linalg.norm(v[:, None] - plain[0][None], axis=2).min(axis=1)
+    assert len(tris) == len(plain[1]) and gap.max() < 1e-5, gap.max()
+    paint = s.vertex_colors.to_numpy()[:s.vertex_count]
+    left, right = v[:, 0] < -0.05, v[:, 0] > 0.05
+    assert np.allclose(paint[left], [1, 0, 0], atol=0.02), paint[left].mean(axis=0)
+    assert np.allclose(paint[right], [0, 0, 1], atol=0.02), paint[right].mean(axis=0)
+    seam = np.abs(v[:, 0]) < 0.005
+    assert np.all(np.abs(paint[seam].sum(axis=1) - 1) < 0.05)     # a blend, not too dark
+
+
 def test_shadows_fall_along_the_light_and_are_darkest_at_the_ground():
     from unified.ground import Ground
     g = Ground((0, 0.2, 0), (0, 1, 0), center=(0, 0.5, 0), size=1.0, light=(0.3, -1, 0))

@@ -32,11 +32,16 @@ def _extract(x: ti.types.ndarray(), members: ti.types.ndarray(), n: ti.i32,
              phi: ti.template(), cell: ti.template(), verts: ti.template(),
              normals: ti.template(), indices: ti.template(), counts: ti.template(),
              ox: ti.f32, oy: ti.f32, oz: ti.f32, nx: ti.i32, ny: ti.i32, nz: ti.i32,
-             dx: ti.f32, h: ti.f32, iso: ti.f32):
+             dx: ti.f32, h: ti.f32, iso: ti.f32, colors: ti.types.ndarray(),
+             tint: ti.template(), vertex_colors: ti.template(), tinted: ti.template()):
+    """With `tinted`, the particles' colours are splatted too (tint = sum W c_i) and each
+    vertex takes their weighted mean there (tint / phi, both interpolated)."""
     origin = ti.Vector([ox, oy, oz])
     dims = ti.Vector([nx, ny, nz])
     for I in range(nx * ny * nz):
         phi[I] = 0.0
+        if ti.static(tinted):
+            tint[I] = ti.Vector([0.0, 0.0, 0.0])
     reach = h / dx
     for p in range(n):
         xp = ti.cast(ti.Vector([x[members[p]][0], x[members[p]][1], x[members[p]][2]]), ti.f32)
@@ -46,7 +51,10 @@ def _extract(x: ti.types.ndarray(), members: ti.types.ndarray(), n: ti.i32,
         for a, b, c in ti.ndrange((lo[0], hi[0] + 1), (lo[1], hi[1] + 1), (lo[2], hi[2] + 1)):
             q2 = ((ti.Vector([a, b, c]) - local) * dx).norm_sqr() / (h * h)
             if q2 < 1.0:
-                phi[_flat(a, b, c, ny, nz)] += (1.0 - q2) ** 3
+                w = (1.0 - q2) ** 3
+                phi[_flat(a, b, c, ny, nz)] += w
+                if ti.static(tinted):
+                    tint[_flat(a, b, c, ny, nz)] += w * colors[members[p]]
     counts[0] = 0
     counts[1] = 0
     # One vertex per cell that the level set crosses.
@@ -78,6 +86,8 @@ def _extract(x: ti.types.ndarray(), members: ti.types.ndarray(), n: ti.i32,
                             crossings += 1
             u = mean / crossings
             grad = ti.Vector([0.0, 0.0, 0.0])
+            paint = ti.Vector([0.0, 0.0, 0.0])
+            weight = 0.0
             for c in ti.static(range(8)):
                 w = ti.Vector([u[0] if c >> 2 & 1 else 1.0 - u[0],
                                u[1] if c >> 1 & 1 else 1.0 - u[1],
@@ -85,10 +95,16 @@ def _extract(x: ti.types.ndarray(), members: ti.types.ndarray(), n: ti.i32,
                 s = ti.Vector([1.0 if c >> 2 & 1 else -1.0, 1.0 if c >> 1 & 1 else -1.0,
                                1.0 if c & 1 else -1.0])
                 grad += v[c] * s * ti.Vector([w[1] * w[2], w[0] * w[2], w[0] * w[1]])
+                if ti.static(tinted):
+                    paint += w[0] * w[1] * w[2] * tint[_flat(i + (c >> 2 & 1), j + (c >> 1 & 1),
+                                                            k + (c & 1), ny, nz)]
+                    weight += w[0] * w[1] * w[2] * v[c]
             index = ti.atomic_add(counts[0], 1)
             if index < verts.shape[0]:
                 verts[index] = origin + (ti.Vector([i, j, k], ti.f32) + u) * dx
                 normals[index] = -grad.normalized(1e-12)
+                if ti.static(tinted):
+                    vertex_colors[index] = ti.min(paint / ti.max(weight, 1e-6), 1.0)
                 cell[C] = index
     # A quad for each grid edge that the level set crosses, wound so that its normal points
     # out of the fluid (towards lower phi).
@@ -152,6 +168,7 @@ class FluidSurface:
         self.normals = ti.Vector.field(3, ti.f32, max_vertices)
         self.indices = ti.field(ti.i32, 6 * max_vertices)
         self.counts = ti.field(ti.i32, 2)
+        self.tint = self.vertex_colors = None       # made on the first coloured update
         self.members = None
         self.vertex_count = self.index_count = 0
 
@@ -166,8 +183,10 @@ class FluidSurface:
             self._member_counts, self._ids = counts, ids
         return self.members, len(self._ids)
 
-    def update(self, x, x_host, coarse=False):
-        """x: the particles' positions (the world's ndarray), x_host: the same as numpy."""
+    def update(self, x, x_host, coarse=False, colors=None):
+        """x: the particles' positions (the world's ndarray), x_host: the same as numpy;
+        colors: the particles' colours (an (n, 3) f32 ndarray) to paint the surface with,
+        into `vertex_colors`, or None (the surface takes one colour where it is drawn)."""
         members, n = self._members()
         if n == 0:
             self.vertex_count = self.index_count = 0
@@ -180,9 +199,15 @@ class FluidSurface:
         while np.prod(dims) > self.max_nodes:      # spread out: coarsen rather than cut
             dx *= 1.1
             dims = np.ceil((hi - lo) / dx).astype(int) + 1
+        tinted = colors is not None
+        if tinted and self.tint is None:
+            self.tint = ti.Vector.field(3, ti.f32, self.max_nodes)
+            self.vertex_colors = ti.Vector.field(3, ti.f32, self.vertices.shape[0])
         _extract(x, members, n, self.phi, self.cell, self.vertices, self.normals,
                  self.indices, self.counts, *(float(v) for v in lo), *(int(v) for v in dims),
-                 float(dx), float(max(self.h, 1.5 * dx)), ISO)
+                 float(dx), float(max(self.h, 1.5 * dx)), ISO,
+                 colors if tinted else x, self.tint if tinted else self.normals,
+                 self.vertex_colors if tinted else self.normals, tinted)
         nv, nt = self.counts.to_numpy()
         self.vertex_count = int(min(nv, self.vertices.shape[0]))
         self.index_count = int(min(3 * nt, self.indices.shape[0] // 6 * 6))

@@ -274,8 +274,9 @@ class Renderer:
             self.mesh_colors.from_numpy(self._color_host)
         if self.rigid_handles:
             self._rigid_colors()
-        if self.surface is not None:
+        if self.surface is not None and mode != "density":
             self.fluid_handles = []
+        self._surface_key = None        # repaint the surfaces
 
     def _rods(self):
         """Rods drawn as chains of spheres (one at each particle and one between), and a
@@ -428,7 +429,8 @@ class Renderer:
             return
         if fluids:
             self.surface = FluidSurface(fluids, self.world.bounds)
-            self.fluid_handles = []
+            if self.color_mode != "density":    # the surface is water-coloured or painted
+                self.fluid_handles = []
         by_color = {}
         for h in self.world.bodies.values():
             if h.kind == "mpm":
@@ -648,9 +650,11 @@ class Renderer:
     def _update_surfaces(self, x):
         key = (self.world.frame, self.world.time, self.coarse)
         if key != self._surface_key:
+            # An explicit --color paints the surfaces with the particles' colours.
+            colors = self.color if self.color_mode is not None else None
             for s in [self.surface] + [s for s, _ in self.solid_surfaces]:
                 if s is not None:
-                    s.update(self.world.particles.x, x, coarse=self.coarse)
+                    s.update(self.world.particles.x, x, coarse=self.coarse, colors=colors)
             self._surface_key = key
 
     def _follow(self, x):
@@ -723,9 +727,11 @@ class Renderer:
             self._update_surfaces(host)
         drawn = self.solid_surfaces + ([(self.surface, WATER)] if surface and self.surface
                                        else [])
+        painted = self.color_mode is not None
         for s, color in drawn:
             if s.index_count:
                 self._mesh(s.vertices, indices=s.indices, normals=s.normals, color=color,
+                           per_vertex_color=s.vertex_colors if painted else None,
                            vertex_count=s.vertex_count, index_count=s.index_count)
         self.canvas.scene(self.scene)
         self._legend()
