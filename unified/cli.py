@@ -99,7 +99,8 @@ def _parser():
                      "or as particles")
     run.add_argument("--color", choices=COLOR_MODES,
                      help="colour every body by group, phase (fluid, sand, cloth, rigid ...), "
-                     "velocity or density (default: as each scene chose)")
+                     "velocity or density, fluid surfaces too (default: as each scene chose; "
+                     "surfaces water-coloured)")
     run.add_argument("--no-shadows", action="store_true",
                      help="leave out the shadows on the ground")
     run.add_argument("--follow", action="store_true",
