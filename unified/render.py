@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import taichi as ti
 
-from . import quaternion, runtime
+from . import quaternion
 from .camera import OrbitCamera, fit_window, screen_size
 from .controls import COLOR_MODES, CONTROLS, FLUID_MODES
 from .constraints.colliders import BOX, PLANE, SPHERE
@@ -197,10 +197,12 @@ class Renderer:
         # Speeds are coloured against the free-fall speed over the scene's height.
         self.speed_scale = max(float(np.sqrt(2 * np.linalg.norm(self.world.gravity) *
                                              (hi[1] - lo[1]))), 0.1)
-        if runtime.real() == ti.f32:
-            self.centers = None     # draw the particle positions directly
-        else:
-            self.centers = ti.Vector.ndarray(3, ti.f32, n)
+        # GGUI draws particles from fields: handed ndarrays, its copy kernel took a new
+        # template argument on every call and was transformed again each time (about 5 ms
+        # per call, several calls a frame).
+        self.centers = ti.Vector.field(3, ti.f32, n)
+        self.color_field = ti.Vector.field(3, ti.f32, n)
+        self.color_field.from_numpy(colors)
 
     def _meshes(self):
         """Cloth and balloon surfaces: one GGUI mesh over all particles, shaded with per-vertex
@@ -377,6 +379,7 @@ class Renderer:
                     t = (1.05 - h.fluid.rho.to_numpy()[h.slice]) / 0.45
                 self._color_host[h.slice] = fluid_colormap(t)
         self.color.from_numpy(self._color_host)
+        self.color_field.from_numpy(self._color_host)
 
     def _rigid_speed_colors(self):
         c, q, v, w = self.world.group("rigid").states()
@@ -685,9 +688,8 @@ class Renderer:
         p = self.camera.position()
         self.scene.point_light(tuple(p + np.array([0.0, 2.0 * self.camera.distance, 0.0])),
                                (0.9, 0.9, 0.9))
-        x = self.centers if self.centers is not None else x_device
-        if self.centers is not None:
-            self.centers.from_numpy(host)
+        x = self.centers
+        x.from_numpy(host)
         # Fill every field first, then draw (a draw may read its field when it is called).
         if self.triangles is not None:
             self._update_meshes(host)
@@ -721,7 +723,7 @@ class Renderer:
             count = h.released
             if count:
                 self.scene.particles(x, radius=self._sprite(h.draw_radius or self.world.radius),
-                                     per_vertex_color=self.color, index_offset=h.start,
+                                     per_vertex_color=self.color_field, index_offset=h.start,
                                      index_count=count)
         if self.surface is not None or self.solid_surfaces:
             self._update_surfaces(host)
