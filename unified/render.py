@@ -185,8 +185,14 @@ class Renderer:
             if h.kind == "particles" and h.count > 50:
                 colors[h.slice] *= grain_variation(h.count, h.start)
         colors = np.clip(colors, 0, 1).astype(np.float32)
-        self.color = ti.Vector.ndarray(3, ti.f32, n)
-        self.color.from_numpy(colors)
+        if getattr(self, "color_field", None) is None:    # once: set_color comes back here
+            # GGUI draws particles from fields: handed ndarrays, its copy kernel took a new
+            # template argument on every call and was transformed again each time (about 5
+            # ms per call, several calls a frame). The ndarray copy is the surfaces' paint.
+            self.centers = ti.Vector.field(3, ti.f32, n)
+            self.color_field = ti.Vector.field(3, ti.f32, n)
+            self.color = ti.Vector.ndarray(3, ti.f32, n)
+        self._store_colors(colors)
         self._color_host, self._color_base = colors, colors.copy()
         if self.color_mode in ("group", "phase"):
             self.fluid_handles = []
@@ -197,12 +203,11 @@ class Renderer:
         # Speeds are coloured against the free-fall speed over the scene's height.
         self.speed_scale = max(float(np.sqrt(2 * np.linalg.norm(self.world.gravity) *
                                              (hi[1] - lo[1]))), 0.1)
-        # GGUI draws particles from fields: handed ndarrays, its copy kernel took a new
-        # template argument on every call and was transformed again each time (about 5 ms
-        # per call, several calls a frame).
-        self.centers = ti.Vector.field(3, ti.f32, n)
-        self.color_field = ti.Vector.field(3, ti.f32, n)
+
+    def _store_colors(self, colors):
+        """The particles' colours (n, 3) into the field GGUI draws and the surfaces' ndarray."""
         self.color_field.from_numpy(colors)
+        self.color.from_numpy(colors)
 
     def _meshes(self):
         """Cloth and balloon surfaces: one GGUI mesh over all particles, shaded with per-vertex
@@ -378,8 +383,7 @@ class Renderer:
                 else:
                     t = (1.05 - h.fluid.rho.to_numpy()[h.slice]) / 0.45
                 self._color_host[h.slice] = fluid_colormap(t)
-        self.color.from_numpy(self._color_host)
-        self.color_field.from_numpy(self._color_host)
+        self._store_colors(self._color_host)
 
     def _rigid_speed_colors(self):
         c, q, v, w = self.world.group("rigid").states()
@@ -678,8 +682,7 @@ class Renderer:
     def draw(self, surface=True):
         """Draw the current state; surface=False leaves the fluid out (see frame())."""
         self.canvas.set_background_color(self.background)
-        x_device = self.world.particles.x
-        host = x_device.to_numpy().astype(np.float32)
+        host = self.world.particles.x.to_numpy().astype(np.float32)
         if self.follow:
             self._follow(host)
         self.camera.apply(self.cam)
