@@ -1,16 +1,16 @@
-"""How often a headless capture loses a mesh draw, with each mesh submitted once or twice.
+"""How often a headless capture loses a mesh, drawn as GGUI's plain mesh or as the renderer
+draws it (one instance of an identity transform).
 
-    python benchmarks/bench_capture.py [--runs 6] [--frames 30] [--write]
+    python benchmarks/bench_capture.py [--runs 6] [--frames 20] [--write]
 
-With Mesa's software Vulkan one mesh draw of a frame (the floor, balloon_burst's balloon)
-is now and then missing from the read-back while the rest is there; some processes lose
-one in nearly every other frame, others none. Each run is a fresh process capturing the
-balloon_burst demo at 320x240 and reading every frame back three times; a read-back counts
-as short of a mesh when its background (pixels of the clear colour) exceeds the run's
-median by more than 1 % of the image. Renderer draws each mesh twice (mesh_repeats = 2).
-The first read-back of each frame is Renderer.frame's, which reads a frame again when its
-background grew since the last one; the third column counts the frames it still returned
-short of a mesh.
+GGUI's mesh shader reads an instance transform for every mesh and, for a plain mesh,
+multiplies it by 0; the buffer it reads is never written, so where that memory held a NaN
+(freed data, which some processes reuse and others do not) the whole mesh vanished. Each
+run is a fresh process capturing balloon_burst at 320x240 and reading every frame back
+three times; a read-back counts as short of a mesh when its background (pixels of the clear
+colour) exceeds the run's median by more than 1 % of the image. The poisoned column draws
+a frame of NaN meshes straight through GGUI before every frame, so the freed memory holds
+NaN for certain.
 """
 import argparse
 import json
@@ -28,6 +28,7 @@ import unified as u  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 
 READS = 3
+PATHS = {"plain": "GGUI's plain mesh (scene.mesh)", "identity": "one identity instance (renderer)"}
 
 
 def background_share(img, background):
@@ -35,57 +36,76 @@ def background_share(img, background):
     return (np.abs(img.astype(float) - colour).max(axis=2) <= 2).mean()
 
 
-def capture(frames, repeats):
-    """(read-backs short of a mesh, frames short of one after Renderer.frame's re-reads,
-    ms per frame) over one run of balloon_burst."""
+def nan_fields():
+    """Vertex fields of 1 to 12 NaN vertices, made once (Taichi allows a few hundred fields
+    made after the first launch in a process)."""
+    import taichi as ti
+    fields = [ti.Vector.field(3, ti.f32, n) for n in range(1, 13)]
+    for f in fields:
+        f.from_numpy(np.full((f.shape[0], 3), np.nan, np.float32))
+    return fields
+
+
+def poison(r, fields):
+    for f in fields:
+        r.scene.mesh(f, normals=f)
+    r.canvas.scene(r.scene)
+    r.window.get_image_buffer_as_numpy()
+
+
+def capture(frames, path, poisoned):
+    """(read-backs short of a mesh, ms per captured frame) over one run of balloon_burst."""
     from unified import demos
     from unified.render import Renderer
     module = demos.find("balloon_burst")
     world = module.build().build()
     r = Renderer(world, (320, 240), module.camera)
-    r.mesh_repeats = repeats
-    r.warm_up()
-    shares, framed, seconds = [], [], 0.0
+    if path == "plain":
+        r._mesh = lambda vertices, **kw: r.scene.mesh(vertices, **kw)
+    fields = nan_fields() if poisoned else None
+    shares, seconds = [], 0.0
     for _ in range(frames):
         world.step()
-        t = time.perf_counter()
-        framed.append(background_share(r.frame(), r.background))
-        seconds += time.perf_counter() - t
-        shares.append(framed[-1])
-        for _ in range(READS - 1):
-            r.draw()
-            shares.append(background_share(r.image(), r.background))
+        for k in range(READS):
+            if poisoned:
+                poison(r, fields)
+            t = time.perf_counter()
+            img = r.frame()
+            seconds += (time.perf_counter() - t) * (k == 0)
+            shares.append(background_share(img, r.background))
+    r.close()
     limit = np.median(shares) + 0.01
-    return (int((np.array(shares) > limit).sum()), int((np.array(framed) > limit).sum()),
-            1e3 * seconds / frames)
+    return int((np.array(shares) > limit).sum()), 1e3 * seconds / frames
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=6)
-    ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
-    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)     # repeats, in this process
+    ap.add_argument("--one", help=argparse.SUPPRESS)     # path,poisoned in this process
     args = ap.parse_args()
     if args.one:
         u.init(arch="cpu")
-        print(json.dumps(capture(args.frames, args.one)))
+        path, poisoned = args.one.split(",")
+        print(json.dumps(capture(args.frames, path, poisoned == "1")))
         return
+    reads = READS * args.frames
     lines = [f"{machine()}; balloon_burst, 320x240, {args.runs} processes x {args.frames} "
              f"frames x {READS} read-backs", "",
-             "| each mesh drawn | read-backs short of a mesh, per process "
-             f"| captured frames short of one, per process (of {args.frames}) | ms per frame |",
-             "|---:|---|---|---:|"]
-    for repeats in (1, 2):
-        results = [json.loads(subprocess.run(
-            [sys.executable, __file__, "--frames", str(args.frames), "--one", str(repeats)],
-            capture_output=True, text=True, check=True).stdout.strip().splitlines()[-1])
-            for _ in range(args.runs)]
-        lost = ", ".join(str(n) for n, _, _ in results)
-        kept = ", ".join(str(n) for _, n, _ in results)
-        ms = np.mean([m for _, _, m in results])
-        lines.append(f"| {repeats}x | {lost} (of {READS * args.frames} each) | {kept} | "
-                     f"{ms:.0f} |")
+             f"| each mesh drawn as | read-backs short of a mesh, per process (of {reads}) "
+             f"| the same, poisoned | ms per frame |",
+             "|---|---|---|---:|"]
+    for path, label in PATHS.items():
+        cells, ms = [], []
+        for poisoned in ("0", "1"):
+            results = [json.loads(subprocess.run(
+                [sys.executable, __file__, "--frames", str(args.frames), "--one",
+                 f"{path},{poisoned}"], capture_output=True, text=True,
+                check=True).stdout.strip().splitlines()[-1]) for _ in range(args.runs)]
+            cells.append(", ".join(str(n) for n, _ in results))
+            ms += [m for _, m in results] if poisoned == "0" else []
+        lines.append(f"| {label} | {cells[0]} | {cells[1]} | {np.mean(ms):.0f} |")
     publish(lines, "CAPTURE", args.write)
 
 

@@ -48,7 +48,6 @@ def measure(name, res, frames):
         ([("surface", True)] if fluid else [])
     for mode, shadows in settings:
         r = Renderer(world, res, getattr(module, "camera", None), fluid=mode, shadows=shadows)
-        r.warm_up()
         row[mode, shadows] = per_frame(r, frames)
         if r.surface is not None:
             x = world.particles.x

@@ -47,7 +47,6 @@ def capture(name, res):
     picks = sorted({max(frames // 10, 1), frames // 2, frames})
     r = Renderer(world, res, getattr(module, "camera", None),
                  follow=bool(getattr(module, "follow", False)))
-    r.warm_up()
     images, sim, draw, worst = [], 0.0, 0.0, 0.0
     for f in range(1, frames + 1):
         t = time.perf_counter()

@@ -1,40 +1,5 @@
-"""The capture guard against read-backs that lose a mesh draw (no window needed)."""
+"""The renderer: its fluid surface, shadows, camera and captured frames."""
 import numpy as np
-
-from unified.render import Renderer
-
-
-def fake_renderer(images):
-    """A Renderer whose draws do nothing and whose read-backs come from a list."""
-    r = Renderer.__new__(Renderer)
-    r.res, r.background = (60, 30), (0.9, 0.9, 0.9)
-    r._background_seen, r.rereads, r.surface = {}, 0, None
-    feed = iter(images)
-    r.draw = lambda: None
-    r.image = lambda: next(feed)
-    return r
-
-
-def picture(mesh=True):
-    img = np.full((30, 60, 3), round(0.9 * 255), np.uint8)
-    img[20:, :] = 120                    # the floor, a mesh draw
-    img[5:10, 5:10] = (200, 40, 40)      # a particle, always drawn
-    if not mesh:
-        img[20:, :] = round(0.9 * 255)
-    return img
-
-
-def test_a_frame_that_lost_its_mesh_is_read_again_and_the_full_one_kept():
-    full, lost = picture(), picture(mesh=False)
-    # First frame: read until two agree; the lost read-backs (twice in a row) do not win.
-    r = fake_renderer([lost, lost, full, full])
-    assert np.array_equal(r.frame(), full)
-    # Later frames: one read-back when it shows as much as before, more when it lost a draw.
-    r.image = iter([full]).__next__
-    assert np.array_equal(r.frame(), full) and r.rereads == 3
-    r.image = iter([lost, full]).__next__
-    assert np.array_equal(r.frame(), full) and r.rereads == 4
-
 
 # ---------------------------------------------------------------- pure geometry, no window
 
@@ -173,6 +138,44 @@ def red_pixels(img):
     return int((img[..., 0] > img[..., 1] + 15).sum())
 
 
+def poison(r, fields):
+    """A frame of NaN meshes drawn straight through GGUI: the memory their buffers free
+    is what GGUI hands the next frame's meshes (what freed data leave there by chance)."""
+    for f in fields:
+        r.scene.mesh(f, normals=f)
+    r.canvas.scene(r.scene)
+    r.window.get_image_buffer_as_numpy()
+
+
+def test_every_mesh_is_drawn_whatever_the_memory_ggui_reuses_holds():
+    """GGUI's mesh shader multiplies an instance transform it never writes by 0 for a plain
+    mesh; where that buffer came back holding a NaN the mesh vanished (CI lost fluid_cloth's
+    water, balloon_burst's balloon, the floor). The renderer's meshes still show; GGUI's
+    plain call, drawn the same way, loses them (the check that the poison works)."""
+    import taichi as ti
+    import unified as u
+    from unified.render import Renderer
+    scene = u.Scene(radius=0.01)
+    scene.add_plane()
+    scene.add_rigid(u.Box((0.08, 0.08, 0.08)), (0.0, 0.04, 0.0), color=(0.9, 0.1, 0.1))
+    nan = [ti.Vector.field(3, ti.f32, n) for n in range(1, 13)]       # vertex buffers of
+    for f in nan:                                                     # 12 sizes
+        f.from_numpy(np.full((f.shape[0], 3), np.nan, np.float32))
+    r = Renderer(scene.build(), (160, 120), dict(position=(0.3, 0.3, 0.4), lookat=(0, 0, 0)))
+    full = r.frame()
+    assert red_pixels(full) > 200
+    for _ in range(4):
+        poison(r, nan)
+        assert np.array_equal(r.frame(), full)
+    r._mesh = lambda vertices, **kw: r.scene.mesh(vertices, **kw)       # GGUI's plain mesh
+    lost = 0
+    for _ in range(4):
+        poison(r, nan)
+        lost += red_pixels(r.frame()) == 0
+    r.close()
+    assert lost >= 3
+
+
 def test_a_body_under_the_fluid_surface_stays_visible_and_the_ground_shows_its_shadow():
     from unified.render import Renderer
     w = red_box_under_water()
@@ -180,7 +183,6 @@ def test_a_body_under_the_fluid_surface_stays_visible_and_the_ground_shows_its_s
     images = {}
     for fluid, shadows in (("surface", True), ("particles", True), ("particles", False)):
         r = Renderer(w, (320, 240), camera, fluid=fluid, shadows=shadows)
-        r.warm_up()
         images[fluid, shadows] = r.frame()
         r.close()
     surface, particles = images["surface", True], images["particles", True]
@@ -209,7 +211,6 @@ def test_the_camera_projection_puts_points_where_ggui_draws_them():
     world = scene.build()
     camera = OrbitCamera((0.2, 0.4, 1.5), (0, 0, 0))
     r = Renderer(world, (320, 180), camera, shadows=False)
-    r.warm_up()
     img = r.frame().astype(int)
     r.close()
     red = np.argwhere((img[..., 0] > 150) & (img[..., 1] < 80))
@@ -261,7 +262,6 @@ def test_a_group_draws_its_lines_in_the_colours_it_gives():
         world = scene.build()
         r = Renderer(world, (160, 120), dict(position=(0.0, 0.5, 1.6), lookat=(0.0, 0.5, 0.0)),
                      shadows=False)
-        r.warm_up()
         img = r.frame().astype(int)
         r.close()
         green[coloured] = ((img[..., 1] > 150) & (img[..., 0] < 80) & (img[..., 2] < 80)).sum()

@@ -613,7 +613,6 @@ def _capture(world, module, frames, args, per_frame):
     from .render import Renderer
     r = Renderer(world, args.res, getattr(module, "camera", None), show_window=False,
                  **_view(args, module))
-    r.warm_up()
     bar = Progress(frames)
     sink = FrameSink(args.out, args.video, args.fps)
     try:

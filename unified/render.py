@@ -145,13 +145,12 @@ class Renderer:
         except Exception as e:  # Taichi raises RuntimeError with a Vulkan message
             raise RenderError(f"cannot open a GGUI window ({e}). {VULKAN_HINT}") from None
         self.show_window = show_window
-        # With Mesa's software Vulkan one mesh draw of a frame is now and then missing from
-        # it (the floor, or balloon_burst's balloon: on CI too), in some processes in nearly
-        # half the frames (cause unknown). Submitting every mesh twice cuts the losses, and
-        # frame() reads back again what still lost one (benchmarks/bench_capture.py counts
-        # both).
-        self.mesh_repeats = 2
-        self._background_seen, self.rereads = {}, 0     # see _read()
+        # GGUI's mesh shader reads an instance transform even for a plain mesh, from a buffer
+        # it never writes, and multiplies it by 0; where that memory held a NaN (freed data:
+        # some processes, some frames) the whole mesh vanished from the frame. Every mesh is
+        # drawn as one instance of this identity, so the buffer is written.
+        self._identity = ti.Matrix.field(4, 4, ti.f32, 1)
+        self._identity.from_numpy(np.eye(4, dtype=np.float32)[None])
         self.canvas = self.window.get_canvas()
         self.scene = self.window.get_scene()
         self.cam = ti.ui.Camera()
@@ -489,8 +488,7 @@ class Renderer:
         return arr
 
     def _mesh(self, vertices, **kw):
-        for _ in range(self.mesh_repeats):
-            self.scene.mesh(vertices, **kw)
+        self.scene.mesh_instance(vertices, transforms=self._identity, **kw)
 
     def _sprite(self, radius):
         """The radius to give GGUI for a sphere of `radius` [m]: GGUI sizes particle sprites
@@ -590,11 +588,8 @@ class Renderer:
         return pieces
 
     def _draw_ground(self, x):
-        """The ground's tiles and the shadows on them, in one mesh: with Mesa's software
-        Vulkan a mesh draw is now and then lost from a frame (see __init__). A lost
-        shadow mesh of its own left the ground as it was, so nothing told that frame from a
-        good one and the shadows flickered; a lost ground uncovers the background, which
-        frame() reads again."""
+        """The ground's tiles and the shadows on them, in one mesh: one draw, and the
+        tiles are uploaded again only while shadows move."""
         vertices, colors, normals, indices = self.ground_mesh
         if self.shadows or self._ground_counts is None:
             pieces = [self.tiles] + (self._shadow_pieces(x) if self.shadows else [])
@@ -754,45 +749,16 @@ class Renderer:
             for text, color in lines:
                 gui.text(text, color=color)
 
-    def frame(self, tries=4, tolerance=0.002):
+    def frame(self):
         """Draw the current state and return it as an image (for captures). With a fluid
         surface it is drawn twice, with and without the surface, and the two blended where
         the surface covers something (see_through), so what is under water shows."""
+        self.draw()
         if self.surface is None:
-            return self._read(self.draw, "all", tries, tolerance)
-        wet = self._read(self.draw, "wet", tries, tolerance)
-        dry = self._read(lambda: self.draw(surface=False), "dry", tries, tolerance)
-        return see_through(wet, dry)
-
-    def _read(self, draw, key, tries, tolerance):
-        """One pass drawn and read back, guarded against a lost mesh draw.
-
-        Even with every mesh submitted twice (see __init__), a frame of a scene with several
-        meshes now and then comes back without one (3 frames in 200 of the showcase). A
-        lost draw only uncovers background, so a frame whose background grew by more than
-        `tolerance` of the image since the last frame (of the same pass, `key`) is read back
-        again (up to `tries` times, until two in a row agree) and the read-back showing the
-        most is kept. `rereads` counts the extra read-backs."""
-        background = np.round(np.asarray(self.background) * 255).astype(np.int16)
-        step = 3                                    # count on every 3rd row and column
-        slack = tolerance * (self.res[0] // step) * (self.res[1] // step)
-        seen = self._background_seen.get(key)
-        best, best_count, last = None, None, None
-        for attempt in range(tries):
-            draw()
-            img = self.image()
-            sample = img[::step, ::step].astype(np.int16)
-            count = int((np.abs(sample - background).max(axis=2) <= 2).sum())
-            if best is None or count < best_count:
-                best, best_count = img, count
-            if seen is not None and count <= seen + slack:
-                break
-            if attempt >= 2 and np.array_equal(img, last):
-                break
-            last = img
-            self.rereads += attempt < tries - 1
-        self._background_seen[key] = best_count
-        return best
+            return self.image()
+        wet = self.image()
+        self.draw(surface=False)
+        return see_through(wet, self.image())
 
     def image(self):
         """The current frame as uint8 (height, width, 3). Call draw() first."""
@@ -809,12 +775,6 @@ class Renderer:
         self.window = None
         if self._stray_ini and os.path.exists(self._stray_ini):
             os.remove(self._stray_ini)
-
-    def warm_up(self, passes=3):
-        # The first read-backs of a new offscreen window can be stale: render a few first.
-        for _ in range(passes):
-            self.draw()
-            self.window.get_image_buffer_as_numpy()
 
     def save(self, path):
         import imageio.v3 as iio

@@ -280,7 +280,6 @@ class World:
             if r is not None:
                 r[1].close()
             renderer = Renderer(self, res, camera, show_window=False)
-            renderer.warm_up()
             atexit.register(renderer.close)     # so ImGui leaves no imgui.ini at exit
             self._image_renderer = r = (key, renderer)
         return r[1].frame()
