@@ -5,9 +5,9 @@ particles or as its surface, shadows on or off, and the surface's extraction alo
 
 Each demo is run to the middle of its default length (so the water has spread), then the
 same state is drawn `frames` times per setting (Renderer.frame, what a capture pays per
-image, read-back included; the fluid surface rebuilt every time, as after a step). With a
-fluid surface a capture draws twice (with and without the surface) to blend what is under
-the water; an interactive window draws once.
+image, read-back included; the fluid surface rebuilt every time, as after a step). The
+scene is drawn once, the fluid surface twice (its depth, then blended over what lies
+under it: Renderer._draw_water), in a capture and a window alike.
 """
 import argparse
 import sys

@@ -96,18 +96,6 @@ def test_shadows_fall_along_the_light_and_are_darkest_at_the_ground():
     assert np.allclose(g.shade([5.0]), np.mean(g.shade([5.0, 6.0]), axis=0))   # none up high
 
 
-def test_see_through_blends_the_surface_only_where_it_covers_something():
-    from unified.render import see_through
-    dry = np.zeros((2, 2, 3), np.uint8)
-    dry[0, 0] = (200, 0, 0)                         # a red body under the water
-    wet = dry.copy()
-    wet[0, :] = (0, 0, 200)                         # the water covers the top row
-    out = see_through(wet, dry, opacity=0.75)
-    assert tuple(out[0, 0]) == (50, 0, 150)         # the body shows through, tinted
-    assert tuple(out[0, 1]) == (0, 0, 150)
-    assert np.array_equal(out[1], dry[1])           # nothing else changes
-
-
 def test_a_window_larger_than_the_screen_is_shrunk_to_fit_inside_it():
     from unified.camera import fit_window
     size, pos = fit_window((1920, 1080), (1366, 768))
@@ -174,6 +162,23 @@ def test_every_mesh_is_drawn_whatever_the_memory_ggui_reuses_holds():
         lost += red_pixels(r.frame()) == 0
     r.close()
     assert lost >= 3
+
+
+def test_what_lies_behind_the_water_shows_through_its_nearest_layer_only():
+    """The surface is blended at WATER_OPACITY over what lies behind it, through one layer:
+    a change of the background behind a ball of water changes the ball's middle by
+    1 - opacity (0.3), where blending its near and far sides both would give 0.09."""
+    from unified.render import WATER_OPACITY, Renderer
+    r = Renderer(ball_of_water(), (160, 120), dict(position=(0, 0, 0.5), lookat=(0, 0, 0)))
+    images = []
+    for grey in (0.2, 0.9):
+        r.background = (grey, grey, grey)
+        images.append(r.frame().astype(float))
+    r.close()
+    through = (images[1] - images[0])[50:70, 70:90] / ((0.9 - 0.2) * 255)
+    assert np.all(np.abs(through - (1 - WATER_OPACITY)) < 0.02), through.min()
+    edge = (images[1] - images[0])[:, :5] / ((0.9 - 0.2) * 255)      # no water there
+    assert np.allclose(edge, 1, atol=0.01)
 
 
 def test_a_body_under_the_fluid_surface_stays_visible_and_the_ground_shows_its_shadow():

@@ -43,7 +43,7 @@ PHASE_COLORS = {"fluid": (0.20, 0.45, 0.85), "particles": (0.88, 0.68, 0.38),
                 "rigid": (0.35, 0.65, 0.40), "rod": (0.55, 0.40, 0.75),
                 "chain": (0.45, 0.45, 0.50), "mpm": (0.95, 0.85, 0.55)}
 WATER = (0.22, 0.52, 0.85)
-WATER_OPACITY = 0.7      # captures: how much of what lies under the surface it hides
+WATER_OPACITY = 0.7      # how much of what lies under the surface it hides
 PIN = (0.15, 0.15, 0.18)
 POLE = (0.55, 0.50, 0.45)
 SEGMENT = (0.25, 0.25, 0.28)
@@ -69,15 +69,10 @@ def grain_variation(n, seed=0, spread=0.12):
     return 1.0 + np.random.default_rng(seed).uniform(-spread, spread, (n, 1))
 
 
-def see_through(wet, dry, opacity=WATER_OPACITY):
-    """A capture's image with the fluid surface see-through: `wet` drawn with the surface,
-    `dry` without it; where they differ the surface covers something and is blended over
-    it."""
-    covered = np.any(wet != dry, axis=2)
-    out = dry.copy()
-    blend = opacity * wet[covered].astype(np.float32) + (1 - opacity) * dry[covered]
-    out[covered] = np.clip(blend + 0.5, 0, 255).astype(np.uint8)
-    return out
+@ti.kernel
+def _with_alpha(rgb: ti.template(), rgba: ti.template(), n: ti.i32, alpha: ti.f32):
+    for i in range(n):
+        rgba[i] = ti.Vector([rgb[i][0], rgb[i][1], rgb[i][2], alpha])
 
 
 def _segment_mesh(a, b, radius):
@@ -431,6 +426,7 @@ class Renderer:
         from .fluid_surface import FluidSurface
         fluids = [h for h in self.world.bodies.values() if h.kind == "fluid"]
         self.surface, self._surface_key, self.solid_surfaces = None, None, []
+        self._water = None
         if self.fluid_mode != "surface":
             return
         if fluids:
@@ -674,8 +670,8 @@ class Renderer:
         return np.concatenate([np.arange(h.start, h.start + h.released)
                                for h in self.world.bodies.values()])
 
-    def draw(self, surface=True):
-        """Draw the current state; surface=False leaves the fluid out (see frame())."""
+    def draw(self):
+        """Draw the current state."""
         self.canvas.set_background_color(self.background)
         host = self.world.particles.x.to_numpy().astype(np.float32)
         if self.follow:
@@ -725,14 +721,14 @@ class Renderer:
                                      index_count=count)
         if self.surface is not None or self.solid_surfaces:
             self._update_surfaces(host)
-        drawn = self.solid_surfaces + ([(self.surface, WATER)] if surface and self.surface
-                                       else [])
         painted = self.color_mode is not None
-        for s, color in drawn:
+        for s, color in self.solid_surfaces:
             if s.index_count:
                 self._mesh(s.vertices, indices=s.indices, normals=s.normals, color=color,
                            per_vertex_color=s.vertex_colors if painted else None,
                            vertex_count=s.vertex_count, index_count=s.index_count)
+        if self.surface is not None and self.surface.index_count:
+            self._draw_water(self.surface, painted)
         self.canvas.scene(self.scene)
         self._legend()
 
@@ -749,16 +745,28 @@ class Renderer:
             for text, color in lines:
                 gui.text(text, color=color)
 
+    def _draw_water(self, s, painted):
+        """The fluid surface, see-through: only its nearest layer is blended over what lies
+        under it, at WATER_OPACITY. A first pass at alpha 0 leaves the colours as they are
+        and writes the surface's depth; the second, at WATER_OPACITY, passes the depth test
+        (less or equal) only on that layer (drawn once at WATER_OPACITY, a surface's far
+        side blended over its near side where its triangles came in that order)."""
+        n = s.vertices.shape[0]
+        if self._water is None:
+            self._water = [ti.Vector.field(4, ti.f32, n) for _ in range(2)]
+            self._water[0].fill(0.0)
+        if painted:
+            _with_alpha(s.vertex_colors, self._water[1], s.vertex_count, WATER_OPACITY)
+        else:
+            self._water[1].fill(ti.Vector([*WATER, WATER_OPACITY]))
+        for colors in self._water:
+            self._mesh(s.vertices, indices=s.indices, normals=s.normals, per_vertex_color=colors,
+                       vertex_count=s.vertex_count, index_count=s.index_count)
+
     def frame(self):
-        """Draw the current state and return it as an image (for captures). With a fluid
-        surface it is drawn twice, with and without the surface, and the two blended where
-        the surface covers something (see_through), so what is under water shows."""
+        """Draw the current state and return it as an image (for captures)."""
         self.draw()
-        if self.surface is None:
-            return self.image()
-        wet = self.image()
-        self.draw(surface=False)
-        return see_through(wet, self.image())
+        return self.image()
 
     def image(self):
         """The current frame as uint8 (height, width, 3). Call draw() first."""
