@@ -1,9 +1,12 @@
-"""`unified report --quick` runs end to end and writes every table and figure."""
+"""`unified report --quick` runs end to end and writes every table and figure (its demo
+sweep on two demos: every demo runs in tests/test_demos.py)."""
 from conftest import run_cli
 
 
 def test_report_writes_every_section_table_and_figure(tmp_path):
-    out = run_cli("report", "--quick", "--out", tmp_path, timeout=900)
+    swept = ("chain", "dam_break")
+    out = run_cli("report", "--quick", "--out", tmp_path, "--demos", ",".join(swept),
+                  timeout=900)
     assert out.returncode == 0, out.stderr
     text = (tmp_path / "REPORT.md").read_text()
     for heading in ("## Integrators on the orbit", "## Bead on a wire",
@@ -18,8 +21,16 @@ def test_report_writes_every_section_table_and_figure(tmp_path):
                    "solvers_vs_time"):
         png = tmp_path / "report" / f"{figure}.png"
         assert png.stat().st_size > 1000 and f"report/{figure}.png" in text
-    from unified import demos
-    for name in demos.available():
-        assert f"### {name}" in text and "error" in text
+    sweep = text[text.index("## Every demo: error against cost"):]
+    assert sweep.count("### ") == len(swept)
+    for name in swept:
+        table = sweep[sweep.index(f"### {name}"):]
+        assert "failed" not in table.split("###")[1] and "error" in table, table[:300]
     import re
     assert not re.search(r"\bnan\b", text.lower().replace("no nan", "")), "NaN in a table"
+
+
+def test_report_refuses_an_unknown_demo_before_any_work():
+    out = run_cli("report", "--quick", "--demos", "chain,chian", timeout=120)
+    assert out.returncode == 2
+    assert "unknown scene 'chian'" in out.stderr and "Traceback" not in out.stderr

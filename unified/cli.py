@@ -215,13 +215,17 @@ def _parser():
     rep.add_argument("--quick", action="store_true",
                      help="reduced sizes (for the tests; about 3 minutes)")
     rep.add_argument("--out", help="folder for REPORT.md and its figures (default docs/)")
+    rep.add_argument("--demos", metavar="NAMES",
+                     help="the demos its last section sweeps, comma-separated "
+                     "(default: every demo)")
     return p
 
 
 def cmd_report(args):
     from . import report
     return report.main((["--quick"] if args.quick else []) +
-                       (["--out", args.out] if args.out else []))
+                       (["--out", args.out] if args.out else []) +
+                       (["--demos", args.demos] if args.demos else []))
 
 
 def _int_list(text):

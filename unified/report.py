@@ -488,7 +488,7 @@ def fluid_section(quick):
     return lines + [""]
 
 
-def demo_section(quick):
+def demo_section(quick, names):
     lines = ["## Every demo: error against cost", "",
              "`unified sweep` on each demo (f32, in a child process), over halving and "
              "doubling its substeps and 1 or its iterations; error is the demo's own measure "
@@ -496,7 +496,7 @@ def demo_section(quick):
              "settings.", ""]
     # One child for all demos: its kernels compile once, where a child per demo compiled
     # the shared ones 21 times.
-    code = f"from unified.report import sweep_demos; sweep_demos({bool(quick)})"
+    code = f"from unified.report import sweep_demos; sweep_demos({bool(quick)}, {names!r})"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT)
     tables, name = {}, None
@@ -506,18 +506,19 @@ def demo_section(quick):
             tables[name] = []
         elif name and line.startswith(("-", "integrator", "failed:")):
             tables[name].append(line)
-    for name in sorted(demos.available()):
+    for name in names:
         table = tables.get(name) or [f"failed: {out.stderr.strip()[-300:]}"]
         lines += [f"### {name}", "", "```", *table, "```", ""]
     return lines
 
 
-def sweep_demos(quick):
-    """The demo section's child (f32): each demo's sweep as `### name` and its table."""
+def sweep_demos(quick, names):
+    """The demo section's child (f32): each named demo's sweep as `### name` and its
+    table."""
     import unified as u
     from .stats import SimulationError
     u.init(arch="cpu", precision="f32")
-    for name in sorted(demos.available()):
+    for name in names:
         module = demos.find(name)
         base = demos.build_scene(module)
         if base.substeps == "auto":     # the sweep sets counts: start from auto's least
@@ -550,7 +551,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="unified report")
     ap.add_argument("--quick", action="store_true", help="reduced sizes (for the tests)")
     ap.add_argument("--out", default=str(ROOT / "docs"), help="folder for REPORT.md")
+    ap.add_argument("--demos", help="the demos the last section sweeps, comma-separated")
     args = ap.parse_args(argv)
+    names = sorted(demos.available())
+    if args.demos:      # checked before the work, not after 15 minutes of it
+        names = [n.strip() for n in args.demos.split(",") if n.strip()]
+        for name in names:
+            demos.find(name)
     plot.pyplot()           # matplotlib draws the figures: say so now, not after the work
     out = Path(args.out)
     figures = out / "report"
@@ -570,7 +577,7 @@ def main(argv=None):
                 ("stiffness", lambda: stiffness_section(args.quick)),
                 ("contacts", lambda: contacts_section(args.quick)),
                 ("fluids", lambda: fluid_section(args.quick)),
-                ("demos", lambda: demo_section(args.quick))]
+                ("demos", lambda: demo_section(args.quick, names))]
     from .progress import Progress
     bar = Progress(len(sections), label="sections")
     try:
