@@ -748,17 +748,18 @@ class Renderer:
     def _draw_water(self, s, painted):
         """The fluid surface, see-through: only its nearest layer is blended over what lies
         under it, at WATER_OPACITY. A first pass at alpha 0 leaves the colours as they are
-        and writes the surface's depth; the second, at WATER_OPACITY, passes the depth test
-        (less or equal) only on that layer (drawn once at WATER_OPACITY, a surface's far
-        side blended over its near side where its triangles came in that order)."""
-        n = s.vertices.shape[0]
+        and writes the surface's depth; the second, at WATER_OPACITY, then passes the depth
+        test (less or equal) on that layer only. (In one pass, a far side drawn before the
+        near side would be blended under it too.)"""
         if self._water is None:
-            self._water = [ti.Vector.field(4, ti.f32, n) for _ in range(2)]
+            self._water = [ti.Vector.field(4, ti.f32, s.vertices.shape[0]) for _ in range(2)]
             self._water[0].fill(0.0)
-        if painted:
+            self._water_painted = None
+        if painted:         # the particles' colours change every frame
             _with_alpha(s.vertex_colors, self._water[1], s.vertex_count, WATER_OPACITY)
-        else:
+        elif self._water_painted is not False:      # one colour: written once
             self._water[1].fill(ti.Vector([*WATER, WATER_OPACITY]))
+        self._water_painted = painted
         for colors in self._water:
             self._mesh(s.vertices, indices=s.indices, normals=s.normals, per_vertex_color=colors,
                        vertex_count=s.vertex_count, index_count=s.index_count)
