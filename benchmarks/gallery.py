@@ -47,6 +47,7 @@ def capture(name, res):
     picks = sorted({max(frames // 10, 1), frames // 2, frames})
     r = Renderer(world, res, getattr(module, "camera", None),
                  follow=bool(getattr(module, "follow", False)))
+    r.frame()       # untimed: the first draw compiles GGUI's copy kernels for this scene
     images, sim, draw, worst = [], 0.0, 0.0, 0.0
     for f in range(1, frames + 1):
         t = time.perf_counter()
