@@ -6,7 +6,7 @@ a material point phase: a Newtonian liquid (Herschel-Bulkley with no yield stres
 A viscous thread falling onto a plate cannot pile straight down: compressed along its
 length it buckles, and the buckled end turns round the axis, as honey does on toast. The
 check asserts that the thread's end (the material just above the mound) stands off the
-axis (a straight thread lands on it) and turns round it at least once (world.notes,
+axis (a straight thread lands on it) and turns round it more than twice (world.notes,
 measured each frame by _watch). At this resolution the thread thins under gravity to
 about two grid cells across and now and then breaks (MPM needs a few cells across a
 thread); the nozzle holds on to it (constraints/material_point.py, NOZZLE)."""
@@ -17,7 +17,7 @@ import unified as u
 name = "honey"
 description = "a thread of honey coiling as it lands on a plate (viscous liquid, MPM)"
 frames = 240
-camera = dict(position=(0.12, 0.1, 0.16), lookat=(0.0, 0.035, 0.0))
+camera = dict(position=(0.15, 0.13, 0.21), lookat=(0.0, 0.065, 0.0))   # the nozzle in view
 NOZZLE = 0.008          # [m] the nozzle's radius
 
 
@@ -58,8 +58,9 @@ def _watch(world):
 
 def turns(notes):
     """The most turns the thread's end made round the axis in one direction at a stretch
-    (a coil reverses now and then, as real honey's does: from start to end it once netted
-    0.97 turns after going 1.63 round one way and 1.38 the other, on one machine), counting
+    (a coil may reverse, as real honey's does now and then; at the defaults it turned 7.0
+    times one way, on one machine, since the stream leaves in staggered, not flat, layers:
+    flat ones had it net 0.97 turns after going 1.63 round one way), counting
     only frames where it stands off the axis by more than half the nozzle's radius (near the
     axis the azimuth is noise)."""
     off, az = np.array(notes.get("offset", [])), np.array(notes.get("azimuth", []))
@@ -80,5 +81,5 @@ def check(world):
         off = np.array(world.notes.get("offset", [0.0]))
         assert np.median(off) > 0.25 * NOZZLE, \
             f"the thread lands on the axis ({np.median(off) * 1000:.1f} mm off): it does not buckle"
-        assert turns(world.notes) > 1.0, \
+        assert turns(world.notes) > 2.0, \
             f"the thread's end turned {turns(world.notes):.2f} times round the axis: no coil"

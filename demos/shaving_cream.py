@@ -14,7 +14,7 @@ import unified as u
 name = "shaving_cream"
 description = "foam squeezed onto a plate: a pile that holds its shape (yield stress, MPM)"
 frames = 210
-camera = dict(position=(0.2, 0.14, 0.24), lookat=(0.0, 0.055, 0.0))
+camera = dict(position=(0.26, 0.2, 0.32), lookat=(0.0, 0.09, 0.0))    # the nozzle in view
 UNTIL = 2.0             # [s] when the nozzle stops
 
 

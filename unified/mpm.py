@@ -57,10 +57,11 @@ def add_mpm_block(scene, lower, upper, material, density=1000.0, spacing=None,
 
 class Stream:
     """What a handle's `emitter` is for an MPM stream: `emitted`, the particles out so far
-    (the renderer and the exporters draw and write only those)."""
+    (the renderer and the exporters draw and write only those), and its `nozzle`."""
 
-    def __init__(self, group, release_times):
+    def __init__(self, group, release_times, nozzle):
         self.group, self.release_times = group, np.asarray(release_times)
+        self.nozzle = nozzle        # (outlet, direction, radius): the renderer draws it
 
     @property
     def emitted(self):
@@ -90,17 +91,24 @@ def add_mpm_stream(scene, position, material, direction=(0.0, -1.0, 0.0), speed=
     radius = 2 * s if radius is None else positive(radius, "radius")
     disc = disc_points(position, direction, radius, s)
     layers = int(np.floor((until - start) * speed / s + 1e-9)) + 1
-    if layers * len(disc) > MAX_STREAMED:
+    if layers * len(disc) > MAX_STREAMED:      # (a bound: the last layer is cut at until)
         raise ValueError(f"stream would release {layers * len(disc)} particles (> "
                          f"{MAX_STREAMED}); lower speed, radius or until")
     # Layer k leaves the nozzle at start + k s / speed; until then it rides upstream of it.
-    times = np.repeat(start + np.arange(layers) * s / speed, len(disc))
+    # Each point of the disc leaves a fraction of a layer's time after the one before it
+    # (golden-ratio steps), so the material does not leave in flat layers: those stay flat
+    # in the flow and, where a thread stretches, part into rings its surface shows as beads.
+    stagger = (np.arange(len(disc)) * 0.618034) % 1.0
+    times = (start + (np.arange(layers)[:, None] + stagger[None]) * s / speed).reshape(-1)
     outlets = np.tile(disc, (layers, 1))
+    keep = np.nonzero(times <= until + 1e-9)[0]
+    order = keep[np.argsort(times[keep], kind="stable")]   # released in id order
+    times, outlets = times[order], outlets[order]
     vel = speed * direction
     pts = outlets - vel * times[:, None]
     release = np.concatenate([times[:, None], outlets, np.broadcast_to(vel, outlets.shape)],
                              axis=1)
     handle = _handle(scene, group, pts, material, density, vel, name or "stream", color,
                      release)
-    handle.emitter = Stream(group, times)
+    handle.emitter = Stream(group, times, (position, direction, radius))
     return handle

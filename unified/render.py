@@ -494,13 +494,20 @@ class Renderer:
 
     def _poles(self):
         """A pole under each body pinned along a vertical line (the flag's edge): a capsule
-        from the ground to just above the top pin, and its shadow."""
+        from the ground to just above the top pin, and its shadow; and a stream's nozzle:
+        a capsule whose tip is the outlet."""
         self.pole, self.pole_shadow = None, None
         g = self.ground
         fixed = self.world.particles.inv_mass.to_numpy() == 0
         x = self.world.particles.x.to_numpy()
         meshes = []
         for h in self.world.bodies.values():
+            nozzle = getattr(h.emitter, "nozzle", None)
+            if nozzle is not None:
+                outlet, d, radius = nozzle
+                rim = 1.25 * radius
+                meshes.append(_segment_mesh(outlet - 4 * radius * d, outlet - rim * d, rim))
+                continue
             pins = x[h.start + np.nonzero(fixed[h.slice])[0]] if h.kind in self.pin_kinds \
                 else np.zeros((0, 3))
             if len(pins) < 3 or g is None:
@@ -522,7 +529,7 @@ class Renderer:
         self.pole = self._vectors(verts)
         self.pole_indices = ti.field(ti.i32, tris.size)
         self.pole_indices.from_numpy(tris.reshape(-1).astype(np.int32))
-        if self.shadows:
+        if self.shadows and g is not None:
             p, h = g.project(verts)
             self.pole_shadow = (p[:1024], g.shade(h)[:1024], tris[np.all(tris < 1024, axis=1)])
 
