@@ -96,6 +96,43 @@ def test_shadows_fall_along_the_light_and_are_darkest_at_the_ground():
     assert np.allclose(g.shade([5.0]), np.mean(g.shade([5.0, 6.0]), axis=0))   # none up high
 
 
+def test_shadow_discs_written_on_the_device_follow_the_ground_and_only_the_lowest_casts():
+    """shadows.py's kernels against Ground.project and Ground.shade (numpy): every disc lies
+    at a caster's projection, shaded for its lowest point, a radius round; of casters
+    stacked above one spot only the lowest casts; flattened mesh vertices are projections."""
+    import taichi as ti
+    from unified.ground import Ground
+    from unified.shadows import DISC_SIDES, Shadows
+    g = Ground((0, 0.1, 0), (0, 1, 0), center=(0, 0.5, 0), size=1.0, light=(0.25, -1, -0.35))
+    rng = np.random.default_rng(1)
+    spread = rng.uniform([-0.4, 0.1, -0.4], [0.4, 0.5, 0.4], (300, 3))
+    column = np.array([0.3, 0.12, 0.3]) - np.outer([0, 0.1, 0.2], g.light)  # one spot
+    c = np.concatenate([spread, column])
+    r = np.full(len(c), 0.01)
+    s = Shadows(g, len(c))
+    size = len(c) * (DISC_SIDES + 1)
+    verts, colors = ti.Vector.field(3, ti.f32, size), ti.Vector.field(3, ti.f32, size)
+    indices = ti.field(ti.i32, 3 * DISC_SIDES * len(c))
+    k = s.discs(c, r, verts, colors, indices, 0, 0, room=len(c))
+    v = verts.to_numpy()[:k * (DISC_SIDES + 1)].reshape(k, DISC_SIDES + 1, 3)
+    p, h = g.project(c)
+    gap = np.linalg.norm(v[:, :1] - p[None], axis=2)
+    who = gap.argmin(axis=1)
+    assert gap.min(axis=1).max() < 1e-5 and len(set(who)) == k        # each a caster's own
+    shade = colors.to_numpy()[:k * (DISC_SIDES + 1)].reshape(k, DISC_SIDES + 1, 3)
+    assert np.allclose(shade[:, 0], g.shade(h[who] - r[who]), atol=1e-5)
+    rim = np.linalg.norm(v[:, 1:] - v[:, :1], axis=2)
+    assert np.allclose(rim, 0.01, atol=1e-6)
+    stacked = set(range(300, 303)) & set(who)
+    assert len(stacked) == 1 and min(stacked) == 300, stacked    # the lowest of the column
+    assert k > 200      # the spread ones rarely share a cell
+    tris = indices.to_numpy()[:3 * DISC_SIDES * k].reshape(-1, 3)
+    assert tris.max() < k * (DISC_SIDES + 1) and np.all(tris[:, 0] % (DISC_SIDES + 1) == 0)
+    s.flatten(spread, verts, colors, 10)
+    assert np.allclose(verts.to_numpy()[10:310], p[:300], atol=1e-5)
+    assert np.allclose(colors.to_numpy()[10:310], g.shade(h[:300]), atol=1e-5)
+
+
 def test_a_window_larger_than_the_screen_is_shrunk_to_fit_inside_it():
     from unified.camera import fit_window
     size, pos = fit_window((1920, 1080), (1366, 768))

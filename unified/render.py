@@ -22,6 +22,7 @@ from .controls import COLOR_MODES, CONTROLS, FLUID_MODES
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .geometry import TriangleMesh, capsule_mesh
 from .ground import Ground
+from .shadows import DISC_SIDES, Shadows, put
 
 VULKAN_HINT = ("GGUI needs Vulkan. On a machine without a GPU install Mesa's software Vulkan: "
                "apt-get install -y mesa-vulkan-drivers (as root), or run `make setup`.")
@@ -47,7 +48,6 @@ WATER_OPACITY = 0.7      # how much of what lies under the surface it hides
 PIN = (0.15, 0.15, 0.18)
 POLE = (0.55, 0.50, 0.45)
 SEGMENT = (0.25, 0.25, 0.28)
-DISC_SIDES = 8           # a shadow disc's polygon
 
 
 def ramp(t, colors):
@@ -85,24 +85,6 @@ def _segment_mesh(a, b, radius):
     frame = np.stack([d, e1, np.cross(d, e1)])
     m = capsule_mesh(radius, length)
     return TriangleMesh(0.5 * (a + b) + m.vertices @ frame, m.triangles)
-
-
-def _darkest_per_cell(points, heights, ground, cell):
-    """Indices of the shadow discs worth drawing: of the casters above the ground, the
-    lowest (darkest) in each ground cell of `cell` [m]. In a pile most discs lie under
-    others; a 20k-grain heap keeps about one in seven (the drawing cost fell 4-5x)."""
-    t, b = ground.basis()
-    above = np.nonzero(heights > -cell)[0]
-    if len(above) == 0:
-        return above
-    key = np.floor(np.stack([points[above] @ t, points[above] @ b], axis=1) / cell)
-    key = key.astype(np.int64)
-    key -= key.min(axis=0)
-    flat = key[:, 0] * (key[:, 1].max() + 1) + key[:, 1]
-    order = np.lexsort((heights[above], flat))          # by cell, lowest first
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = flat[order][1:] != flat[order][:-1]
-    return above[order[first]]
 
 
 def _padded(rows, length):
@@ -324,8 +306,9 @@ class Renderer:
     def _update_rigid_meshes(self):
         c, q, _, _ = self.world.group("rigid").states()
         R = quaternion.to_matrix(q)[self.rigid_owner]
-        self.rigid_vertices.from_numpy((c[self.rigid_owner] + np.einsum(
-            "vij,vj->vi", R, self.rigid_rest)).astype(np.float32))
+        self._rigid_host = (c[self.rigid_owner] + np.einsum(
+            "vij,vj->vi", R, self.rigid_rest)).astype(np.float32)
+        self.rigid_vertices.from_numpy(self._rigid_host)
         self.rigid_normals.from_numpy(np.einsum("vij,vj->vi", R, self.rigid_rest_normals)
                                       .astype(np.float32))
 
@@ -455,11 +438,7 @@ class Renderer:
         if self.shadows:
             casters = n + (len(self.rod_segments) if self.rod_handles else 0) + \
                 len(self.spheres)
-            angles = np.linspace(0, 2 * math.pi, DISC_SIDES, endpoint=False)
-            self.disc_ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-            k = np.arange(DISC_SIDES)
-            self.disc_fan = np.stack([np.zeros(DISC_SIDES, int), 1 + k,
-                                      1 + (k + 1) % DISC_SIDES], axis=1)
+            self.shadow_writer = Shadows(self.ground, casters)
             verts += casters * (DISC_SIDES + 1)
             tris += casters * DISC_SIDES
             if self.triangles is not None:
@@ -472,7 +451,7 @@ class Renderer:
         self.ground_mesh = (ti.Vector.field(3, ti.f32, verts), ti.Vector.field(3, ti.f32, verts),
                             self._vectors(np.tile(self.ground.normal, (verts, 1))),
                             ti.field(ti.i32, 3 * tris))
-        self._ground_counts = None
+        self._ground_layout = None
 
     @staticmethod
     def _vectors(points):
@@ -562,54 +541,66 @@ class Renderer:
                                          for h in self.rod_handles]))
         return centres, radii
 
-    def _shadow_pieces(self, x):
-        """(vertices, colours, triangles) of every shadow on the ground this frame."""
-        g = self.ground
-        pieces = []
+    def _casters(self, x):
+        """(centres, radii) of the spheres that cast discs: the drawn particles' and rod
+        segments' (_drawn_particles) and the collider spheres."""
         centres, radii = self._drawn_particles(x)
         centres += [np.array([c for c, _ in self.spheres]).reshape(-1, 3)]
         radii += [np.array([r for _, r in self.spheres])]
-        c, r = np.concatenate(centres), np.concatenate(radii)
-        if len(c):
-            p, h = g.project(c)
-            keep = _darkest_per_cell(p, h - r, g, 0.75 * float(r.min()))
-            p, h, r = p[keep], h[keep], r[keep]
-            t, b = g.basis()
-            ring = self.disc_ring[:, :1] * t + self.disc_ring[:, 1:] * b
-            verts = np.concatenate([p[:, None], p[:, None] + r[:, None, None] * ring], axis=1)
-            colors = np.repeat(g.shade(h - r)[:, None], DISC_SIDES + 1, axis=1)
-            fans = self.disc_fan[None] + (DISC_SIDES + 1) * np.arange(len(p))[:, None, None]
-            pieces.append((verts.reshape(-1, 3), colors.reshape(-1, 3), fans.reshape(-1, 3)))
-        if self.triangles is not None:
-            p, h = g.project(x)
-            pieces.append((p, g.shade(h), self.visible_triangles))
-        if self.rigid_handles:
-            p, h = g.project(self.rigid_vertices.to_numpy())
-            pieces.append((p, g.shade(h), self.rigid_tris))
-        if self.pole_shadow is not None:
-            pieces.append(self.pole_shadow)
-        return pieces
+        return np.concatenate(centres), np.concatenate(radii)
+
+    def _lay_out_ground(self):
+        """Uploads what stays put in the ground's mesh: the tiles (once), then with shadows
+        the triangles of the meshes' flattened copies (again when a cloth tears) and the
+        poles' shadows. Returns where the discs begin: (vertex, index)."""
+        vertices, colors, _, indices = self.ground_mesh
+        tv, tc, tt = self.tiles
+        if self._ground_layout is None:
+            put(vertices, tv)
+            put(colors, tc)
+            put(indices, tt.reshape(-1))
+        v, i = len(tv), tt.size
+        if self.shadows:
+            if self.triangles is not None:
+                put(indices, (self.visible_triangles + v).reshape(-1), i)
+                v, i = v + self.world.particles.count, i + self.visible_triangles.size
+            if self.rigid_handles:
+                put(indices, (self.rigid_tris + v).reshape(-1), i)
+                v, i = v + len(self.rigid_rest), i + self.rigid_tris.size
+            if self.pole_shadow is not None:
+                p, c, t = self.pole_shadow
+                put(vertices, p, v)
+                put(colors, c, v)
+                put(indices, (t + v).reshape(-1), i)
+                v, i = v + len(p), i + t.size
+        torn = self.visible_triangles if self.triangles is not None else None
+        self._ground_layout = (torn, v, i)
+        return v, i
 
     def _draw_ground(self, x):
-        """The ground's tiles and the shadows on them, in one mesh: one draw, and the
-        tiles are uploaded again only while shadows move."""
+        """The ground's tiles and the shadows on them, in one mesh: one draw. The shadows'
+        vertices are written on the device each frame (shadows.py): the meshes' laid flat
+        after the tiles, the discs last."""
         vertices, colors, normals, indices = self.ground_mesh
-        if self.shadows or self._ground_counts is None:
-            pieces = [self.tiles] + (self._shadow_pieces(x) if self.shadows else [])
-            offsets = np.cumsum([0] + [len(v) for v, _, _ in pieces])
-            v = np.concatenate([p[0] for p in pieces])[:vertices.shape[0]]
-            tris = np.concatenate([p[2] + o for p, o in zip(pieces, offsets)])
-            tris = tris[np.all(tris < len(v), axis=1)][:indices.shape[0] // 3]
-            vertices.from_numpy(_padded(v, vertices.shape[0]))
-            colors.from_numpy(_padded(np.concatenate([p[1] for p in pieces])[:len(v)],
-                                      colors.shape[0]))
-            flat = np.zeros(indices.shape[0], np.int32)
-            flat[:tris.size] = tris.reshape(-1)
-            indices.from_numpy(flat)
-            self._ground_counts = (len(v), tris.size)
+        layout = self._ground_layout
+        if layout is None or (self.triangles is not None and
+                              layout[0] is not self.visible_triangles):
+            v, i = self._lay_out_ground()
+        else:
+            v, i = layout[1:]
+        if self.shadows:
+            w, at = self.shadow_writer, len(self.tiles[0])
+            if self.triangles is not None:
+                w.flatten(x, vertices, colors, at)
+                at += len(x)
+            if self.rigid_handles:
+                w.flatten(self._rigid_host, vertices, colors, at)
+            centres, radii = self._casters(x)
+            k = w.discs(centres, radii, vertices, colors, indices, v, i,
+                        room=(vertices.shape[0] - v) // (DISC_SIDES + 1))
+            v, i = v + k * (DISC_SIDES + 1), i + 3 * k * DISC_SIDES
         self._mesh(vertices, indices=indices, normals=normals, per_vertex_color=colors,
-                   two_sided=True, vertex_count=self._ground_counts[0],
-                   index_count=self._ground_counts[1])
+                   two_sided=True, vertex_count=v, index_count=i)
 
     def _draw_segments(self):
         """The lines the constraint groups ask for (Constraint.segments): strings,
