@@ -8,7 +8,7 @@ import unified as u
 name = "balloon"
 description = "a balloon inflating (pressure ramp) and knocked around by a volley of balls"
 frames = 240
-camera = dict(position=(1.5, 1.0, 2.4), lookat=(0.0, 0.3, 0.2))    # the volley stays in view
+camera = dict(position=(1.72, 1.1, 2.73), lookat=(0.0, 0.3, 0.2))    # the volley stays in view
 BALL_RADIUS = 0.06          # [m]
 THROWS = [(1.7 + 0.4 * k, (-1) ** k, 0.12 * ((k % 3) - 1)) for k in range(6)]  # t, side, z
 BALL_COLORS = [(0.25, 0.45, 0.80), (0.95, 0.70, 0.20), (0.30, 0.65, 0.40)]

@@ -8,7 +8,7 @@ import unified as u
 name = "twisted_rod"
 description = "a rod clamped at both ends, one end turned until it coils into loops"
 frames = 360
-camera = dict(position=(0.12, 0.95, 0.88), lookat=(0.0, 0.80, 0.0))
+camera = dict(position=(0.15, 0.8, 1.3), lookat=(0.0, 0.62, 0.0))
 
 
 def build(length=1.2, span=0.5, radius=0.01, turns=8.0, turn_time=5.0, young_modulus=1e7,

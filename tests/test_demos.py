@@ -164,11 +164,17 @@ def test_the_demo_delivers_its_claim_over_its_default_run(name):
     says of it at the end: the balloon knocked about by the volley and still in the
     picture; the burst skin collapsed (under 30% of its peak volume, below 60% of its height)
     with the confetti spilled; the tower knocked over; the twisted rod coiled round itself
-    (the chain's pile and the showcase's hammock on its balloon: their own tests)."""
+    (the chain's pile and the showcase's hammock on its balloon: their own tests). In every
+    frame under 1% of the particles lie outside the camera's image (one of the volley's
+    balls is 2.5% of the balloon scene, one bead 1.6% of the rod)."""
     module = demos.find(name)
     world = module.build().build()
-    world.step(module.frames)
+    out = 0.0
+    for _ in range(module.frames):
+        world.step()
+        out = max(out, share_out_of_frame(module, world))
     module.check(world)
+    assert out < 0.01, f"{out:.1%} of the particles left the frame"
 
 
 def test_twisted_rods_clamps_are_drawn_and_the_crank_turns_with_the_twist():
