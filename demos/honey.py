@@ -8,8 +8,9 @@ length it buckles, and the buckled end turns round the axis, as honey does on to
 check asserts that the thread's end (the material just above the mound) stands off the
 axis (a straight thread lands on it) and turns round it more than twice (world.notes,
 measured each frame by _watch). At this resolution the thread thins under gravity to
-about two grid cells across and now and then breaks (MPM needs a few cells across a
-thread); the nozzle holds on to it (constraints/material_point.py, NOZZLE)."""
+about two grid cells across, the least MPM holds a thread with; the nozzle holds on to it
+(constraints/material_point.py, NOZZLE), and the stream leaves in staggered, not flat,
+layers (mpm.add_mpm_stream), which the thread would keep as beads."""
 import numpy as np
 
 import unified as u
