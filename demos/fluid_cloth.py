@@ -6,7 +6,10 @@ The sheet is cut with slack: it hangs 12 cm deep (a sixth of its span) before th
 comes. It is nearly inextensible (stretch compliance 3e-4 m/N), so the 4.5 kg of water deepen
 it by only a few millimetres; a stretchier sheet would sag more, but its stretched quads let
 the heavy water particles through (particle contacts, not triangles, hold the water). The
-nozzle sits at the rim: water falling 20 cm (2 m/s) tunnels through too.
+nozzle sits at the rim: water falling 20 cm (2 m/s) tunnels through too. At 4 iterations
+the first drops, landing alone in the empty bowl (a water particle weighs nine of the
+sheet's), were squeezed through by the water behind them: 7 of the first 500 on one
+machine, 6 on another; at 5 iterations (15% dearer) or 12 substeps none.
 The check asserts the sag, that the water stays in the hammock, that none leaks through,
 and that once the pour has settled the pool's surface is level (hydrostatics)."""
 import numpy as np
@@ -22,7 +25,7 @@ RIM = 0.6           # height of the frame holding the hammock's edges [m]
 NOZZLE = 0.0        # nozzle height above the rim [m]
 
 
-def build(radius=0.007, size=0.6, slack=0.12, pour_time=2.5, substeps=10, iterations=None,
+def build(radius=0.007, size=0.6, slack=0.12, pour_time=2.5, substeps=10, iterations=5,
           stretch_compliance=3e-4, **settings):
     """A size x size m hammock (1.5 kg/m^2, vertices 2r apart) held by its four edges RIM m
     up, cut so that it hangs `slack` m deep empty; a nozzle at the rim's height pours water
