@@ -110,7 +110,13 @@ def test_cantilever_deflection_matches_euler_bernoulli_for_soft_and_stiff_rods(
     tip = 1 - world.positions("beam")[-1, 1]
     theory = rhoA * g * L ** 4 / (8 * EI)
     assert tip == pytest.approx(theory, rel=0.03)
-    assert world.stats()["max_speed"] < 0.01 * omega1 * theory       # at rest
+    # At rest: in a further second the tip moves under 1% of its deflection (a speed of
+    # 0.01 omega1 w over it). Not max_speed: in f32 a still rod's round-off, about an ulp of
+    # its coordinates per substep, reads as 1e-4 m/s at 20 substeps, above 0.01 omega1 w
+    # for the softest rod.
+    before = world.positions("beam")[-1]
+    world.step(60)
+    assert np.linalg.norm(world.positions("beam")[-1] - before) < 0.01 * theory
 
 
 @pytest.mark.parametrize("E", [1e6, 3e8, 1e10])
