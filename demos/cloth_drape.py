@@ -3,6 +3,9 @@
 A disc has more cloth around its rim than the ball's girth can take, so the skirt buckles into
 folds (the nodes of Cusick's drape test, 1968: 5 to 10 for soft fabrics) whose crests touch
 their neighbours (self-collision on). `check` counts them.
+
+12 substeps: at 10 the edges stretched 5.2% as the skirt landed (frame 77, on one machine;
+under 5% on another), 4.3% at 12, 2.3% at 20 (tests/test_demos.py asks under 5%).
 """
 import numpy as np
 
@@ -16,7 +19,7 @@ camera = dict(position=(1.05, 0.95, 1.3), lookat=(0.0, 0.28, 0.0))
 BALL = (0.0, 0.3, 0.0), 0.3                 # centre [m], radius [m]: resting on the floor
 
 
-def build(size=0.75, radius=0.02, substeps=10, iterations=3, **settings):
+def build(size=0.75, radius=0.02, substeps=12, iterations=3, **settings):
     """A cloth disc of radius `size` m (vertices 2r apart) dropped from 10 cm above the ball."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.4, **settings)
