@@ -308,3 +308,29 @@ def test_a_group_draws_its_lines_in_the_colours_it_gives():
         r.close()
         green[coloured] = ((img[..., 1] > 150) & (img[..., 0] < 80) & (img[..., 2] < 80)).sum()
     assert green[True] > 100 and green[False] == 0, green
+
+
+def test_a_streams_nozzle_is_drawn_as_a_capsule_whose_tip_is_the_outlet():
+    """An MPM stream's nozzle is drawn (issue 19: fixtures shown): a capsule of 1.25 nozzle
+    radii round the stream's axis, behind the outlet and ending at it, tilted with the
+    stream; with a ground it casts a shadow, without one it is still drawn."""
+    import unified as u
+    from unified.render import Renderer
+    outlet, d = np.array([0.05, 0.3, 0.0]), np.array([1.0, -2.0, 0.0]) / np.sqrt(5.0)
+    for ground in (True, False):
+        scene = u.Scene(radius=0.005)
+        if ground:
+            scene.add_plane()
+        h = scene.add_mpm_stream(outlet, u.HerschelBulkley(), direction=d, speed=0.5,
+                                 until=0.2, spacing=0.01)
+        world = scene.build()
+        r = Renderer(world, (160, 120), dict(position=(0.3, 0.4, 0.6), lookat=(0, 0.25, 0)))
+        radius = h.emitter.nozzle[2]
+        v = r.pole.to_numpy() - outlet
+        along = v @ d
+        off = np.linalg.norm(v - along[:, None] * d, axis=1)
+        inside = (along > -4 * radius) & (along < -1.25 * radius)     # its cylinder
+        assert inside.sum() > 10 and np.allclose(off[inside], 1.25 * radius, rtol=0.02)
+        assert abs(along.max()) < 0.02 * radius and along.min() > -5.3 * radius
+        assert (r.pole_shadow is not None) == ground
+        r.close()
