@@ -524,9 +524,9 @@ class Renderer:
         _, inside = self.camera.project(x[ids], self.res)
         return float((~inside).sum() / len(x))
 
-    def _drawn_particles(self, x):
-        """(centres, radii) of every particle drawn as a sphere, for their shadows: the
-        bodies drawn as particles, fluid (under its surface too), rod segments' middles."""
+    def _casters(self, x):
+        """(centres, radii) of every sphere that casts a shadow disc: the bodies drawn as
+        particles, fluid (under its surface too), rod segments' middles, collider spheres."""
         centres, radii = [], []
         drawn = {h.name for h in self.particle_handles}
         for h in self.world.bodies.values():
@@ -535,18 +535,11 @@ class Renderer:
                 centres.append(x[h.start:h.start + count])
                 radii.append(np.full(count, h.draw_radius or self.world.radius))
         if self.rod_handles:
-            middles = self.rod_middles.to_numpy()
-            centres.append(middles)
+            centres.append(self.rod_middles.to_numpy())
             radii.append(np.concatenate([np.full(h.count - 1, h.draw_radius)
                                          for h in self.rod_handles]))
-        return centres, radii
-
-    def _casters(self, x):
-        """(centres, radii) of the spheres that cast discs: the drawn particles' and rod
-        segments' (_drawn_particles) and the collider spheres."""
-        centres, radii = self._drawn_particles(x)
-        centres += [np.array([c for c, _ in self.spheres]).reshape(-1, 3)]
-        radii += [np.array([r for _, r in self.spheres])]
+        centres.append(np.array([c for c, _ in self.spheres]).reshape(-1, 3))
+        radii.append(np.array([r for _, r in self.spheres]))
         return np.concatenate(centres), np.concatenate(radii)
 
     def _lay_out_ground(self):

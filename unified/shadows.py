@@ -129,7 +129,6 @@ class Shadows:
     """Shadow geometry on `ground` (a ground.Ground) for `casters` spheres at most."""
 
     def __init__(self, ground, casters):
-        self.ground = ground
         self.lowest = ti.field(ti.i64, max(4 * casters, 1 << 16))
         self.span = ti.Vector.field(2, ti.f32, 2)
         self.count = ti.field(ti.i32, 1)
