@@ -16,23 +16,28 @@ BALL_COLORS = [(0.25, 0.45, 0.80), (0.95, 0.70, 0.20), (0.30, 0.65, 0.40)]
 
 class Throws(u.Constraint):
     """Throws each ball (a rigid body) at its time [s]: a velocity (vx, vy, vz) [m/s] added
-    to it once. The throws happen between substeps, so it runs from Python."""
+    to it once. The throws happen between substeps, so it runs from Python. Its work is
+    the kinetic energy the throws gave the balls."""
 
     name = "throws"
 
     def __init__(self, balls, times, velocities):
         self.balls, self.times, self.velocities = list(balls), list(times), list(velocities)
-        self.time, self.thrown = 0.0, 0
+        self.time, self.thrown, self.done = 0.0, 0, 0.0
 
     def reset(self, world):
-        self.time, self.thrown = 0.0, 0
+        self.time, self.thrown, self.done = 0.0, 0, 0.0
 
     def begin_substep(self, world, h):
         self.time += h
         while self.thrown < len(self.balls) and self.time >= self.times[self.thrown]:
             ball = self.balls[self.thrown]
-            world.group("rigid").add_velocity(ball.rigid_body, self.velocities[self.thrown])
+            self.done += world.group("rigid").add_velocity(ball.rigid_body,
+                                                           self.velocities[self.thrown])
             self.thrown += 1
+
+    def work(self, world):
+        return self.done
 
 
 def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=10, iterations=2,

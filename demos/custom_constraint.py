@@ -74,6 +74,9 @@ class MovingBox(u.Constraint):
     def reset(self, world):
         self.time = 0.0
 
+    def work(self, world):                  # a driver: its walls push the body along, and
+        return None                         # what that brings in is not measured
+
     def residual(self, world):              # reaches the stats as residuals[name]
         x = world.positions()[self.first:self.first + self.count]
         c = np.asarray(self.center(self.time), float)

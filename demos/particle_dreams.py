@@ -75,6 +75,9 @@ class Lifetimes(u.Constraint):
         self.source.from_numpy(self.sources.astype(runtime.np_real()))
         self.reset(world)
 
+    def work(self, world):
+        return None         # a recycled particle is born anew: its energy is not measured
+
     def reset(self, world):
         from unified import runtime
         self.age.from_numpy(self.ages.astype(runtime.np_real()))

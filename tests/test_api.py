@@ -128,6 +128,68 @@ def test_an_undriven_scene_check_fails_on_energy_from_nowhere():
         assert_no_energy_gain(world)
 
 
+def test_the_airs_work_is_the_energy_it_gives_and_takes():
+    """stats["driver_work"] for a cloth's aerodynamics, in zero gravity with the cloth's own
+    constraints switched off (nothing else acts): blowing on a resting patch (3 m/s up,
+    1 m/s across) the energy equals the air's work; moving through still air, the drag's
+    work is negative and equals the kinetic energy lost, to 1e-3 of it (f32), and the
+    balance check passes where, without the work, the gain would fail it."""
+    from unified.stats import assert_no_energy_gain, watch_energy
+    for wind, v0 in (((0.0, 3.0, 1.0), 0.0), ((0.0, 0.0, 0.0), 2.0)):
+        s = u.Scene(gravity=(0, 0, 0), particle_collisions=False, substeps=4, radius=0.05)
+        c = s.add_cloth(size=(0.2, 0.2), resolution=3, origin=(0, 1, 0), plane="xz",
+                        velocity=(0.0, v0, 0.0))
+        s.add_aerodynamics(c, wind=wind, drag=1.0, lift=0.5)
+        watch_energy(s)
+        world = s.build()
+        for g in world.groups:
+            g.enabled = g.name == "cloth.air"
+        e0 = world.stats()["energy"]
+        st = world.step(30)
+        work = st["driver_work"]
+        assert abs(work) > 0.01
+        assert (work > 0) == (v0 == 0)      # the wind gives, the drag takes
+        assert st["energy"] - e0 == pytest.approx(work, rel=1e-3, abs=1e-5)
+        assert_no_energy_gain(world)
+
+
+def test_an_emitters_work_is_what_its_stream_brings_in():
+    """A fluid emitter's work is the kinetic and potential energy of the particles it has
+    released (parked, they count for nothing): for a stream falling freely in a tall box,
+    the energy less that work stays at frame 0's (the stream's own pressure and viscosity
+    only take energy), while the raw total rises."""
+    from unified.stats import assert_no_energy_gain, watch_energy
+    s = u.Scene(radius=0.005)
+    s.add_box_container((-0.2, 0, -0.2), (0.2, 2.0, 0.2))
+    s.add_fluid_emitter((0.0, 1.8, 0.0), speed=1.0, until=0.2)
+    watch_energy(s)
+    world = s.build()
+    world.step(15)          # before the stream reaches the floor
+    st = world.stats()
+    assert st["residuals"]["emitter.emitter"]["emitted"] > 0
+    assert st["energy"] > 0.05 and st["driver_work"] > 0.05
+    assert world.notes["energy_gain"] < 1e-3 * st["driver_work"]
+    assert st["energy"] <= st["driver_work"] + 1e-6
+    assert st["energy"] > 0.9 * st["driver_work"]
+    assert_no_energy_gain(world)
+
+
+def test_unmeasured_work_is_said_and_refuses_the_balance_check():
+    """A pressure ramp's work is not measured: the stats say so (driver_work null,
+    work_unmeasured naming the group) and the balance check refuses to pass silently."""
+    from unified.stats import assert_no_energy_gain, watch_energy
+    s = u.Scene(radius=0.02, substeps=4)
+    s.add_balloon(center=(0, 0.3, 0), radius=0.15, subdivisions=1,
+                  pressure=u.ramp(1.0, 1.2, 0.2), name="b")
+    s.add_plane()
+    watch_energy(s)
+    world = s.build()
+    st = world.step(2)
+    assert st["driver_work"] is None and st["work_unmeasured"] == ["b.volume"]
+    with pytest.raises(AssertionError, match="b.volume do work that is not measured"):
+        assert_no_energy_gain(world)
+
+
 def test_elastic_energy_is_what_a_compliant_spring_stores():
     """A 0.1 kg bob hanging from a spring of compliance 1e-3 m/N (k = 1000 N/m) at rest
     stretches m g / k, storing (m g)^2 / 2k; stats["energy"] counts it (f32)."""

@@ -134,3 +134,25 @@ def test_forces_need_a_force_driven_scene():
         scene.add_springs([[0, 1]], stiffness=1.0)
     with pytest.raises(ValueError, match="integrator"):
         scene.add_force(u.Drag(linear=1.0))
+
+
+def test_a_force_driven_scene_counts_its_springs_potential_and_says_which_fields_do_work():
+    """stats["field_energy"]: a bob on a 100 N/m spring, released 10 cm stretched in zero
+    gravity, holds k x^2 / 2 = 0.5 J there, and the total (kinetic + springs) stays at it
+    within 1% over a second of oscillation (Verlet, 377 steps per period); a Vortex field has
+    no potential, so its work is unmeasured and named, while Drag (it only takes) is not."""
+    s = u.Scene(gravity=(0, 0, 0), integrator="verlet", substeps=10, particle_collisions=False)
+    s.add_particles([[0.0, 0.0, 0.0], [0.35, 0.0, 0.0]], mass=[1.0, 1.0],
+                    fixed=[True, False])
+    s.add_springs([[0, 1]], stiffness=100.0, rest=[0.25])
+    s.add_force(u.fields.Drag(linear=0.0))
+    world = s.build()
+    st = world.stats()
+    assert st["field_energy"] == pytest.approx(0.5, rel=1e-4)
+    assert st["driver_work"] == 0.0
+    energies = [world.step(1)["energy"] for _ in range(60)]
+    assert max(energies) == pytest.approx(0.5, rel=0.01)
+    assert min(energies) == pytest.approx(0.5, rel=0.01)
+    s.add_force(u.fields.Vortex())
+    st = s.build().stats()
+    assert st["driver_work"] is None and st["work_unmeasured"] == ["Vortex"]

@@ -230,3 +230,20 @@ def test_a_kick_adds_to_a_free_bodys_velocity_and_spin():
     assert np.allclose(c[0], (t, 1 + 2 * t - g * h * h * n * (n + 1) / 2, 0), atol=1e-4), c[0]
     assert np.allclose(v[0], (1, 2 - g * t, 0), atol=2e-2), v[0]
     assert np.allclose(w[0], (0, 3, 0), atol=1e-3), w[0]
+
+
+def test_add_velocity_returns_the_kinetic_energy_it_adds():
+    """A throw's work (demos/balloon.py's Throws reports it as Constraint.work): a box spun
+    and pushed in zero gravity, at rest and again when already moving, gains the kinetic
+    energy add_velocity returns, as the stats measure it on its particles (to 1%); the
+    second push slows it, and its work is negative."""
+    s = u.Scene(gravity=(0, 0, 0), radius=0.02)
+    box = s.add_rigid(u.Box((0.2, 0.1, 0.3)), (0.0, 1.0, 0.0), density=500.0)
+    world = s.build()
+    rigid = world.group("rigid")
+    for dv, dw in (((1.0, 0.0, 0.5), (0.0, 0.0, 2.0)), ((-0.5, 0.3, 0.0), (1.0, 0.0, 0.0))):
+        before = world.step(1)["kinetic_energy"]
+        added = rigid.add_velocity(box.rigid_body, dv, dw)
+        after = world.step(1)["kinetic_energy"]
+        assert abs(added) > 0.01
+        assert after - before == pytest.approx(added, rel=0.01)

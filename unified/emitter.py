@@ -64,7 +64,7 @@ class FluidEmitter(Constraint):
         self.interval, self.begin, self.layers = interval, begin, layers
         self.inv_mass = 1.0 / mass
         self.count = len(disc) * layers
-        self.t, self.released = 0.0, 0
+        self.t, self.released, self._work = 0.0, 0, 0.0
 
     @property
     def emitted(self):
@@ -117,10 +117,18 @@ class FluidEmitter(Constraint):
                      self.start + self.released * nd, *shift.tolist(), *vel.tolist(),
                      self.inv_mass, h)
             self.released += 1
+            # what the layer brings in: its kinetic energy and gravity's potential (parked,
+            # with inv_mass 0, it counted for nothing)
+            x = self.disc_host + shift
+            self._work += (0.5 * nd * float(vel @ vel) - float((x @ world.gravity).sum())) / \
+                self.inv_mass
 
     def reset(self, world):
-        self.t, self.released = 0.0, 0
+        self.t, self.released, self._work = 0.0, 0, 0.0
         _park(world.particles.inv_mass, self.start, self.count)
+
+    def work(self, world):
+        return self._work
 
     def residual(self, world):
         return {"emitted": float(self.emitted)}

@@ -15,7 +15,8 @@ from .constraints.base import Constraint
 def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), step: ti.types.ndarray(),
                   inv_mass: ti.types.ndarray(),
                   tri: ti.types.ndarray(), wx: float, wy: float, wz: float,
-                  coef: ti.types.ndarray(), h: float, serial: ti.template()):
+                  coef: ti.types.ndarray(), gravity: ti.types.ndarray(),
+                  work: ti.types.ndarray(), h: float, serial: ti.template()):
     # Per triangle, with u = v_triangle - wind, unit normal n, area A (coef = 0.5 rho C_d A,
     # 0.5 rho C_l A per unit area):
     #   drag F_d = -0.5 rho C_d A |u| (u.n) n         (pressure drag, normal to the surface)
@@ -23,6 +24,7 @@ def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), step: ti.types.n
     # a third of F goes to each corner.
     wind = ti.Vector([wx, wy, wz])      # scalars: a gust costs no upload per substep
     cd, cl = coef[0], coef[1]
+    g = gravity[0]
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for t in range(tri.shape[0]):
@@ -41,6 +43,9 @@ def _aerodynamics(x: ti.types.ndarray(), v: ti.types.ndarray(), step: ti.types.n
                 f += q * cl * (n - n.dot(uh) * uh)
             for k in ti.static(range(3)):
                 dv = h * inv_mass[ids[k]] * f / 3.0
+                if inv_mass[ids[k]] > 0:    # the air's work, m dv . (v + dv / 2 - h g): the
+                    # kinetic energy it adds and gravity's potential of the moved position
+                    work[0] += (h * f / 3.0).dot(v[ids[k]] + 0.5 * dv - h * g)
                 v[ids[k]] += dv
                 x[ids[k]] += h * dv
                 step[ids[k]] += h * dv
@@ -79,15 +84,22 @@ class Aerodynamics(Constraint):
                                        self.air_density * self.lift], dtype=runtime.np_real()))
         self._wind = self._wind_value(0.0).tolist()
         self.serial = runtime.serial(len(self.triangles))
+        self._work = ti.ndarray(runtime.real(), 1)     # [J] since attach or reset
+        self._work.fill(0.0)
         self.time = world.time
         self.captured = not callable(self.wind)     # gusts change from substep to substep
 
     def reset(self, world):
         self.time = 0.0
+        self._work.fill(0.0)
+
+    def work(self, world):
+        return float(self._work.to_numpy()[0])
 
     def begin_substep(self, world, h):
         self.time += h
         if callable(self.wind):
             self._wind = self._wind_value(self.time).tolist()
         ps = world.particles
-        _aerodynamics(ps.x, ps.v, ps.step, ps.inv_mass, self.tri, *self._wind, self.coef, h, self.serial)
+        _aerodynamics(ps.x, ps.v, ps.step, ps.inv_mass, self.tri, *self._wind, self.coef,
+                      world.gravity_vec, self._work, h, self.serial)

@@ -24,6 +24,7 @@ import numpy as np
 import taichi as ti
 
 from . import runtime
+from .fields import Drag, ForceField, Gravity
 
 INTEGRATORS = ("forward_euler", "symplectic_euler", "verlet", "rk4", "backward_euler",
                "newmark")
@@ -224,13 +225,30 @@ class Integrator:
     def energy(self):
         """Kinetic energy plus the springs' and conservative fields' potential energy [J]."""
         ps = self.world.particles
-        x, v, w = ps.positions(), ps.velocities(), ps.inv_mass.to_numpy()
-        m = np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 0.0)
-        e = 0.5 * float((m[:, None] * v * v).sum()) + sum(s.potential(x) for s in self.springs)
+        v, m = ps.velocities(), self._masses()
+        return 0.5 * float((m[:, None] * v * v).sum()) + self.stored_energy(gravity=True)
+
+    def _masses(self):
+        w = self.world.particles.inv_mass.to_numpy()
+        return np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 0.0)
+
+    def stored_energy(self, gravity=False):
+        """The springs' and the conservative fields' potential energy [J], gravity's left
+        out unless `gravity` (the stats count it as potential_energy): what the stats'
+        energy adds in a force-driven scene."""
+        x, m = self.world.particles.positions(), self._masses()
+        e = sum(s.potential(x) for s in self.springs)
         for field in self.fields:
-            pot = field.potential(x, m)
-            e += pot if pot is not None else 0.0
-        return e
+            if gravity or not isinstance(field, Gravity):
+                pot = field.potential(x, m)
+                e += pot if pot is not None else 0.0
+        return float(e)
+
+    def working_fields(self):
+        """The fields whose work the stats cannot measure: those with no potential, drag
+        left out (it only takes energy)."""
+        return [type(f).__name__ for f in self.fields
+                if type(f).potential is ForceField.potential and not isinstance(f, Drag)]
 
     # ---------------------------------------------------------------- the step
     def predict(self, h):

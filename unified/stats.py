@@ -42,13 +42,23 @@ def residuals(world):
     return {g.name: g.residual(world) for g in world.active_groups()}
 
 
-def add_energy(stats):
+def add_energy(world, stats):
     """stats["elastic_energy"]: the groups' stored elastic energy (each compliant group's
     "elastic_energy" residual), and stats["energy"] = kinetic + gravity's potential +
-    elastic [J]; needs the residuals."""
-    elastic = sum(r.get("elastic_energy", 0.0) for r in stats["residuals"].values())
+    elastic + the spin energy of what the particles' kinetic energy leaves out (a group's
+    "spin_energy": rod segments' rotation) [J]; in a force-driven scene also
+    stats["field_energy"], its springs' and conservative fields' potential, counted in
+    the energy too. Needs the residuals."""
+    res = stats["residuals"].values()
+    elastic = sum(r.get("elastic_energy", 0.0) for r in res)
+    spin = sum(r.get("spin_energy", 0.0) for r in res)
     stats["elastic_energy"] = float(elastic)
-    stats["energy"] = stats["kinetic_energy"] + stats["potential_energy"] + float(elastic)
+    stats["energy"] = stats["kinetic_energy"] + stats["potential_energy"] + float(elastic) + \
+        float(spin)
+    integrator = world.solver_impl.integrator
+    if integrator is not None:
+        stats["field_energy"] = integrator.stored_energy()
+        stats["energy"] += stats["field_energy"]
     return stats
 
 
@@ -68,14 +78,40 @@ def frame_stats(world, wall):
     return stats, int(first)
 
 
+def add_work(world, stats):
+    """stats["driver_work"]: the work [J] the scene's drivers have done on it since frame 0
+    (the groups' Constraint.work: wind, emitters, throws), or None when a driver cannot
+    measure its own; "work_unmeasured" then names those drivers."""
+    total, unmeasured = 0.0, []
+    for g in world.groups:
+        w = g.work(world)
+        if w is None:
+            unmeasured.append(g.name)
+        else:
+            total += float(w)
+    integrator = world.solver_impl.integrator   # force fields with no potential do work too
+    unmeasured += integrator.working_fields() if integrator is not None else []
+    stats["driver_work"] = None if unmeasured else total
+    if unmeasured:
+        stats["work_unmeasured"] = unmeasured
+
+
 def watch_energy(scene):
-    """After every frame, in world.notes: "energy_gain", the largest rise of the total energy
-    (stats["energy"]) above its lowest value since the first frame, and "energy_released",
-    how far it has fallen below the first frame's [J]. For the checks of scenes that
-    nothing drives (assert_no_energy_gain); benchmarks/energy_audit.py measures every demo
-    the same way, from before the first frame."""
+    """After every frame, in world.notes: "energy_gain", the largest rise of the energy the
+    drivers did not bring in (stats["energy"] less stats["driver_work"]) above its lowest
+    value since the first frame, and "energy_released", how far it has fallen below the
+    first frame's [J]; "work_unmeasured" names the drivers whose work is not known, if any
+    (then the raw total is watched). For the demos' checks (assert_no_energy_gain);
+    benchmarks/energy_audit.py measures every demo the same way. Counted from the first
+    frame, not from the built state: a start whose particles overlap (granular's jittered
+    column, rope's crossing ropes) is pushed apart in the first frame, and that kick is
+    not counted (the energy audit's "in frame 1" column shows it)."""
     def watch(world):
-        e, n = world.stats()["energy"], world.notes
+        stats, n = world.stats(), world.notes
+        work = stats["driver_work"]
+        if work is None:
+            n["work_unmeasured"] = stats["work_unmeasured"]
+        e = stats["energy"] - (work or 0.0)
         if not math.isfinite(e):
             return
         if "energy_first" not in n:
@@ -83,18 +119,24 @@ def watch_energy(scene):
         n["energy_low"] = min(n["energy_low"], e)
         n["energy_gain"] = max(n["energy_gain"], e - n["energy_low"])
         n["energy_released"] = n["energy_first"] - n["energy_low"]
+        n["driver_work"] = work
     scene.on_frame(watch)
 
 
 def assert_no_energy_gain(world, share=0.01, slack=1e-3):
-    """A scene's check (with watch_energy): nothing drives it, so its total energy may not
-    rise by more than `share` of what it has released plus `slack` [J]."""
+    """A scene's check (with watch_energy): its energy, less the work its drivers did on it,
+    may not rise by more than `share` of what it has released plus `slack` [J]."""
     n = world.notes
-    if "energy_gain" in n:
-        allowed = share * n["energy_released"] + slack
-        assert n["energy_gain"] <= allowed, \
-            f"the energy rose by {n['energy_gain']:.3g} J from nowhere (allowed " \
-            f"{allowed:.3g} J: {share:.0%} of the {n['energy_released']:.3g} J released)"
+    if "energy_gain" not in n:
+        return
+    assert "work_unmeasured" not in n, \
+        f"the energy balance cannot be checked: {', '.join(n['work_unmeasured'])} do work " \
+        f"that is not measured"
+    allowed = share * n["energy_released"] + slack
+    work = f" beyond the drivers' {n['driver_work']:.3g} J" if n.get("driver_work") else ""
+    assert n["energy_gain"] <= allowed, \
+        f"the energy rose by {n['energy_gain']:.3g} J from nowhere{work} (allowed " \
+        f"{allowed:.3g} J: {share:.0%} of the {n['energy_released']:.3g} J released)"
 
 
 def json_safe(stats):

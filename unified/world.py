@@ -14,7 +14,7 @@ from .particles import ParticleSet, any_pair_collides, vector_arg
 from .fields import Gravity
 from .integrators import Integrator
 from .solver import Solver
-from .stats import SimulationError, add_energy, frame_stats, residuals
+from .stats import SimulationError, add_energy, add_work, frame_stats, residuals
 
 
 class World:
@@ -85,6 +85,7 @@ class World:
                           "implicit integrator)", RuntimeWarning, stacklevel=3)
         self.compiled = True    # False: launch every kernel from Python (solver.py)
         self.frame, self.time = 0, 0.0
+        self.last_h = None      # [s] the last substep's length (stats: compliant energies)
         for g in self.groups:
             g.attach(self)
         self._no_cut_counts = ti.ndarray(ti.i32, 2)      # stats' stand-in without a grid
@@ -120,6 +121,7 @@ class World:
             t0 = time.perf_counter()
             for _ in range(substeps):
                 self.solver_impl.substep(h)
+            self.last_h = h
             ti.sync()
             wall = time.perf_counter() - t0
             self.frame += 1
@@ -202,16 +204,20 @@ class World:
 
     def stats(self):
         """The last frame's stats: frame, time [s], wall [s] (simulation only), particles,
-        kinetic_energy, potential_energy (gravity's, -sum m g . x), elastic_energy (the
-        compliant groups': sum C^2 / 2 alpha) and energy (their sum) [J], max_speed [m/s],
-        nan_count, residuals {group: {measure: value}}. Residuals (and so the elastic and
-        total energy) are measured when asked for, on the current state, so stepping without
-        reading stats does not pay for them."""
+        kinetic_energy, potential_energy (gravity's, -sum m g . x), elastic_energy (what the
+        compliant groups and rods store; stats.add_energy), field_energy (a force-driven
+        scene's springs and conservative fields) and energy (their sum, with the rods'
+        spin) [J], driver_work (what wind, emitters and throws have brought in since frame
+        0 [J]; None, with work_unmeasured naming them, where a driver cannot measure it),
+        max_speed [m/s], nan_count, residuals {group: {measure: value}}. Residuals (and so
+        the elastic and total energy) are measured when asked for, on the current state, so
+        stepping without reading stats does not pay for them."""
         if self._last_stats is None:
             self._last_stats = frame_stats(self, 0.0)[0]
         if self._last_stats["residuals"] is None:
             self._last_stats["residuals"] = residuals(self)
-            add_energy(self._last_stats)
+            add_energy(self, self._last_stats)
+            add_work(self, self._last_stats)
         return self._last_stats
 
     def _select(self, arr, name):
@@ -289,7 +295,7 @@ class World:
         self.particles.reset()
         for g in self.groups:
             g.reset(self)
-        self.frame, self.time, self._last_stats = 0, 0.0, None
+        self.frame, self.time, self._last_stats, self.last_h = 0, 0.0, None, None
         self.notes = {}
         if self.integrator is not None:
             self.solver_impl.integrator.time = 0.0

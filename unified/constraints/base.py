@@ -68,6 +68,14 @@ class Constraint:
         """A dict of error measures (floats) for the stats, e.g. {"max_stretch": 0.004}."""
         return {}
 
+    def work(self, world):
+        """The work [J] this group has done on the scene since it was attached or reset,
+        for the energy balance (stats "driver_work"): 0 for a constraint, whose forces are
+        internal (what they do is stored or lost); what a driver adds (wind, an emitter, a
+        throw: energy brought in from outside); None for a driver that cannot measure its
+        work (a position-level one: a pressure ramp, a turned clamp, a moving collider)."""
+        return 0.0
+
     def segments(self, world):
         """What to draw of this group as lines, (m, 2, 3) end points [m], or None (the
         default): strings, tethers, a moving box's edges; or (points, colors) with an RGB
@@ -151,7 +159,16 @@ def _build_kernels(cls):
 
     @kernel
     def errors(x: ti.types.ndarray(), idx: ti.types.ndarray(), data: ti.types.ndarray(),
-               out: ti.types.ndarray()):
+               inv_h2: float, out: ti.types.ndarray()):
+        """out = (max error, mean error, stored energy [J]). The energy of a compliant
+        constraint is the work its force would do relaxing it, |C| |f| / 2 with f = lambda /
+        h^2 the force the last substep applied; converged, that is the model's C^2 / 2 alpha,
+        and it is never counted above it. Unconverged (few iterations on a stiff cloth),
+        C^2 / 2 alpha overstated it many times over: the solver had not applied that force
+        (a tablecloth landing "stored" 11 J where its fall released 0.06 J). Before any
+        substep (lambda 0, inv_h2 0) it is C^2 / 2 alpha. Under the Jacobi solver lambda
+        sums the corrections before they are averaged, so there it reads high (up to the
+        model's bound)."""
         m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
             if idx[j][arity] != 0:
@@ -160,8 +177,13 @@ def _build_kernels(cls):
                 ti.atomic_max(m, e)
                 total += e
                 count += 1
-                if data[j, A] > 0:      # the stored energy C^2 / 2 alpha of a compliant one
-                    energy += 0.5 * C * C / data[j, A]
+                if data[j, A] > 0:      # the stored energy of a compliant one (docstring)
+                    model = 0.5 * C * C / data[j, A]
+                    lam = data[j, L]
+                    if lam != 0 and inv_h2 > 0:
+                        energy += ti.min(0.5 * ti.abs(C * lam) * inv_h2, model)
+                    else:
+                        energy += model
         out[0], out[1], out[2] = m, total / ti.max(count, 1), energy
 
     @kernel
@@ -473,7 +495,9 @@ class ScalarConstraint(Constraint):
     def residual(self, world):
         if not self.count:
             return {self.residual_key: 0.0, self.mean_key: 0.0}
-        self.kernels()["errors"](world.particles.x, self.idx, self.data, self._out)
+        h = world.last_h
+        self.kernels()["errors"](world.particles.x, self.idx, self.data,
+                                 1.0 / h ** 2 if h else 0.0, self._out)
         worst, mean, energy = self._out.to_numpy().tolist()
         out = {self.residual_key: float(worst), self.mean_key: float(mean)}
         if self._compliant:

@@ -467,6 +467,11 @@ class VolumeConstraint(Constraint):
             out["target_ratio"] = p
         return out
 
+    def work(self, world):
+        """A pressure ramp drives the skin through the volume, a position-level push whose
+        work is not measured (None); a steady gas does none."""
+        return None if callable(self.pressure) else 0.0
+
 
 def ramp(start, end, duration, delay=0.0):
     """A pressure schedule: `start` until `delay` [s], then linearly to `end` over

@@ -568,6 +568,11 @@ class MaterialPoints(Constraint):
             out["stress_over_yield_max"] = float(m[4])
         return out
 
+    def work(self, world):
+        """A stream's material is moved out of its nozzle along the stream: what that brings
+        in is not measured (None); blocks get no work from outside."""
+        return None if self.streams else 0.0
+
     def grid_mass(self, world):
         """[kg] the mass on the grid after the last substep's transfers (a stream's held
         material near its nozzle counts NOZZLE_MASS times: it is the nozzle's wall)."""

@@ -36,7 +36,7 @@ import taichi as ti
 from .. import runtime
 from ..launch import kernel
 from ..linalg import block6, cholesky6, cholesky_back6, mat3_at, put_at, quat_at, skew, vec3_at
-from ..quaternion import quat_mul, quat_to_matrix, rotation_quat, unit
+from ..quaternion import quat_mul, quat_to_matrix, rotation_quat, to_matrix, unit
 from .base import Constraint
 
 # Columns of the per-body array.
@@ -466,11 +466,20 @@ class ShapeMatching(Constraint):
 
     def add_velocity(self, body, dv, dw=(0.0, 0.0, 0.0)):
         """Add dv [m/s] to body `body`'s velocity and dw [rad/s] to its angular velocity (a
-        throw, a kick): before a substep's prediction, e.g. from a group's begin_substep."""
+        throw, a kick): before a substep's prediction, e.g. from a group's begin_substep.
+        Returns the kinetic energy it added [J] (the thrower's work, for Constraint.work)."""
         a = self.bodies.to_numpy()
+        R = to_matrix(a[body, Q:Q + 4])
+        inertia = R @ a[body, I0:I0 + 9].reshape(3, 3) @ R.T
+
+        def kinetic(row):
+            v, w = row[V:V + 3], row[W:W + 3]
+            return 0.5 * row[MASS] * v @ v + 0.5 * w @ inertia @ w
+        before = kinetic(a[body])
         a[body, V:V + 3] += np.asarray(dv, float)
         a[body, W:W + 3] += np.asarray(dw, float)
         self.bodies.from_numpy(a)
+        return float(kinetic(a[body]) - before)
 
     def states(self):
         """Per body: centre of mass, quaternion (w, x, y, z), velocity, angular velocity."""
