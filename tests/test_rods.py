@@ -37,6 +37,30 @@ def test_cantilever_tip_deflection_matches_euler_bernoulli():
     assert speed < 1e-2                           # at rest
 
 
+def test_a_sagging_cantilever_stores_the_bending_energy_of_euler_bernoulli():
+    """The rods' stored energy in the stats (residuals["rods"]["elastic_energy"]): a 1 m
+    rod (r = 1 cm, 1000 kg/m^3, E = 1 GPa) clamped at one end, damped to rest under its own
+    weight w, stores w^2 L^5 / (40 E I) = 30.2 mJ, within 3% (measured 30.3), and that is
+    half the potential energy gravity released (Clapeyron's theorem), within 3% (measured
+    0.1%); at rest its segments' spin energy is nil (f32, 20 x 2)."""
+    L, r, rho, E = 1.0, 0.01, 1000.0, 1e9
+    s = u.Scene(radius=0.025, substeps=20, iterations=2, damping=20.0,
+                particle_collisions=False)
+    s.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=20), radius=r, density=rho,
+              young_modulus=E, clamp="first", name="beam")
+    world = s.build()
+    start = world.stats()
+    assert start["elastic_energy"] < 1e-6
+    st = world.step(50)
+    w, I = rho * np.pi * r ** 2 * 9.81, np.pi * r ** 4 / 4
+    stored = st["residuals"]["rods"]["elastic_energy"]
+    assert stored == pytest.approx(w ** 2 * L ** 5 / (40 * E * I), rel=0.03)
+    assert stored == pytest.approx((start["potential_energy"] - st["potential_energy"]) / 2,
+                                   rel=0.03)
+    assert st["residuals"]["rods"]["spin_energy"] < 1e-6 * stored
+    assert st["elastic_energy"] == pytest.approx(stored)
+
+
 def twisted(angle, frames, segments=20):
     scene = u.Scene(radius=0.025, substeps=40, iterations=2, gravity=(0, 0, 0), damping=4.0)
     pts = u.straight_rod((0, 0.5, 0), (1, 0.5, 0), segments=segments)

@@ -302,22 +302,29 @@ class CosseratRods(Constraint):
         """(segments, 4): every rod's segment orientations in order (clamp frames left out)."""
         return self.seg.to_numpy()[self._real, S_Q:S_Q + 4]
 
-    def measures(self, world):
-        """Per rod: max stretch |l_now / l - 1|, max bend-twist error |Omega - Omega_0| l_bar
-        [rad], and total twist [rad] (the sum of the twist components of Omega l_bar)."""
-        x = world.particles.positions()
-        seg = self.seg.to_numpy()
-        q = seg[:, S_Q:S_Q + 4]
-        ids, real = np.asarray(self.seg_ids)[self._real], seg[self._real]
-        stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / real[:, S_L] - 1)
-        # Omega l_bar and its rest value for every pair at once, rel's sign as in _bend_twist.
+    def _darboux(self, q):
+        """Omega l_bar and its rest value for every bend-twist pair at once, from the segment
+        orientations q (segments, 4), rel's sign as in _bend_twist."""
         pid = np.asarray(self.pair_ids, dtype=int).reshape(-1, 2)
         rel = quaternion.multiply(quaternion.conjugate(q[pid[:, 0]]), q[pid[:, 1]])
         rest = self._pair_initial[:, P_OM:P_OM + 3] * self._pair_initial[:, P_L:P_L + 1]
         r0 = np.concatenate([np.sqrt(np.maximum(1 - (rest / 2) ** 2 @ np.ones(3), 0))[:, None],
                              rest / 2], axis=1)
         rel *= np.where((rel * r0).sum(axis=1, keepdims=True) < 0, -1.0, 1.0)
-        om = 2.0 * rel[:, 1:]
+        return 2.0 * rel[:, 1:], rest
+
+    def _host(self, world):
+        """Positions and the segment rows, read back once for the host measures."""
+        return world.particles.positions(), self.seg.to_numpy().astype(float)
+
+    def measures(self, world, host=None):
+        """Per rod: max stretch |l_now / l - 1|, max bend-twist error |Omega - Omega_0| l_bar
+        [rad], and total twist [rad] (the sum of the twist components of Omega l_bar)."""
+        x, seg = host or self._host(world)
+        q = seg[:, S_Q:S_Q + 4]
+        ids, real = np.asarray(self.seg_ids)[self._real], seg[self._real]
+        stretch = np.abs(np.linalg.norm(x[ids[:, 1]] - x[ids[:, 0]], axis=1) / real[:, S_L] - 1)
+        om, rest = self._darboux(q)
         err = np.linalg.norm(om - rest, axis=1)
         out = {}
         for rod in self.rods:
@@ -327,11 +334,57 @@ class CosseratRods(Constraint):
                                     total_twist=float(om[p, 2].sum()))
         return out
 
+    def energies(self, world, host=None):
+        """(elastic, spin) [J]. elastic: what the compliant stretch-shear and bend-twist
+        components store, counted as ScalarConstraint counts it (|C| |f| / 2, f = lambda /
+        h^2 the force of the last substep, at most C^2 / 2 alpha, alpha = c / l; before any
+        substep C^2 / 2 alpha). spin: the segments' rotational kinetic energy, which the
+        stats' kinetic energy (the particles') leaves out."""
+        h = world.last_h
+        inv_h2 = 1.0 / h ** 2 if h else 0.0
+
+        def stored(C, lam, alpha):
+            C, lam = np.abs(C), np.abs(lam)
+            soft = alpha > 0
+            model = np.where(soft, 0.5 * C ** 2 / np.where(soft, alpha, 1.0), 0.0)
+            if inv_h2 == 0:
+                return float(model.sum())
+            force = 0.5 * C * lam * inv_h2
+            return float(np.where(lam > 0, np.minimum(force, model), model).sum())
+        x, seg = host or self._host(world)
+        ids, real = np.asarray(self.seg_ids)[self._real], seg[self._real]
+        R = quaternion.to_matrix(real[:, S_Q:S_Q + 4])
+        d3, l = R[:, :, 2], real[:, S_L:S_L + 1]
+        C = (x[ids[:, 1]] - x[ids[:, 0]]) / l - d3
+        lam = real[:, S_LAM:S_LAM + 3]
+        c_par, l_par = (C * d3).sum(1), (lam * d3).sum(1)
+        c_perp = np.linalg.norm(C - c_par[:, None] * d3, axis=1)
+        l_perp = np.linalg.norm(lam - l_par[:, None] * d3, axis=1)
+        elastic = stored(c_par, l_par, real[:, S_C + 1] / l[:, 0]) + \
+            stored(c_perp, l_perp, real[:, S_C] / l[:, 0])
+        if self._n_pairs:
+            pair = self.pair.to_numpy().astype(float)
+            lb = pair[:, P_L:P_L + 1]
+            om, rest = self._darboux(seg[:, S_Q:S_Q + 4])
+            elastic += stored((om - rest) / lb, pair[:, P_LAM:P_LAM + 3],
+                              pair[:, P_C:P_C + 3] / lb)
+        free = seg[:, S_FIX] == 0
+        w_body = np.einsum("nji,nj->ni", quaternion.to_matrix(seg[:, S_Q:S_Q + 4]),
+                           seg[:, S_W:S_W + 3])
+        inv_inertia = seg[:, S_WI:S_WI + 3]
+        spin = 0.5 * np.where(free[:, None] & (inv_inertia > 0),
+                              w_body ** 2 / np.where(inv_inertia > 0, inv_inertia, 1.0), 0.0)
+        return elastic, float(spin.sum())
+
     def residual(self, world):
-        """The worst stretch and bend-twist error over all rods, the summed twist, and each
-        rod's own three measures under per_rod."""
-        per_rod = self.measures(world)
-        return dict(max_stretch=max(v["max_stretch"] for v in per_rod.values()),
+        """The worst stretch and bend-twist error over all rods, the summed twist, each
+        rod's own three measures under per_rod, the stored elastic energy and the segments'
+        spin energy [J] (energies)."""
+        host = self._host(world)
+        per_rod = self.measures(world, host)
+        elastic, spin = self.energies(world, host)
+        return dict(elastic_energy=elastic, spin_energy=spin,
+                    max_stretch=max(v["max_stretch"] for v in per_rod.values()),
                     max_bend_twist_error=max(v["max_bend_twist_error"]
                                              for v in per_rod.values()),
                     total_twist=sum(v["total_twist"] for v in per_rod.values()),
@@ -355,6 +408,10 @@ class RodDrivers(Constraint):
 
     def reset(self, world):
         self.time = 0.0
+
+    def work(self, world):
+        """Turned ends do work through the rods' constraints: not measured."""
+        return None if self.drivers else 0.0
 
     def begin_substep(self, world, h):
         self.time += h
