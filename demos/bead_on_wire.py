@@ -7,6 +7,7 @@ import numpy as np
 import taichi as ti
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "bead_on_wire"
 description = "two beads on a circular wire: a penalty spring against a constraint"
@@ -33,6 +34,13 @@ class WireSpring(u.ForceField):
         if ti.abs(x[2]) < 0.3 and r > 1e-9:
             f = -self.k * (r - self.radius) * d / r - self.k * ti.Vector([0.0, 0.0, x[2]])
         return f
+
+    def potential(self, x, m):
+        """k ((r - R)^2 + z^2) / 2 near the plane (the force's potential, for the stats'
+        energy; a field without one does work the check cannot count)."""
+        near = np.abs(x[:, 2]) < 0.3
+        r = np.linalg.norm(x[near, :2], axis=1)
+        return float(0.5 * self.k * ((r - self.radius) ** 2 + x[near, 2] ** 2).sum())
 
 
 class OnWire(u.ScalarConstraint):
@@ -68,6 +76,7 @@ def build(integrator="symplectic_euler", stiffness=2000.0, substeps=8, **setting
         wire = np.stack([RADIUS * np.cos(ring), RADIUS * np.sin(ring), np.full(120, z)], 1)
         scene.add_particles(wire, mass=[1.0] * 120, fixed=list(range(120)), name=label,
                             color=(0.55, 0.57, 0.62)).draw_radius = 0.012
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
@@ -79,6 +88,8 @@ def error(world):
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN on the wire"
+    if world.integrator != "forward_euler":     # it gains energy at any step (orbit shows it)
+        assert_no_energy_gain(world)
     off = abs(np.hypot(*world.positions("projected_bead")[0, :2]) - RADIUS)
     assert off < 1e-4, f"the projected bead is {off:.2e} m off the wire"
     spring = abs(np.hypot(*world.positions("spring_bead")[0, :2]) - RADIUS)

@@ -9,6 +9,7 @@ import numpy as np
 import taichi as ti
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "chimes"
 description = "a wind chime: tubes struck by a clapper in gusts ring at their own pitches"
@@ -23,11 +24,17 @@ SWING = 0.7                                   # [s] the wind turns back this oft
 
 @ti.kernel
 def _blow(v: ti.types.ndarray(), inv_mass: ti.types.ndarray(), start: int, count: int,
-          wx: float, wz: float, rate: float, h: float):
-    """Drag toward the wind (wx, 0, wz) [m/s] at `rate` [1/s] on particles start.."""
+          wx: float, wz: float, rate: float, h: float) -> float:
+    """Drag toward the wind (wx, 0, wz) [m/s] at `rate` [1/s] on particles start..; returns
+    its work, the kinetic energy it added, m dv . (v + dv / 2) [J]."""
+    work = 0.0
+    ti.loop_config(serialize=True)
     for i in range(start, start + count):
         if inv_mass[i] > 0:
-            v[i] += rate * h * (ti.Vector([wx, 0.0, wz]) - ti.Vector([v[i][0], 0.0, v[i][2]]))
+            dv = rate * h * (ti.Vector([wx, 0.0, wz]) - ti.Vector([v[i][0], 0.0, v[i][2]]))
+            work += dv.dot(v[i] + 0.5 * dv) / inv_mass[i]
+            v[i] += dv
+    return work
 
 
 class Gusts(u.Constraint):
@@ -40,10 +47,13 @@ class Gusts(u.Constraint):
     def __init__(self, handle, breeze=0.5, gust=2.0, rate=3.0, seed=0):
         self.handle, self.breeze, self.gust, self.rate = handle, breeze, gust, rate
         self.phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, 4)
-        self.time = 0.0
+        self.time, self.done = 0.0, 0.0
+
+    def work(self, world):
+        return self.done    # the wind's work on the clapper [J]
 
     def reset(self, world):
-        self.time = 0.0
+        self.time, self.done = 0.0, 0.0
 
     def wind(self, t):
         """The wind (x, z) [m/s] at time t: a heading that swings round slowly and turns
@@ -60,8 +70,8 @@ class Gusts(u.Constraint):
     def begin_substep(self, world, h):
         self.time += h
         ps = world.particles
-        _blow(ps.v, ps.inv_mass, self.handle.start, self.handle.count, *self.wind(self.time),
-              self.rate, h)
+        self.done += _blow(ps.v, ps.inv_mass, self.handle.start, self.handle.count,
+                           *self.wind(self.time), self.rate, h)
 
 
 def build(substeps=20, iterations=2, gust=2.0, seed=0, **settings):
@@ -106,12 +116,14 @@ def build(substeps=20, iterations=2, gust=2.0, seed=0, **settings):
     scene.add_constraint(Gusts(clapper, gust=gust, seed=seed))
     scene.add_plane()
     scene.set_listener(camera["position"])
+    watch_energy(scene)      # only the gusts bring energy in (check)
     return scene
 
 
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the chime"
+    assert_no_energy_gain(world)
     for k, length in enumerate(LENGTHS):        # strings hold: every tube still hangs
         tube = world.positions(f"tube{k}")
         assert tube[:, 1].min() > TOP - 0.05 - length - 0.05, f"tube{k} fell"

@@ -1,9 +1,12 @@
-"""A flag on a pole flapping in gusty wind (drag and lift on every triangle)."""
+"""A flag on a pole flapping in gusty wind (drag and lift on every triangle). The check
+asserts that it stays whole, is held out and flaps, and that it gains no energy beyond the
+wind's work (stats "driver_work")."""
 import math
 
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "flag"
 description = "a flag pinned to a pole, flapping in gusty wind (aerodynamic drag and lift)"
@@ -32,6 +35,7 @@ def build(width=1.0, height=0.6, radius=0.01, wind_speed=5.0, substeps=18, itera
                            pinned=lambda p: p[:, 0] < 1e-6, name="flag",
                            color=(0.20, 0.40, 0.80))
     scene.add_aerodynamics(flag, wind=gusts(wind_speed), drag=1.2, lift=0.4)
+    watch_energy(scene)     # only the wind brings energy in (check)
     scene.add_plane((0, 0, 0), (0, 1, 0))
     scene.on_frame(_watch)
     return scene
@@ -50,6 +54,7 @@ def _watch(world):
 def check(world):
     x = world.positions("flag")
     assert np.all(np.isfinite(x)), "NaN in the flag"
+    assert_no_energy_gain(world)
     if world.time > 1.0:        # after the first swing from rest and the wind's rise
         strain = world.stats()["residuals"]["flag.stretch"]["max_strain"]
         assert strain < 0.05, f"flag stretched by {strain:.1%} (more than 5%)"

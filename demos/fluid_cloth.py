@@ -11,10 +11,12 @@ the first drops, landing alone in the empty bowl (a water particle weighs nine o
 sheet's), were squeezed through by the water behind them: 7 of the first 500 on one
 machine, 6 on another; at 5 iterations (15% dearer) or 12 substeps none.
 The check asserts the sag, that the water stays in the hammock, that none leaks through,
-and that once the pour has settled the pool's surface is level (hydrostatics)."""
+that once the pour has settled the pool's surface is level (hydrostatics), and that the
+scene gains no energy beyond what the emitter brings in (its work, stats "driver_work")."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "fluid_cloth"
 description = "water poured into a slack cloth hammock that holds it as a level pool"
@@ -45,6 +47,7 @@ def build(radius=0.007, size=0.6, slack=0.12, pour_time=2.5, substeps=10, iterat
                             radius=4 * radius, until=pour_time, name="water", draw_scale=1.4)
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.3)
     scene.on_frame(_watch)
+    watch_energy(scene)     # only the emitter brings energy in (check)
     return scene
 
 
@@ -64,6 +67,7 @@ def check(world):
     x = world.positions("water")[:water.emitter.emitted]
     cloth = world.positions("hammock")
     assert np.all(np.isfinite(x)) and np.all(np.isfinite(cloth)), "NaN in the scene"
+    assert_no_energy_gain(world)
     if not len(x):
         return
     # Nothing leaks through: water under the hammock's footprint stays above its lowest

@@ -4,6 +4,7 @@ shear, bend and twist, solved directly)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "helix_spring"
 description = "a plastic helical spring thrown at a floor: it squashes, bounces, keeps its shape"
@@ -27,6 +28,7 @@ def build(coil=0.1, wire=0.012, turns=4.0, pitch=0.07, young_modulus=2e9, speed=
     scene.add_rod(pts, radius=wire, young_modulus=young_modulus, name="spring",
                   velocity=(0.4, -speed, 0.2), color=(0.85, 0.35, 0.25))
     scene.add_box_container((-0.6, 0, -0.6), (0.6, 0.8, 0.6), friction=0.3)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
@@ -41,6 +43,7 @@ def shape_error(x, rest):
 def check(world):
     x = world.positions("spring")
     assert np.all(np.isfinite(x)), "NaN in the spring"
+    assert_no_energy_gain(world)
     assert x[:, 1].min() > -1e-3, "the spring went through the floor"
     res = world.stats()["residuals"]["rods"]
     assert res["max_stretch"] < 0.05, f"the wire stretched {res['max_stretch']:.1%}"

@@ -4,6 +4,7 @@ assemblies)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "rod_pile"
 description = "dozens of elastic rods dropped into a box, piling up"
@@ -36,12 +37,14 @@ def build(count=40, radius=0.01, young_modulus=5e7, box=0.5, substeps=12, iterat
     half = box / 2
     scene.add_box_container((-half, 0, -half), (half, 0.6 + gap * count, half),
                             friction=0.4)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the pile"
+    assert_no_energy_gain(world)
     assert x[:, 1].min() > -1e-3, "a rod went through the floor"
     res = world.stats()["residuals"]["rods"]
     assert res["max_stretch"] < 0.05, f"a rod stretched {res['max_stretch']:.1%}"

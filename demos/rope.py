@@ -3,6 +3,7 @@ crossing planes and wind loosely around each other."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "rope"
 description = "ropes swinging, draping over a sphere and winding loosely around each other"
@@ -34,12 +35,14 @@ def build(radius=0.012, length=1.0, mode="rope", substeps=16, iterations=2, **se
                   color=(0.85, 0.3, 0.35), **rope)
     scene.add_sphere_collider(center, r, friction=0.5)
     scene.add_plane(friction=0.6)
+    watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
 
 
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the ropes"
+    assert_no_energy_gain(world)
     assert x[:, 1].min() > -1e-3, "a rope went through the floor"
     center, r = SPHERE
     inside = np.linalg.norm(world.positions("draped") - center, axis=1).min()

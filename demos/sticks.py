@@ -6,6 +6,7 @@ import numpy as np
 import taichi as ti
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "sticks"
 description = "metal rods and tubes dropped on a floor, each clattering at its own pitch"
@@ -34,7 +35,7 @@ class LetGo(u.Constraint):
 
     def __init__(self, handles, times):
         self.handles, self.times = list(handles), list(times)
-        self.time = 0.0
+        self.time, self.done = 0.0, 0.0
 
     def attach(self, world):
         from unified import runtime
@@ -42,8 +43,11 @@ class LetGo(u.Constraint):
         self.masses.from_numpy(world.particles.inv_mass.to_numpy())
         self.reset(world)
 
+    def work(self, world):
+        return self.done    # what the sticks let go brought in: their potential energy
+
     def reset(self, world):
-        self.time, self.released = 0.0, 0
+        self.time, self.released, self.done = 0.0, 0, 0.0
         for h in self.handles:
             _copy_range(self.masses, world.particles.inv_mass, h.start, h.count, 0.0)
 
@@ -52,6 +56,10 @@ class LetGo(u.Constraint):
         while self.released < len(self.handles) and self.time >= self.times[self.released]:
             handle = self.handles[self.released]
             _copy_range(self.masses, world.particles.inv_mass, handle.start, handle.count, 1.0)
+            # held, with inv_mass 0, it counted for nothing; free, it counts m (v^2 / 2 - g . x)
+            w = self.masses.to_numpy()[handle.slice]
+            x, v = world.positions(handle.name), world.velocities(handle.name)
+            self.done += float(((0.5 * (v * v).sum(1) - x @ world.gravity) / w).sum())
             self.released += 1
 
 
@@ -80,12 +88,14 @@ def build(substeps=20, iterations=2, seed=0, **settings):
     scene.add_constraint(LetGo(sticks, [0.1 + EVERY * k for k in range(len(sticks))]))
     scene.add_plane(friction=0.35)
     scene.set_listener(camera["position"])
+    watch_energy(scene)      # only the sticks let go bring energy in (check)
     return scene
 
 
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the sticks"
+    assert_no_energy_gain(world)
     assert x[:, 1].min() > -1e-3, "a stick went through the floor"
     if world.time > 0.1 + EVERY * len(STICKS) + 0.6:     # all have landed and were heard
         p = world.audio.pressure()

@@ -41,7 +41,8 @@ def test_cloth_demos_keep_strain_under_five_percent(name, group):
     """The cloth demos at their default settings, for their default frames: after the first
     second (the drop onto the sphere, the flag's first swing) max edge strain stays under 5%
     in every frame, the cloth stays in the camera's frame, and the demo's check passes at
-    the end."""
+    the end (the flag's asserts that it gained no energy beyond the wind's work: measured
+    0.5 mJ against 1.1 J of work)."""
     module = demos.find(name)
     world = module.build().build()
     worst, out = 0.0, 0.0
@@ -124,7 +125,8 @@ def test_fluid_drop_splashes_a_crown_that_breaks_into_drops_and_settles():
 def test_fluid_cloth_holds_its_water_as_a_level_pool():
     """fluid_cloth for its 240 frames: every 60 frames its check holds (no more than 1% of
     the water below the hammock, more than 95% in it, a sag over 10 cm and deeper than the
-    empty sheet's), and once the pour has settled the pool's surface is level: the highest
+    empty sheet's, no energy gained beyond what the emitter brought in: measured 1.4 mJ
+    against 27.6 J), and once the pour has settled the pool's surface is level: the highest
     particle of each 2.8 cm column varies by less than half a spacing (measured 2.3 mm)."""
     module = demos.find("fluid_cloth")
     world = module.build().build()
@@ -196,3 +198,19 @@ def test_twisted_rods_clamps_are_drawn_and_the_crank_turns_with_the_twist():
     turned = np.arctan2(np.dot(np.cross(before, after), axis), np.dot(before, after))
     expected = (2 * np.pi * 8 * 0.5 / 5.0 + np.pi) % (2 * np.pi) - np.pi
     assert abs(turned - expected) < 1e-6, (turned, expected)
+
+
+@pytest.mark.parametrize("name", ["rope", "sticks"])
+def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(name):
+    """rope's and sticks' checks assert their energy (the rods' stored and spin energy
+    counted; sticks' driver, which lets the sticks go, counts the energy it brings in):
+    over the default run the total less the drivers' work rises by at most 1% of what it
+    has released plus 1 mJ, counted from the first frame (measured: rope 39 mJ against
+    4.05 J released, its crossing ropes' first-frame kick of 0.57 J being the energy
+    audit's; sticks 7 uJ against 10.3 J, with 10.6 J let in). rod_pile's full run (13 mJ
+    against 62 J) is the energy audit's: 14 s more of a suite at its time budget."""
+    module = demos.find(name)
+    world = module.build().build()
+    world.step(module.frames)
+    module.check(world)
+    assert world.notes["energy_released"] > 1.0
