@@ -5,14 +5,17 @@ energy) read after every frame.
     python benchmarks/energy_audit.py [--write] [--only NAME,NAME] [--frames N]
                                       [--set KEY=VALUE ...]
 
-"gain" is the largest rise of the total energy above its lowest value so far (energy that
-appeared after some was lost), "released" the most it fell below its start; a scene with
-nothing driving it should gain nothing. "drivers" names the groups that may do work on the
-scene (pressure ramps, wind, emitters and streams, turned rod ends, the scene file's own
-groups) and "unseen" the stored energy the total leaves out (hard constraints store none;
-Cosserat rods' and rigid bodies' elastic energy, a gas's, the material points', and in a
-force-driven scene its fields' and springs' potentials are not counted), so a gain there
-is not proof of energy from nowhere. --set changes a Scene
+"gain" is the largest rise of the energy the drivers did not bring in (the total less
+stats["driver_work"], what wind, emitters and throws did) above its lowest value so far,
+counted from the built state ("in frame 1": the part of it the first frame gives, which
+the demos' checks, counting from the end of frame 1, leave out); "released" the most it
+fell below its start. "drivers" names the groups that may do work on the scene
+(pressure ramps, wind, emitters and streams, turned rod ends, the scene file's own
+groups), starred where their work is not measured, and "unseen" the stored energy the
+total leaves out (hard constraints store none, nor do rigid bodies or a gas held at its
+target volume, and a force-driven scene's springs and conservative fields are counted;
+an ideal gas's and the material points' energy are not): a gain with neither is energy
+from nowhere. --set changes a Scene
 setting before the build (substeps=12, stabilization_iterations=0,
 max_depenetration_speed=0.01). --write puts the table in docs/PERFORMANCE.md between the
 ENERGY markers.
@@ -28,45 +31,62 @@ import unified as u  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
 from unified import demos  # noqa: E402
 from unified.constraints.cloth import VolumeConstraint  # noqa: E402
-from unified.constraints.rod import CosseratRods, RodDrivers  # noqa: E402
 from unified.emitter import FluidEmitter  # noqa: E402
 from unified.forces import Aerodynamics  # noqa: E402
 
-UNSEEN = {CosseratRods: "rods", VolumeConstraint: "gas"}
+UNSEEN = {VolumeConstraint: "gas"}
 
 
 def drivers(world, module):
-    """The names of the groups that may do work on the scene."""
-    out = []
+    """The names of the groups that may do work on the scene, and of those among them
+    whose work is not measured (Constraint.work None)."""
+    out, unmeasured = [], []
     for g in world.groups:
         own = type(g).__module__ == getattr(module, "__name__", None)
-        ramp = isinstance(g, VolumeConstraint) and callable(g.pressure)
-        stream = g.name == "mpm" and getattr(g, "streams", None)
-        if own or ramp or stream or isinstance(g, (Aerodynamics, FluidEmitter, RodDrivers)):
+        work = g.work(world)        # None: ramps, streams, turned ends (unmeasured)
+        if work is None:
+            unmeasured.append(g.name)
+        if own or work is None or work != 0 or isinstance(g, (Aerodynamics, FluidEmitter)):
             out.append(g.name)
-    return out
+    fields = world.solver_impl.integrator.working_fields() \
+        if world.solver_impl.integrator is not None else []
+    return out + fields, unmeasured + fields
+
+
+def net_energy(world):
+    """The energy the drivers did not bring in [J]: the total less their work."""
+    st = world.stats()
+    return st["energy"] - (st["driver_work"] or 0.0)
 
 
 def audit(name, frames=None, settings=()):
+    """The demo's largest gain of net_energy above its running lowest, counted from the
+    built state (the demos' checks count from the first frame: "first" is the part of the
+    gain a first frame's kick gives)."""
     module = demos.find(name)
     scene = demos.build_scene(module)
     for key, value in settings:
         setattr(scene, key, value)
     world = scene.build()
-    start = low = world.stats()["energy"]
-    gain, at = 0.0, 0
+    start = low = net_energy(world)
+    gain, at, first = 0.0, 0, 0.0
     for frame in range(frames or module.frames):
         world.step()
-        e = world.stats()["energy"]
+        e = net_energy(world)
+        if frame == 0:
+            first = max(e - start, 0.0)
         low = min(low, e)
         if e - low > gain:
             gain, at = e - low, frame + 1
-    unseen = sorted({label for cls, label in UNSEEN.items()
-                     for g in world.groups if isinstance(g, cls)} |
-                    ({"rigid", "mpm"} & {g.name for g in world.groups}) |
-                    ({"fields, springs"} if world.integrator is not None else set()))
-    return dict(name=name, frames=world.frame, start=start, released=start - low, gain=gain,
-                at=at, drivers=drivers(world, module), unseen=unseen)
+    # a gas held at its target volume is a hard constraint and stores none; an ideal
+    # gas does (n R T ln V); rigid bodies are exactly rigid and store none
+    unseen = sorted({label for cls, label in UNSEEN.items() for g in world.groups
+                     if isinstance(g, cls) and getattr(g, "model", "") != "target_volume"} |
+                    ({"mpm"} & {g.name for g in world.groups}))
+    names, unmeasured = drivers(world, module)
+    return dict(name=name, frames=world.frame, released=start - low, gain=gain, at=at,
+                first=first, work=world.stats()["driver_work"], drivers=names,
+                unmeasured=unmeasured, unseen=unseen)
 
 
 def main():
@@ -82,15 +102,19 @@ def main():
     u.init(arch="cpu", precision="f32")
     names = args.only.split(",") if args.only else sorted(demos.available())
     lines = [machine() + "".join(f", {k} = {v}" for k, v in settings), "",
-             "| demo | frames | released [J] | gain [J] | gain / released | at frame | drivers "
-             "| unseen |", "|---|---:|---:|---:|---:|---:|---|---|"]
+             "| demo | frames | released [J] | drivers' work [J] | gain [J] | gain / released "
+             "| at frame | in frame 1 [J] | drivers (* work not measured) | unseen |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for name in names:
         module = demos.find(name)
         r = audit(name, min(args.frames, module.frames) if args.frames else None, settings)
         share = f"{r['gain'] / r['released']:.2%}" if r["released"] > 0 else "-"
-        lines.append(f"| {name} | {r['frames']} | {r['released']:.3g} | {r['gain']:.3g} | "
-                     f"{share} | {r['at'] if r['gain'] > 0 else '-'} | "
-                     f"{', '.join(r['drivers']) or '-'} | {', '.join(r['unseen']) or '-'} |")
+        work = "-" if r["work"] is None else f"{r['work']:.3g}"
+        names = [d + " *" if d in r["unmeasured"] else d for d in r["drivers"]]
+        lines.append(f"| {name} | {r['frames']} | {r['released']:.3g} | {work} | "
+                     f"{r['gain']:.3g} | {share} | {r['at'] if r['gain'] > 0 else '-'} | "
+                     f"{r['first']:.3g} | {', '.join(names) or '-'} | "
+                     f"{', '.join(r['unseen']) or '-'} |")
         print(lines[-1], flush=True)
     publish(lines, "ENERGY", args.write)
 
