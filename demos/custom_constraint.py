@@ -40,12 +40,22 @@ class Tether(u.ScalarConstraint):
 
 # --- moving box: a non-scalar constraint
 @ti.kernel
-def _keep_inside(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), first: ti.i32,
-                 count: ti.i32, lo: ti.types.ndarray(), hi: ti.types.ndarray(), r: float):
+def _keep_inside(x: ti.types.ndarray(), other: ti.types.ndarray(),
+                 inv_mass: ti.types.ndarray(), first: ti.i32, count: ti.i32,
+                 lo: ti.types.ndarray(), hi: ti.types.ndarray(), r: float,
+                 moved: ti.types.ndarray(), inv_h2: float, work: ti.types.ndarray(),
+                 stabilizing: ti.i32):
+    back = moved[0] * stabilizing       # stabilizing: the box where the substep began
     for k in range(count):
         i = first + k
         if inv_mass[i] > 0:
-            x[i] = ti.max(ti.min(x[i], hi[0] - r), lo[0] + r)
+            inside = ti.max(ti.min(x[i], hi[0] - back - r), lo[0] - back + r)
+            dx = inside - x[i]
+            if stabilizing:
+                other[i] += dx          # x moves with its start position: no velocity added
+            else:                       # the walls' work: their push m dx / h^2 times their move
+                work[0] += dx.dot(moved[0]) * inv_h2 / inv_mass[i]
+            x[i] = inside
 
 
 class MovingBox(u.Constraint):
@@ -56,26 +66,37 @@ class MovingBox(u.Constraint):
         self.half, self.center, self.time = np.asarray(size, float) / 2, center, 0.0
 
     def attach(self, world):                # own arrays, made once at build
-        self.lo = ti.Vector.ndarray(3, u.runtime.real(), 1)
-        self.hi = ti.Vector.ndarray(3, u.runtime.real(), 1)
-        self.radius = world.radius
+        self.lo, self.hi, self.moved = (ti.Vector.ndarray(3, u.runtime.real(), 1)
+                                        for _ in range(3))
+        self.done = ti.ndarray(u.runtime.real(), 1)
+        self.radius, self.inv_mass = world.radius, world.particles.inv_mass
+        self.reset(world)
 
     def begin_substep(self, world, h):      # move the box once per substep
+        before = np.asarray(self.center(self.time), float)
         self.time += h
         c = np.asarray(self.center(self.time), float)
         self.lo.from_numpy((c - self.half)[None].astype(u.runtime.np_real()))
         self.hi.from_numpy((c + self.half)[None].astype(u.runtime.np_real()))
+        self.moved.from_numpy((c - before)[None].astype(u.runtime.np_real()))
+
+    def stabilize(self, world, h):          # start positions pushed back inside
+        self._pass(world.particles.x_prev, world.particles.x, h, 1)
 
     def project(self, world, h):            # one pass per solver iteration
-        ps = world.particles
-        _keep_inside(ps.x, ps.inv_mass, self.first, self.count, self.lo, self.hi,
-                     self.radius)
+        self._pass(world.particles.x, world.particles.x_prev, h, 0)
+
+    def _pass(self, x, other, h, stabilizing):
+        _keep_inside(x, other, self.inv_mass, self.first, self.count,
+                     self.lo, self.hi, self.radius, self.moved, 1.0 / h ** 2, self.done,
+                     stabilizing)
 
     def reset(self, world):
         self.time = 0.0
+        self.done.fill(0.0)
 
-    def work(self, world):                  # a driver: its walls push the body along, and
-        return None                         # what that brings in is not measured
+    def work(self, world):                  # a driver: what its walls brought in [J]
+        return float(self.done.to_numpy()[0])
 
     def residual(self, world):              # reaches the stats as residuals[name]
         x = world.positions()[self.first:self.first + self.count]
@@ -117,7 +138,8 @@ def build(beads=12, solver="gauss-seidel", **settings):
                                   color=(0.9, 0.55, 0.2))
     params = np.concatenate([anchors, np.full((beads, 1), 0.4)], axis=1)
     scene.add_constraint(Tether(curtain.indices[:, None], params, name="tethers"))
-    grains = scene.add_particle_block((-0.1, 0.4, -0.1), (0.1, 0.6, 0.1), name="grains",
+    grains = scene.add_particle_block((0.2, 0.4, -0.1), (0.4, 0.6, 0.1), name="grains",
+                                      velocity=(0.0, 0.0, 0.6),     # where the box starts
                                       color=(0.3, 0.6, 0.9))
     scene.add_constraint(MovingBox(grains, (0.3, 0.3, 0.3), lambda t: (
         0.3 * np.cos(2 * t), 0.5, 0.3 * np.sin(2 * t)), name="moving_box"))

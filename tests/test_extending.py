@@ -80,3 +80,25 @@ def test_the_swirl_field_of_the_worked_example():
     w = s.build()
     w.step(1)
     assert w.particles.velocities()[0] == pytest.approx([0, 0, 0.02], abs=1e-6)
+
+
+def test_the_moving_boxs_work_is_the_energy_it_gives_its_grains():
+    """The worked example's moving box measures its own work (Constraint.work: its walls'
+    push m dx / h^2 times how far they moved). With the grains' mutual contacts off, nothing
+    else acts on them but gravity: over 120 frames (two turns of the box) the walls bring in
+    over 1 J, the grains' energy less that work never rises by more than 1 mJ (measured
+    0.1 mJ) while it falls by more than 1 J (the grains land and slosh), and it starts with
+    no kick (the grains begin inside the box at its speed)."""
+    from unified.stats import assert_no_energy_gain, watch_energy
+    module = demos.find("custom_constraint")
+    scene = module.build(particle_collisions=False)
+    watch_energy(scene)
+    world = scene.build()
+    e0 = world.stats()["energy"]
+    first = world.step(1)
+    assert abs(first["energy"] - e0) < 0.05
+    world.step(119)
+    assert world.stats()["driver_work"] > 1.0
+    assert world.notes["energy_gain"] < 1e-3
+    assert world.notes["energy_released"] > 1.0
+    assert_no_energy_gain(world, share=0.0)
