@@ -18,12 +18,32 @@ def write_table(marker, table):
     print(f"updated {DOC}")
 
 
-def publish(lines, marker, write):
-    """Print the table made of `lines`; with `write`, also put it between its markers."""
+def publish(lines, marker, write, rerun=None):
+    """Print the table made of `lines`; with `write`, also put it between its markers.
+    rerun: the names (first cells) of the rows `lines` holds when only some rows were
+    measured again (--only): the table's other rows are kept, all sorted by name."""
+    if write and rerun is not None:
+        lines = _with_kept_rows(lines, marker, set(rerun))
     table = "\n".join(lines)
     print(table)
     if write:
         write_table(marker, table)
+
+
+def _with_kept_rows(lines, marker, rerun):
+    """lines (a title, a blank, the header, its rule, rows, then any notes) with the rows
+    of the table now in the document kept where their names are not in `rerun`."""
+    text = DOC.read_text()
+    start, end = f"<!-- {marker}:START -->", f"<!-- {marker}:END -->"
+    old = text.split(start)[1].split(end)[0].splitlines() if start in text else []
+
+    def rows(table):
+        return {r.split("|")[1].strip(): r for r in table
+                if r.startswith("| ") and r != lines[2]}
+    kept = {n: r for n, r in rows(old).items() if n not in rerun}
+    kept.update(rows(lines[4:]))
+    notes = [r for r in lines[4:] if not r.startswith("| ")]
+    return lines[:4] + [kept[n] for n in sorted(kept)] + notes
 
 
 def machine(precision="f32"):

@@ -18,7 +18,7 @@ an ideal gas's and the material points' energy are not): a gain with neither is 
 from nowhere. --set changes a Scene
 setting before the build (substeps=12, stabilization_iterations=0,
 max_depenetration_speed=0.01). --write puts the table in docs/PERFORMANCE.md between the
-ENERGY markers.
+ENERGY markers (with --only, the other demos' rows are kept).
 """
 import argparse
 import sys
@@ -110,13 +110,13 @@ def main():
         r = audit(name, min(args.frames, module.frames) if args.frames else None, settings)
         share = f"{r['gain'] / r['released']:.2%}" if r["released"] > 0 else "-"
         work = "-" if r["work"] is None else f"{r['work']:.3g}"
-        names = [d + " *" if d in r["unmeasured"] else d for d in r["drivers"]]
+        listed = [d + " *" if d in r["unmeasured"] else d for d in r["drivers"]]
         lines.append(f"| {name} | {r['frames']} | {r['released']:.3g} | {work} | "
                      f"{r['gain']:.3g} | {share} | {r['at'] if r['gain'] > 0 else '-'} | "
-                     f"{r['first']:.3g} | {', '.join(names) or '-'} | "
+                     f"{r['first']:.3g} | {', '.join(listed) or '-'} | "
                      f"{', '.join(r['unseen']) or '-'} |")
         print(lines[-1], flush=True)
-    publish(lines, "ENERGY", args.write)
+    publish(lines, "ENERGY", args.write, rerun=names if args.only else None)
 
 
 if __name__ == "__main__":
