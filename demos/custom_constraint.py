@@ -1,9 +1,12 @@
 """Custom constraints, written outside the engine (docs/EXTENDING.md walks through this
 file): a scalar one, a tether that keeps each bead within a length of its anchor; a
-non-scalar one, a box that keeps particles inside it while it moves. A curtain of beads
-swings on its tethers while a cloud of grains rides in the moving box; both draw
-themselves as lines (Constraint.segments). The file also defines a force field, a swirl,
-for force-driven scenes (EXTENDING.md adds it to one); this XPBD scene does not use it."""
+non-scalar one, a box that keeps particles inside it while it moves and measures the work
+its walls do (Constraint.work). A curtain of beads swings on its tethers while a cloud of
+grains rides in the moving box; both draw themselves as lines (Constraint.segments). The
+file also defines a force field, a swirl, for force-driven scenes (EXTENDING.md adds it to
+one); this XPBD scene does not use it. The check asserts no energy balance: the packed
+grains gain about 1 J beyond the box's work, the contacts' unconverged overlap
+(docs/PERFORMANCE.md, "Energy audit")."""
 import numpy as np
 import taichi as ti
 

@@ -86,9 +86,9 @@ def test_the_moving_boxs_work_is_the_energy_it_gives_its_grains():
     """The worked example's moving box measures its own work (Constraint.work: its walls'
     push m dx / h^2 times how far they moved). With the grains' mutual contacts off, nothing
     else acts on them but gravity: over 120 frames (two turns of the box) the walls bring in
-    over 1 J, the grains' energy less that work never rises by more than 1 mJ (measured
-    0.1 mJ) while it falls by more than 1 J (the grains land and slosh), and it starts with
-    no kick (the grains begin inside the box at its speed)."""
+    over 1 J (measured 5.1 J), the scene's energy less that work never rises by more than
+    1 mJ (measured: not at all) while it falls by more than 1 J (15 J: the grains land and
+    slosh), and it starts with no kick (the grains begin inside the box at its speed)."""
     from unified.stats import assert_no_energy_gain, watch_energy
     module = demos.find("custom_constraint")
     scene = module.build(particle_collisions=False)
