@@ -3,7 +3,7 @@ with the stats' total energy (kinetic + gravity's potential + the compliant grou
 energy) read after every frame.
 
     python benchmarks/energy_audit.py [--write] [--only NAME,NAME] [--frames N]
-                                      [--set KEY=VALUE ...]
+                                      [--set KEY=VALUE ...] [--build KEY=VALUE ...]
 
 "gain" is the largest rise of the energy the drivers did not bring in (the total less
 stats["driver_work"], what wind, emitters and throws did) above its lowest value so far,
@@ -15,9 +15,9 @@ groups), starred where their work is not measured, and "unseen" the stored energ
 total leaves out (hard constraints store none, nor do rigid bodies or a gas held at its
 target volume, and a force-driven scene's springs and conservative fields are counted;
 an ideal gas's and the material points' energy are not): a gain with neither is energy
-from nowhere. --set changes a Scene
-setting before the build (substeps=12, stabilization_iterations=0,
-max_depenetration_speed=0.01). --write puts the table in docs/PERFORMANCE.md between the
+from nowhere. --set changes a Scene setting before the build (substeps=12,
+stabilization_iterations=0, max_depenetration_speed=0.01), --build passes an argument to
+the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
 ENERGY markers (with --only, the other demos' rows are kept).
 """
 import argparse
@@ -59,12 +59,12 @@ def net_energy(world):
     return st["energy"] - (st["driver_work"] or 0.0)
 
 
-def audit(name, frames=None, settings=()):
+def audit(name, frames=None, settings=(), build=()):
     """The demo's largest gain of net_energy above its running lowest, counted from the
     built state (the demos' checks count from the first frame: "first" is the part of the
     gain a first frame's kick gives)."""
     module = demos.find(name)
-    scene = demos.build_scene(module)
+    scene = demos.build_scene(module, **dict(build))
     for key, value in settings:
         setattr(scene, key, value)
     world = scene.build()
@@ -96,18 +96,24 @@ def main():
     ap.add_argument("--frames", type=int, help="at most this many frames per demo")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                     help="Scene settings to change before the build")
+    ap.add_argument("--build", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="arguments of the demo's build() (seed=2)")
     args = ap.parse_args()
-    settings = [(k, float(v) if "." in v else int(v)) for k, v in
-                (item.split("=", 1) for item in args.set)]
+
+    def numbers(items):
+        return [(k, float(v) if "." in v else int(v)) for k, v in
+                (item.split("=", 1) for item in items)]
+    settings, build = numbers(args.set), numbers(args.build)
     u.init(arch="cpu", precision="f32")
     names = args.only.split(",") if args.only else sorted(demos.available())
-    lines = [machine() + "".join(f", {k} = {v}" for k, v in settings), "",
+    lines = [machine() + "".join(f", {k} = {v}" for k, v in settings + build), "",
              "| demo | frames | released [J] | drivers' work [J] | gain [J] | gain / released "
              "| at frame | in frame 1 [J] | drivers (* work not measured) | unseen |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for name in names:
         module = demos.find(name)
-        r = audit(name, min(args.frames, module.frames) if args.frames else None, settings)
+        r = audit(name, min(args.frames, module.frames) if args.frames else None, settings,
+                  build)
         share = f"{r['gain'] / r['released']:.2%}" if r["released"] > 0 else "-"
         work = "-" if r["work"] is None else f"{r['work']:.3g}"
         listed = [d + " *" if d in r["unmeasured"] else d for d in r["drivers"]]
