@@ -16,7 +16,8 @@ def build(radius=0.012, length=1.0, mode="rope", substeps=16, iterations=2, **se
     """Ropes of `length` m (mode "rope": distance and bending springs; "cosserat": full
     rods) of `radius` m, their particles 2 radius apart. One falls free across a sphere and
     drapes over it; two pinned 6 cm apart start out level at right angles to each other,
-    swing down in crossing planes, collide and wind loosely around each other."""
+    one just above the other where they cross, swing down in crossing planes, collide and
+    wind loosely around each other."""
     scene = u.Scene(name=name, radius=radius, substeps=substeps, iterations=iterations,
                     friction=0.5, **settings)
     spacing = 2 * radius
@@ -26,8 +27,10 @@ def build(radius=0.012, length=1.0, mode="rope", substeps=16, iterations=2, **se
                                  (center[0] + length / 2, center[1] + r + 0.25, center[2]),
                                  spacing=spacing), name="draped", color=(0.9, 0.6, 0.2),
                   **rope)
-    top = 1.25
-    scene.add_rod(u.straight_rod((-0.03, top, 0.2), (-0.03 + length, top, 0.2),
+    top = 1.25      # swing_x crosses over swing_z's pin, 2.5 radii above it (touching at
+    # the start, the contacts would push the ropes apart in the first frame: 0.57 J)
+    over = top + 2.5 * radius
+    scene.add_rod(u.straight_rod((-0.03, over, 0.2), (-0.03 + length, over, 0.2),
                                  spacing=spacing), fixed=[0], name="swing_x",
                   color=(0.25, 0.5, 0.85), **rope)
     scene.add_rod(u.straight_rod((0.03, top, 0.2), (0.03, top, 0.2 - length),

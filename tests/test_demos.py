@@ -205,9 +205,9 @@ def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(nam
     """rope's and sticks' checks assert their energy (the rods' stored and spin energy
     counted; sticks' driver, which lets the sticks go, counts the energy it brings in):
     over the default run the total less the drivers' work rises by at most 1% of what it
-    has released plus 1 mJ, counted from the first frame (measured: rope 39 mJ against
-    4.05 J released, its crossing ropes' first-frame kick of 0.57 J being the energy
-    audit's; sticks 7 uJ against 10.3 J, with 10.6 J let in). rod_pile's full run (13 mJ
+    has released plus 1 mJ, counted from the first frame (measured: rope 20 mJ against
+    3.08 J released, 0.65%, its crossing ropes starting apart now, where a first-frame kick
+    gave 0.57 J; sticks 7 uJ against 10.3 J, with 10.6 J let in). rod_pile's full run (13 mJ
     against 62 J) is the energy audit's: 14 s more of a suite at its time budget."""
     module = demos.find(name)
     world = module.build().build()
