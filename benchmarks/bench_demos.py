@@ -31,7 +31,7 @@ def ms_per_frame(world, seconds, warmup=3, least=5):
     world.step(warmup)
     frames, t0 = 0, time.perf_counter()
     while frames < least or time.perf_counter() - t0 < seconds:
-        world.step()
+        world.step(stats=False)     # as `unified run` steps
         frames += 1
     return 1000.0 * (time.perf_counter() - t0) / frames
 
@@ -43,6 +43,7 @@ from unified import demos
 u.init(arch="cpu", seed=0)
 t0 = time.perf_counter()
 world = demos.find(sys.argv[1]).build().build()
+world.checking = False
 world.step(1)
 print(json.dumps({"start": time.perf_counter() - t0}))
 """
@@ -60,6 +61,7 @@ def startup(name):
 def measure(name, seconds):
     scene = demos.find(name).build()
     world = scene.build()
+    world.checking = False      # as `unified run` without --check: no check's watchers
     compiled = ms_per_frame(world, seconds)
     world.reset()
     world.compiled = False

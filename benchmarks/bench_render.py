@@ -38,6 +38,7 @@ def measure(name, res, frames):
     from unified.render import Renderer
     module = demos.find(name)
     world = module.build().build()
+    world.checking = False      # as `unified run` without --check
     world.step(module.frames // 2)
     t = time.perf_counter()
     world.step(3)

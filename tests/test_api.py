@@ -128,6 +128,27 @@ def test_an_undriven_scene_check_fails_on_energy_from_nowhere():
         assert_no_energy_gain(world)
 
 
+def test_a_run_that_reads_no_stats_does_not_measure_them():
+    """As `unified run` steps without --check: step(stats=False) returns nothing and leaves
+    the residuals unmeasured, and with world.checking False watch_energy's observer does
+    not measure them either (nor keep notes); world.stats() still measures them when asked,
+    on the state then, and the watcher switched back on watches from there."""
+    from unified.stats import watch_energy
+    s = u.Scene(radius=0.02)
+    s.add_particle_block((-0.1, 0.2, -0.1), (0.1, 0.3, 0.1))
+    s.add_plane()
+    watch_energy(s)
+    world = s.build()
+    world.checking = False
+    assert world.step(3, stats=False) is None
+    assert world._last_stats["residuals"] is None and "energy_gain" not in world.notes
+    st = world.stats()
+    assert set(st["residuals"]) == {"contacts", "colliders"} and st["energy"] > 0
+    world.checking = True
+    world.step(3, stats=False)
+    assert world.notes["energy_released"] > 0 and world.notes["energy_gain"] == 0.0
+
+
 def test_the_airs_work_is_the_energy_it_gives_and_takes():
     """stats["driver_work"] for a cloth's aerodynamics, in zero gravity with the cloth's own
     constraints switched off (nothing else acts): blowing on a resting patch (3 m/s up,

@@ -103,16 +103,17 @@ def run_job(spec):
     for key, value in spec["overrides"].items():      # the sweep's substeps and iterations
         setattr(scene, key, value)
     world = scene.build()
+    world.checking = bool(spec["check"])    # the check's watchers cost time per frame
     exporter = None
     if spec["export"]:
         exporter = u.Exporter(world, spec["export"], spec["formats"])
     try:
-        world.step()
+        world.step(stats=False)
         if exporter:
             exporter.write()
         t0 = time.perf_counter()
         for _ in range(spec["frames"] - 1):
-            world.step()
+            world.step(stats=False)
             if exporter:
                 exporter.write()
         ms = 1e3 * (time.perf_counter() - t0) / max(spec["frames"] - 1, 1)

@@ -408,6 +408,7 @@ def cmd_run(args):
                              f"force-driven one (it has no integrator to replace)")
         scene.integrator = args.integrator
     world = scene.build()
+    world.checking = bool(args.check)       # the check's watchers cost time per frame
     if args.audio and world.audio is None:
         raise UsageError(f"--audio {args.audio}: {module.name} has no sound (no rod made "
                          f"with sound=u.RodSound(...))")
@@ -598,7 +599,7 @@ def _simulate(world, frames, per_frame, guard=False):
     try:
         for f in range(frames):
             with deferred_interrupts() if guard else contextlib.nullcontext():
-                world.step()
+                world.step(stats=False)     # per_frame reads them if it writes them
                 per_frame()
             bar.update(f + 1)
     finally:
@@ -624,7 +625,7 @@ def _capture(world, module, frames, args, per_frame):
             try:
                 for f in range(frames):
                     with deferred_interrupts():     # a frame, its stats line and its
-                        world.step()                # export, or none of them
+                        world.step(stats=False)     # export, or none of them
                         image = r.frame()
                         sink.write(image)
                         per_frame()

@@ -829,7 +829,7 @@ def interactive(world, res=(1280, 720), camera=None, title="unified", max_frames
             last = cursor
             r.coarse = dragging
             if not paused:
-                world.step()
+                world.step(stats=False)
                 if on_frame:
                     on_frame()
             now = time.perf_counter()

@@ -104,9 +104,12 @@ def watch_energy(scene):
     (then the raw total is watched). For the demos' checks (assert_no_energy_gain);
     benchmarks/energy_audit.py measures every demo the same way. Counted from the first
     frame, not from the built state: a start whose particles overlap (granular's jittered
-    column, rope's crossing ropes) is pushed apart in the first frame, and that kick is
-    not counted (the energy audit's "in frame 1" column shows it)."""
+    column) is pushed apart in the first frame, and that kick is not counted (the energy
+    audit's "in frame 1" column shows it). It reads the stats (all residuals) after every
+    frame, so it runs only while world.checking is true."""
     def watch(world):
+        if not world.checking:      # no check will read it (World.checking)
+            return
         stats, n = world.stats(), world.notes
         work = stats["driver_work"]
         if work is None:

@@ -42,9 +42,10 @@ def measure(module, frames, substeps, iterations, integrator=None):
     if integrator is not None:
         scene.integrator = integrator
     world = scene.build()
-    world.step(1)
+    world.checking = False      # no check is run: its watchers would only cost time
+    world.step(1, stats=False)
     t0 = time.perf_counter()
-    world.step(max(frames - 1, 0))
+    world.step(max(frames - 1, 0), stats=False)
     ms = 1e3 * (time.perf_counter() - t0) / max(frames - 1, 1)
     return ms, scene_error(module, world)
 

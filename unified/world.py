@@ -36,6 +36,10 @@ class World:
         self.bounds = scene.bounds()
         self.colliders = list(scene.colliders)
         self.observers, self.notes = list(scene.frame_observers), {}    # Scene.on_frame
+        # False: the watchers that serve a scene's check (stats.watch_energy) skip their
+        # work; `unified run` and batch jobs without --check, sweeps and the speed
+        # benchmarks set it, so that a plain run does not pay for them
+        self.checking = True
         self.listener, self.audio = scene.listener, None    # sound.py (rods with sound)
 
         groups, last = [], []
@@ -109,10 +113,13 @@ class World:
                 return g
         raise KeyError(f"no constraint group {name!r}; have {[g.name for g in self.groups]}")
 
-    def step(self, frames=1):
+    def step(self, frames=1, stats=True):
         """Advance `frames` frames of dt (each of `substeps` substeps). Returns the stats of the
-        last frame. Raises SimulationError if a frame produces NaN or Inf (unless the scene
-        was made with check_nan=False)."""
+        last frame, or None with stats=False: a loop that does not read them every frame
+        (`unified run`, the viewer, a benchmark) leaves the residuals, and the energies built
+        on them, unmeasured (world.stats() still measures them when asked). Raises
+        SimulationError if a frame produces NaN or Inf (unless the scene was made with
+        check_nan=False)."""
         if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 0:
             raise ValueError(f"frames={frames!r}: expected an integer >= 0")
         for _ in range(int(frames)):
@@ -126,19 +133,19 @@ class World:
             wall = time.perf_counter() - t0
             self.frame += 1
             self.time += self.dt
-            stats, first_bad = frame_stats(self, wall)
-            stats["substeps"] = substeps
-            self._last_stats = stats
-            if stats.get("neighbor_overflow"):
+            frame, first_bad = frame_stats(self, wall)
+            frame["substeps"] = substeps
+            self._last_stats = frame
+            if frame.get("neighbor_overflow"):
                 self._grow_neighbors()
-            if stats["nan_count"] and self.check_nan:
+            if frame["nan_count"] and self.check_nan:
                 raise SimulationError(
-                    f"frame {self.frame}: {stats['nan_count']} particle(s) became NaN or Inf, "
+                    f"frame {self.frame}: {frame['nan_count']} particle(s) became NaN or Inf, "
                     f"first in group {self.group_of(first_bad)!r} (particle {first_bad}); try "
                     f"more substeps, more compliance, or check the inputs")
             for observe in self.observers:
                 observe(self)
-        return self.stats()
+        return self.stats() if stats else None
 
     MAX_SUBSTEPS = 64       # frame_substeps never asks for more
     AUTO_MIN = 2            # substeps="auto" never runs fewer
