@@ -130,11 +130,11 @@ class Swirl(u.ForceField):
 # --- end swirl
 
 
-def build(beads=12, solver="gauss-seidel", **settings):
+def build(beads=12, solver="gauss-seidel", substeps=8, iterations=4, **settings):
     """A row of `beads` beads on 0.4 m tethers from anchors 1.4 m up, released sideways, and
     a cloud of grains in a 0.3 m box moving in a circle."""
-    scene = u.Scene(name=name, radius=0.02, substeps=8, iterations=4, solver=solver,
-                    **settings)
+    scene = u.Scene(name=name, radius=0.02, substeps=substeps, iterations=iterations,
+                    solver=solver, **settings)
     xs = np.linspace(-0.6, 0.6, beads)
     anchors = np.stack([xs, np.full(beads, 1.4), np.zeros(beads)], 1)
     curtain = scene.add_particles(anchors + [0.4, 0.0, 0.0], name="beads",
