@@ -11,23 +11,34 @@ from unified import demos, quaternion
 from conftest import run_python
 
 
+L, R, RHO, E = 1.0, 0.01, 1000.0, 1e9      # the cantilever: m, m, kg/m^3, Pa
+
+
+def cantilever(substeps, iterations):
+    """A 1 m rod (r = 1 cm, 1000 kg/m^3, E = 1 GPa) of 20 segments clamped at one end,
+    1 m up, damped so that it comes to rest sagging under its own weight."""
+    s = u.Scene(radius=0.025, substeps=substeps, iterations=iterations, damping=20.0,
+                particle_collisions=False)
+    s.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=20), radius=R, density=RHO,
+              young_modulus=E, clamp="first", name="beam")
+    return s
+
+
 def test_cantilever_tip_deflection_matches_euler_bernoulli():
     """f64: a 1 m rod (r = 1 cm, 1000 kg/m^3, E = 1 GPa) clamped at one end sags under its
     own weight to w L^4 / (8 E I) = 4.9 cm within 3 % (measured 0.2 %: 20 segments, 400
     substeps x 1 iteration, damped to rest in 50 frames; tests/test_stiffness.py covers
     interactive settings)."""
     code = textwrap.dedent("""
+        import sys
+        sys.path.insert(0, "tests")
         import numpy as np, unified as u
+        from test_rods import E, L, R, RHO, cantilever
         u.init(arch="cpu", precision="f64")
-        L, r, rho, E = 1.0, 0.01, 1000.0, 1e9
-        s = u.Scene(radius=0.025, substeps=400, iterations=1, damping=20.0,
-                    particle_collisions=False)
-        s.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=20), radius=r, density=rho,
-                  young_modulus=E, clamp="first", name="beam")
-        w = s.build()
+        w = cantilever(400, 1).build()
         w.step(50)
-        I = np.pi * r ** 4 / 4
-        print("RESULT", 1 - w.positions("beam")[-1, 1], rho * np.pi * r ** 2 * 9.81 * L ** 4
+        I = np.pi * R ** 4 / 4
+        print("RESULT", 1 - w.positions("beam")[-1, 1], RHO * np.pi * R ** 2 * 9.81 * L ** 4
               / (8 * E * I), w.stats()["max_speed"])
     """)
     out = run_python(code)
@@ -43,16 +54,11 @@ def test_a_sagging_cantilever_stores_the_bending_energy_of_euler_bernoulli():
     weight w, stores w^2 L^5 / (40 E I) = 30.2 mJ, within 3% (measured 30.3), and that is
     half the potential energy gravity released (Clapeyron's theorem), within 3% (measured
     0.1%); at rest its segments' spin energy is nil (f32, 20 x 2)."""
-    L, r, rho, E = 1.0, 0.01, 1000.0, 1e9
-    s = u.Scene(radius=0.025, substeps=20, iterations=2, damping=20.0,
-                particle_collisions=False)
-    s.add_rod(u.straight_rod((0, 1, 0), (L, 1, 0), segments=20), radius=r, density=rho,
-              young_modulus=E, clamp="first", name="beam")
-    world = s.build()
+    world = cantilever(20, 2).build()
     start = world.stats()
     assert start["elastic_energy"] < 1e-6
     st = world.step(50)
-    w, I = rho * np.pi * r ** 2 * 9.81, np.pi * r ** 4 / 4
+    w, I = RHO * np.pi * R ** 2 * 9.81, np.pi * R ** 4 / 4
     stored = st["residuals"]["rods"]["elastic_energy"]
     assert stored == pytest.approx(w ** 2 * L ** 5 / (40 * E * I), rel=0.03)
     assert stored == pytest.approx((start["potential_energy"] - st["potential_energy"]) / 2,
