@@ -424,3 +424,47 @@ def test_a_lone_particle_is_not_interior_fluid():
         world.step(12)
         errors.append(world.stats()["residuals"]["fluid"]["density_error_max"])
     assert errors[0] < 0.2 and abs(errors[1] - errors[0]) < 1e-3, errors
+
+
+def test_a_particle_at_a_boxs_edge_has_the_rest_density():
+    """The walls' density (fluid.wall_table) at an edge of a box: a particle of the rest
+    lattice touching two perpendicular walls has its fluid neighbours in the quarter space,
+    and the two walls' tables (the lattice continued beyond each) less the corner table (the
+    quarter beyond both, which each counts) make up the rest density within 0.5% (measured
+    0.27%, the tables' averaging along the walls); counted twice, it was 3.4% over, and
+    the fluid along a box's edges and walls was pushed up (the next test)."""
+    from unified.constraints import fluid
+    d = 0.02
+    h = 2 * d
+    lattice = fluid.rest_lattice(d, h)
+    volume = 1.0 / fluid.poly6_np(np.linalg.norm(lattice, axis=1), h).sum()
+    flat = fluid.flat_wall_table(d, h, volume)
+    corner = fluid.corner_table(d, h, volume)
+    k = fluid.WALL_SAMPLES // 4                 # the row at d / 2 = h / 4: touching
+    inside = lattice[(lattice[:, 0] > -d / 2) & (lattice[:, 1] > -d / 2)]
+    own = volume * fluid.poly6_np(np.linalg.norm(inside, axis=1), h).sum()
+    assert own < 0.7                            # the quarter alone is far from rest
+    assert own + 2 * flat[k, 0] - corner[k, k, 0] == pytest.approx(1.0, abs=0.005)
+    assert own + 2 * flat[k, 0] > 1.02          # what the double count gave
+
+
+@pytest.mark.parametrize("substeps", [6, 24])
+def test_still_water_in_a_closed_box_gains_no_energy_at_small_steps(substeps):
+    """A block of water built at rest filling a closed box's floor (0.4 x 0.12 x 0.3 m,
+    14 kg; s_corr off, so that only the walls' density acts) has nothing to gain: over its
+    first 10 frames its energy rises by less than 1% of its potential energy above the
+    floor (8.5 J; measured 56 and 50 mJ at 6 and 24 substeps) and nothing moves faster than
+    0.5 m/s (measured 0.28 and 0.31). With the quarter space beyond each edge counted twice
+    it gained 0.15 and 1.5 J in its first frame, more the smaller the step, and threw
+    particles up along the walls at 0.7 and 3.8 m/s."""
+    scene = u.Scene(radius=0.01, substeps=substeps)
+    scene.add_fluid_block((0, 0, 0), (0.4, 0.12, 0.3), name="water",
+                          artificial_pressure=(0.0, 4, 0.2))
+    scene.add_box_container((0, 0, 0), (0.4, 0.4, 0.3), friction=0.2)
+    world = scene.build()
+    start = world.stats()
+    frames = [world.step(1) for _ in range(10)]
+    rise = max(f["energy"] for f in frames) - start["energy"]
+    assert start["potential_energy"] > 5.0
+    assert rise < 0.01 * start["potential_energy"], rise
+    assert max(f["max_speed"] for f in frames) < 0.5

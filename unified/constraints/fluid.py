@@ -31,8 +31,10 @@ Walls count in the density too (the boundary of Akinci et al. 2012, as a continu
 a particle within h of a collider adds the density of the rest lattice continued beyond the
 wall (wall_table, by its distance to it) and its gradient, and the wall pushes back by
 lambda_i; without them fluid at walls packed closer and a still tank stood 0.9 of its
-height. (Two walls at a corner each add their half-space, so a corner counts its quarter
-twice.) Rigid particles take the fluid's pressure as momentum (ParticleSet.push, summed by
+height. Two perpendicular walls each add their half-space, so the quarter beyond both is
+taken off once (corner_table): counted twice, it pushed the fluid along a box's edges and
+walls, and a block at rest in a closed box gained 1.8 J in its first frame at 24
+substeps. Rigid particles take the fluid's pressure as momentum (ParticleSet.push, summed by
 their body as impulses, not fitted as targets), and fluid meets them only through the
 density, not through particle contacts: otherwise a box floated as if it weighed only its
 touched particles (a 500 kg/m^3 box 0.04 submerged). Part of the pressure is carried from
@@ -93,6 +95,35 @@ def rest_lattice(spacing, h):
 
 
 def wall_table(spacing, h, volume, samples=WALL_SAMPLES, shifts=4):
+    """(samples + 1, 2 + 3 (samples + 1)): the flat wall's columns (flat_wall_table), then
+    for each second distance the corner's three (corner_table), packed in one array that
+    the kernels take as they took the flat one."""
+    flat = flat_wall_table(spacing, h, volume, samples, shifts)
+    corner = corner_table(spacing, h, volume, samples, shifts)
+    return np.concatenate([flat, corner.reshape(samples + 1, -1)], axis=1)
+
+
+def corner_table(spacing, h, volume, samples=WALL_SAMPLES, shifts=4):
+    """(samples + 1, samples + 1, 3): for a particle at distances s = i h / samples and
+    t = j h / samples from two perpendicular walls, the density V sum W_poly6 of the rest
+    lattice continued beyond both (the quarter space that each wall's flat table counts, so
+    twice in all), and its gradient along the first wall's normal and along the second's
+    (spiky, as the flat table's). Averaged over `shifts` offsets of the lattice along the
+    edge."""
+    k = int(math.ceil(h / spacing))
+    layers = spacing / 2 + np.arange(k + 1) * spacing
+    dist = np.linspace(0.0, h, samples + 1)
+    along = (np.arange(-k - 1, k + 2)[:, None] + np.arange(shifts)[None] / shifts).ravel() * \
+        spacing
+    a = -(dist[:, None, None, None, None] + layers[None, None, :, None, None])
+    b = -(dist[None, :, None, None, None] + layers[None, None, None, :, None])
+    pts = np.stack(np.broadcast_arrays(a, b, along[None, None, None, None, :]), axis=-1)
+    rho = volume * poly6_np(np.linalg.norm(pts, axis=-1), h).sum(axis=(2, 3, 4))
+    grad = volume * spiky_grad_np(-pts, h).sum(axis=(2, 3, 4))
+    return np.concatenate([rho[..., None], grad[..., :2]], axis=-1) / shifts
+
+
+def flat_wall_table(spacing, h, volume, samples=WALL_SAMPLES, shifts=4):
     """(samples + 1, 2): for a particle at distance s = k h / samples from a flat wall, the
     density V sum W_poly6 of the rest lattice continued beyond the wall (its first layer
     spacing / 2 behind the wall, where a particle touching the wall sees its mirror image),
@@ -152,14 +183,41 @@ def _neighbor_kind(phase_j, w_j):
 
 
 @ti.func
+def _corner(wall: ti.template(), n1, pen1, n2, pen2, h):
+    """The density and gradient of the quarter space beyond two walls (normals n1, n2,
+    penetrations of h pen1, pen2), which their flat tables both count: zero unless the
+    walls are perpendicular (a box's edge, two planes at right angles)."""
+    rho = 0.0
+    grad = ti.Vector([0.0, 0.0, 0.0])
+    if ti.abs(n1.dot(n2)) < 0.1:
+        u1 = ti.min(ti.max(1.0 - pen1 / h, 0.0), 1.0) * WALL_SAMPLES
+        u2 = ti.min(ti.max(1.0 - pen2 / h, 0.0), 1.0) * WALL_SAMPLES
+        k1 = ti.min(ti.cast(u1, ti.i32), WALL_SAMPLES - 1)
+        k2 = ti.min(ti.cast(u2, ti.i32), WALL_SAMPLES - 1)
+        f1, f2 = u1 - k1, u2 - k2
+        q = ti.Vector([0.0, 0.0, 0.0])
+        for c in ti.static(range(3)):       # bilinear in the two distances
+            q[c] = (1 - f1) * (1 - f2) * wall[k1, 2 + 3 * k2 + c] + \
+                f1 * (1 - f2) * wall[k1 + 1, 2 + 3 * k2 + c] + \
+                (1 - f1) * f2 * wall[k1, 2 + 3 * (k2 + 1) + c] + \
+                f1 * f2 * wall[k1 + 1, 2 + 3 * (k2 + 1) + c]
+        rho = q[0]
+        grad = q[1] * n1 + q[2] * n2
+    return rho, grad
+
+
+@ti.func
 def _walls(sh: ti.template(), wall: ti.template(), prm: ti.template(), p):
     """The density and its gradient that the colliders' walls within h add to a particle
     at p: the rest lattice continued beyond each wall (WallDensity's table, by the
-    distance to the wall; the walls do not move, so they add to grad_i C_i only)."""
+    distance to the wall; the walls do not move, so they add to grad_i C_i only), less
+    the quarter space beyond each pair of perpendicular walls, which both count (a corner
+    of three counts its eighth not at all: a few particles at a box's corners)."""
     h = prm[P_H]
     rho = 0.0
     grad = ti.Vector([0.0, 0.0, 0.0])
-    for c in range(ti.cast(prm[P_WALLS], ti.i32)):
+    count = ti.cast(prm[P_WALLS], ti.i32)
+    for c in range(count):
         kind, a, b, s, _mat = collider_shape(sh, c)
         normals, pens = collider_contacts(kind, a, b, s, p, p, h, False)
         for m in ti.static(range(3)):
@@ -170,6 +228,22 @@ def _walls(sh: ti.template(), wall: ti.template(), prm: ti.template(), p):
                 rho += prm[P_SOLID] * ((1 - f) * wall[k, 0] + f * wall[k + 1, 0])
                 grad += prm[P_SOLID] * ((1 - f) * wall[k, 1] + f * wall[k + 1, 1]) * \
                     normals[m, :]
+                for m2 in ti.static(range(3)):      # pairs within this collider
+                    if ti.static(m2 > m):
+                        if pens[m2] > 0:
+                            r2, g2 = _corner(wall, normals[m, :], pens[m], normals[m2, :],
+                                             pens[m2], h)
+                            rho -= prm[P_SOLID] * r2
+                            grad -= prm[P_SOLID] * g2
+                for c2 in range(c + 1, count):      # and with the later colliders
+                    kind2, a2, b2, s2, _mat2 = collider_shape(sh, c2)
+                    normals2, pens2 = collider_contacts(kind2, a2, b2, s2, p, p, h, False)
+                    for m2 in ti.static(range(3)):
+                        if pens2[m2] > 0:
+                            r2, g2 = _corner(wall, normals[m, :], pens[m], normals2[m2, :],
+                                             pens2[m2], h)
+                            rho -= prm[P_SOLID] * r2
+                            grad -= prm[P_SOLID] * g2
     return rho, grad
 
 
