@@ -354,8 +354,8 @@ def test_rigid_boxes_float_at_their_density(substeps):
 def test_deep_water_density_grows_linearly_with_depth():
     """A still tank 30 layers deep at the defaults (4 x 4): read as a weakly compressible
     fluid, rho / rho0 - 1 = rho0 g depth / K grows linearly with depth. Measured over bands
-    of 5 layers: the fit explains most of it (R^2 > 0.8; measured 0.90, K = 1.2e5 Pa), and the
-    interior stays within 2% on average and 8% at worst (measured 1.5% and 6.8%: the
+    of 5 layers: the fit explains most of it (R^2 > 0.8; measured 0.93, K = 1.2e5 Pa), and the
+    interior stays within 2% on average and 8% at worst (measured 1.5% and 7.0%: the
     issue's 3% at worst is not reached; 11% before the warm start)."""
     r = lab.deep_tank()
     assert r["mean"] < 0.02 and r["max"] < 0.08, r
