@@ -214,3 +214,22 @@ def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(nam
     world.step(module.frames)
     module.check(world)
     assert world.notes["energy_released"] > 1.0
+
+
+@pytest.mark.parametrize("name", ["rigid_pile", "rope"])
+def test_a_demos_bodies_start_apart(name):
+    """Built, before any step, no particle of one body is within 2r of another body's (nor
+    below the floor): an overlapping start is pushed apart in the first frame, energy from
+    nowhere. rigid_pile's layers once started 48 bodies up to 3.3 cm into others (89 J in
+    its first frame), rope's crossing ropes 1.2 cm into each other (0.57 J)."""
+    scene = demos.find(name).build()
+    x = np.concatenate(scene._x)
+    body = np.concatenate([np.full(h.count, k) for k, h in enumerate(scene.handles.values())])
+    r = scene.radius
+    closest = np.inf
+    for s in range(0, len(x), 512):
+        d = np.linalg.norm(x[s:s + 512, None] - x[None], axis=-1)
+        d[body[s:s + 512, None] == body[None]] = np.inf
+        closest = min(closest, d.min())
+    assert closest >= 2 * r - 1e-6, closest
+    assert x[:, 1].min() >= r - 1e-6
