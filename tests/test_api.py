@@ -196,12 +196,12 @@ def test_an_emitters_work_is_what_its_stream_brings_in():
 
 
 def test_unmeasured_work_is_said_and_refuses_the_balance_check():
-    """A pressure ramp's work is not measured: the stats say so (driver_work null,
+    """A scheduled ideal gas's work is not measured: the stats say so (driver_work null,
     work_unmeasured naming the group) and the balance check refuses to pass silently."""
     from unified.stats import assert_no_energy_gain, watch_energy
     s = u.Scene(radius=0.02, substeps=4)
     s.add_balloon(center=(0, 0.3, 0), radius=0.15, subdivisions=1,
-                  pressure=u.ramp(1.0, 1.2, 0.2), name="b")
+                  pressure_model="ideal_gas", pressure=u.ramp(1000.0, 2000.0, 0.2), name="b")
     s.add_plane()
     watch_energy(s)
     world = s.build()

@@ -183,6 +183,25 @@ def test_balloon_at_pressure_zero_collapses():
     assert abs(volume_ratio(world)) < 0.05
 
 
+@pytest.mark.parametrize("substeps, iterations", [(5, 2), (10, 2), (20, 2), (10, 4)])
+def test_a_pressure_ramps_work_is_what_the_skin_stores(substeps, iterations):
+    """A balloon in zero gravity inflated by a ramp from its rest volume to 1.4 x: the gas's
+    work (p dV, p = lambda / h^2) is the energy its skin stores plus what the steps lose
+    (work-energy theorem: 0 <= W - E <= 5% of W; measured 2.6-3.8% at the four settings,
+    whose stored energy differs 12-fold, 2.5-31 J, as the skin converges)."""
+    scene = u.Scene(radius=0.015, gravity=ZERO_G, substeps=substeps, iterations=iterations,
+                    particle_collisions=False)
+    scene.add_balloon(center=(0, 1, 0), radius=0.25, subdivisions=2,
+                      pressure=u.ramp(1.0, 1.4, 0.5), stretch_compliance=2e-4, name="b")
+    world = scene.build()
+    assert world.stats()["driver_work"] == 0.0
+    st = world.step(45)
+    assert abs(st["residuals"]["b.volume"]["volume_ratio"] - 1.4) < 0.01
+    work, stored = st["driver_work"], st["elastic_energy"] + st["kinetic_energy"]
+    assert stored > 0.1
+    assert 0.0 <= work - stored <= 0.05 * work, (work, stored)
+
+
 def test_volume_gradient_matches_finite_differences():
     scene = u.Scene(radius=0.02, gravity=ZERO_G)
     b = scene.add_balloon(center=(0.1, 1, 0), radius=0.3, subdivisions=1)

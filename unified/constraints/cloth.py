@@ -187,8 +187,11 @@ def _volume_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
                  gas: float, ambient: float, inv_h2: float, serial: ti.template()):
     # V = sum over triangles (a, b, c) of a . (b x c) / 6 about a reference point (exact for a
     # closed surface, and keeps f32 round-off small); dV/dx_a = (b x c) / 6 summed over the
-    # triangles at a. One XPBD update: dl = (-(V - target) - alpha~ lambda) / (sum w |dV|^2 +
-    # alpha~). state = (lambda, V, sum w |grad|^2, gas target, gas alpha~).
+    # triangles at a. apply 1: one XPBD update, dl = (-(V - target) - alpha~ lambda) /
+    # (sum w |dV|^2 + alpha~); 0: measure V only; 2: add the gas's work this substep, its
+    # pressure lambda / h^2 (the force on the skin is lambda / h^2 dV/dx) times the volume
+    # it gained since the last such call (state[5]). state = (lambda, V, sum w |grad|^2, gas
+    # target, gas alpha~, V when the work was last added, the work [J]).
     # Ideal gas (gas = n R T > 0): at the substep's first pass the gas law p = nRT / V is
     # linearised at the volume then, p ~ p(V_k) - k (V - V_k) with k = p(V_k) / V_k, so the
     # gas is the compliant constraint C = V - (V_k + (p(V_k) - ambient) / k), alpha = 1 / k:
@@ -221,11 +224,14 @@ def _volume_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
             state[3] = vol + (p - ambient) * vol / p
             state[4] = vol / p * inv_h2
     state[1], state[2] = vol, denom
+    if apply == 2:
+        state[6] += state[0] * inv_h2 * (vol - state[5])
+        state[5] = vol
     goal, alpha = target, alpha_h
     if gas > 0:
         goal, alpha = state[3], state[4]
     dl = 0.0
-    if apply != 0 and denom + alpha > 1e-30:
+    if apply == 1 and denom + alpha > 1e-30:
         dl = (-(vol - goal) - alpha * state[0]) / (denom + alpha)
         state[0] += dl
     if ti.static(serial):
@@ -375,7 +381,7 @@ class VolumeConstraint(Constraint):
         self.tri = ti.Vector.ndarray(3, ti.i32, len(self.triangles))
         self.tri.from_numpy(self.triangles.astype(np.int32))
         self.grad = ti.Vector.ndarray(3, real, self.n)
-        self.state = ti.ndarray(real, 5)
+        self.state = ti.ndarray(real, 7)
         self._breathes = self.model == "ideal_gas" and self.skin is not None
         if self._breathes:
             pairs, rest, comp = self.skin
@@ -384,10 +390,10 @@ class VolumeConstraint(Constraint):
             self.skin_data = ti.ndarray(real, (len(pairs), 2))
             self.skin_data.from_numpy(np.stack([rest, comp], 1).astype(runtime.np_real()))
             self.sums = ti.ndarray(real, 5)
-        self.state.fill(0)
         self.serial = runtime.serial(len(self.triangles))
         self.time = world.time
         self._attach_spin(world, real)
+        self._start_work(world)
         # A constant pressure makes the same launches every substep; a schedule (ramp) is
         # evaluated in Python each substep.
         self.captured = not callable(self.pressure)
@@ -416,8 +422,18 @@ class VolumeConstraint(Constraint):
 
     def reset(self, world):
         self.time, self.enabled = 0.0, True
-        self.state.fill(0)
         self.spin.fill(0)
+        self._start_work(world)
+
+    def _start_work(self, world):
+        """No work done yet, counted from the volume now (the built or reset skin)."""
+        self.state.fill(0)
+        self._add_work(world, 1.0)
+
+    def _add_work(self, world, h):
+        ps = world.particles
+        _volume_pass(ps.x, ps.x_prev, ps.inv_mass, self.tri, self.grad, self.state,
+                     self.spin, self.start, 0.0, 0.0, 0, 2, 0.0, 0.0, 1.0 / (h * h), self.serial)
 
     def gas_amount(self, t):
         """n R T [J] of the ideal gas at time t (0 in the target-volume model)."""
@@ -447,6 +463,8 @@ class VolumeConstraint(Constraint):
             ps = world.particles
             _remove_spin(ps.x, ps.v, ps.inv_mass, self.spin, self.spin_sums, self.start,
                          self.n, 1.0 / h, self.serial)
+        if self.model == "target_volume":
+            self._add_work(world, h)
 
     def volume(self, world):
         ps = world.particles
@@ -468,9 +486,18 @@ class VolumeConstraint(Constraint):
         return out
 
     def work(self, world):
-        """A pressure ramp drives the skin through the volume, a position-level push whose
-        work is not measured (None); a steady gas does none."""
-        return None if callable(self.pressure) else 0.0
+        """The work [J] the gas has done on the scene. A target-volume gas is a source: the
+        sum over substeps of its pressure times the volume it gained, p dV (end_substep),
+        so a ramp inflating the balloon brings energy in and a gas squeezed and let go
+        gives back what it took (counted from the volume at build or reset; a skin moved
+        between substeps counts its volume change at the last substep's pressure). An
+        ideal gas is a store, not a source: its energy, ambient (V - V*) - n R T ln(V / V*),
+        is left out of the balance, as is the share of its skin's tension that the
+        breathing step carries; so it is said to do no work, and a scheduled one's work is
+        not measured (None)."""
+        if self.model == "ideal_gas":
+            return None if callable(self.pressure) else 0.0
+        return float(self.state.to_numpy()[6])
 
 
 def ramp(start, end, duration, delay=0.0):
