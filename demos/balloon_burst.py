@@ -3,6 +3,7 @@ collapses and the confetti spills out."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "balloon_burst"
 description = "a balloon full of confetti inflating until the membrane tears and it bursts"
@@ -29,6 +30,7 @@ def build(radius=0.015, balloon_radius=0.25, subdivisions=3, tear_strain=0.22,
                              name="confetti", color=(0.25, 0.65, 0.85))
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.5)
     scene.on_frame(_watch)
+    watch_energy(scene)      # the gas's work counted (check)
     return scene
 
 
@@ -53,6 +55,7 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the scene"
     assert x[:, 1].min() > -1e-3, "something fell through the floor"
+    assert_no_energy_gain(world)
     volume = world.group("balloon.volume")
     if volume.enabled:
         res = world.stats()["residuals"]["balloon.volume"]

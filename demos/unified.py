@@ -6,6 +6,7 @@ the boxes float on the water."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "unified"
 description = "a hammock of water, sand and boxes sagging onto a balloon, with a rope"
@@ -43,13 +44,15 @@ def build(size=0.6, radius=0.01, water_time=1.5, slack=0.14, substeps=15, iterat
     scene.add_fluid_emitter((0.0, 0.7, 0.0), direction=(0, -1, 0), speed=0.5,
                             radius=3.2 * radius, until=water_time, name="water")
     scene.add_plane(friction=0.4)
+    watch_energy(scene)      # the gas's and the water's work counted (check)
     return scene
 
 
 def check(world):
     """Nothing leaks through the cloth, the balloon keeps its target volume within 5 %,
-    rigid bodies stay rigid, the hammock rests on the balloon, which stays under it, no
-    NaN."""
+    rigid bodies stay rigid, no energy is gained beyond the work of the gas (which lifts
+    the load as it fills to its target) and of the water poured in, the hammock rests on
+    the balloon, which stays under it, no NaN."""
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the showcase"
     cloth = world.positions("hammock")
@@ -73,6 +76,7 @@ def check(world):
     rigid = world.stats()["residuals"]["rigid"]
     worst = max(v for k, v in rigid.items() if k.startswith("max_goal_deviation"))
     assert worst < 0.1 * 0.06, f"a box deformed by {worst * 1e3:.1f} mm"
+    assert_no_energy_gain(world)
     if world.time < 1.0:        # the hammock settles onto the balloon in the first second
         return
     # The hammock rests on the balloon, which stays under it.

@@ -90,7 +90,8 @@ def test_particle_dreams_recycles_its_particles():
 def test_the_showcase_runs_its_default_frames_and_keeps_its_claims():
     """The `unified` demo at a reduced size (radius 0.012 instead of 0.01: about 1800
     particles) for its 240 frames: every 40 frames its check holds (nothing leaks through
-    the hammock, the balloon within 5 % of its target volume, boxes rigid, no NaN). At
+    the hammock, the balloon within 5 % of its target volume, boxes rigid, no energy
+    gained beyond the gas's and the water's work, no NaN). At
     radius 0.015 a water particle weighs 3.4 times more against a cloth particle than at
     0.01, and one now and then got through where the hammock presses on the balloon."""
     module = demos.find("unified")
@@ -165,7 +166,7 @@ def test_the_demo_delivers_its_claim_over_its_default_run(name):
     """The whole default run, then the demo's check, which asserts what the README's table
     says of it at the end: the balloon knocked about by the volley and still in the
     picture; the burst skin collapsed (under 30% of its peak volume, below 60% of its height)
-    with the confetti spilled; the tower knocked over; the twisted rod coiled round itself
+    with the confetti spilled and no energy gained beyond the gas's work; the tower knocked over; the twisted rod coiled round itself
     (the chain's pile and the showcase's hammock on its balloon: their own tests). In every
     frame under 1% of the particles lie outside the camera's image (one of the volley's
     balls is 2.5% of the balloon scene, one bead 1.6% of the rod)."""
