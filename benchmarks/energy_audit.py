@@ -10,11 +10,11 @@ stats["driver_work"], what wind, emitters and throws did) above its lowest value
 counted from the built state ("in frame 1": the part of it the first frame gives, which
 the demos' checks, counting from the end of frame 1, leave out); "released" the most it
 fell below its start. "drivers" names the groups that may do work on the scene
-(pressure ramps, wind, emitters and streams, turned rod ends, the scene file's own
+(a balloon's gas, wind, emitters and streams, turned rod ends, the scene file's own
 groups), starred where their work is not measured, and "unseen" the stored energy the
-total leaves out (hard constraints store none, nor do rigid bodies or a gas held at its
-target volume, and a force-driven scene's springs and conservative fields are counted;
-an ideal gas's and the material points' energy are not): a gain with neither is energy
+total leaves out (hard constraints store none, nor do rigid bodies, and a target-volume
+gas is a source whose work p dV is counted; a force-driven scene's springs and
+conservative fields are counted; an ideal gas's and the material points' energy are not): a gain with neither is energy
 from nowhere. --set changes a Scene setting before the build (substeps=12,
 stabilization_iterations=0, max_depenetration_speed=0.01), --build passes an argument to
 the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 import unified as u  # noqa: E402
 from bench_common import machine, publish  # noqa: E402
-from unified import demos  # noqa: E402
+from unified import demos, stats  # noqa: E402
 from unified.constraints.cloth import VolumeConstraint  # noqa: E402
 from unified.emitter import FluidEmitter  # noqa: E402
 from unified.forces import Aerodynamics  # noqa: E402
@@ -43,7 +43,7 @@ def drivers(world, module):
     out, unmeasured = [], []
     for g in world.groups:
         own = type(g).__module__ == getattr(module, "__name__", None)
-        work = g.work(world)        # None: ramps, streams, turned ends (unmeasured)
+        work = g.work(world)        # None: streams, turned ends (unmeasured)
         if work is None:
             unmeasured.append(g.name)
         if own or work is None or work != 0 or isinstance(g, (Aerodynamics, FluidEmitter)):
@@ -54,9 +54,7 @@ def drivers(world, module):
 
 
 def net_energy(world):
-    """The energy the drivers did not bring in [J]: the total less their work."""
-    st = world.stats()
-    return st["energy"] - (st["driver_work"] or 0.0)
+    return stats.net_energy(world.stats())
 
 
 def audit(name, frames=None, settings=(), build=()):
@@ -78,8 +76,8 @@ def audit(name, frames=None, settings=(), build=()):
         low = min(low, e)
         if e - low > gain:
             gain, at = e - low, frame + 1
-    # a gas held at its target volume is a hard constraint and stores none; an ideal
-    # gas does (n R T ln V); rigid bodies are exactly rigid and store none
+    # a target-volume gas is a source (its work p dV is counted); an ideal gas stores
+    # energy (n R T ln V) the total leaves out; rigid bodies are exactly rigid
     unseen = sorted({label for cls, label in UNSEEN.items() for g in world.groups
                      if isinstance(g, cls) and getattr(g, "model", "") != "target_volume"} |
                     ({"mpm"} & {g.name for g in world.groups}))

@@ -96,6 +96,12 @@ def add_work(world, stats):
         stats["work_unmeasured"] = unmeasured
 
 
+def net_energy(stats):
+    """The energy [J] the drivers did not bring in: stats["energy"] less stats["driver_work"]
+    (the raw total where their work is not measured)."""
+    return stats["energy"] - (stats["driver_work"] or 0.0)
+
+
 def watch_energy(scene):
     """After every frame, in world.notes: "energy_gain", the largest rise of the energy the
     drivers did not bring in (stats["energy"] less stats["driver_work"]) above its lowest
@@ -114,7 +120,7 @@ def watch_energy(scene):
         work = stats["driver_work"]
         if work is None:
             n["work_unmeasured"] = stats["work_unmeasured"]
-        e = stats["energy"] - (work or 0.0)
+        e = net_energy(stats)
         if not math.isfinite(e):
             return
         if "energy_first" not in n:
