@@ -28,7 +28,8 @@ def build(bodies=200, radius=0.02, substeps=6, iterations=3, seed=1, **settings)
               u.Capsule(0.05, 0.12), ring]
     offsets = [_particles(shape, radius) for shape in shapes]
     per_layer, half = 16, 0.5
-    placed = np.zeros((0, 3))   # the particles of the bodies placed so far
+    placed = []                 # the particles of the bodies placed so far, body by body
+    extent = np.zeros((bodies, 4))
     for k in range(bodies):
         layer, slot = divmod(k, per_layer)
         gx, gz = divmod(slot, 4)
@@ -41,13 +42,15 @@ def build(bodies=200, radius=0.02, substeps=6, iterations=3, seed=1, **settings)
         x, z = (np.clip(-0.36 + 0.24 * g + j, -half - lo[a], half - hi[a])
                 for g, j, a in ((gx, jitter[0], 0), (gz, jitter[1], 2)))
         y = max(0.15 + 0.22 * layer, -lo[1], _clear_above(body + (x, 0.0, z), placed,
-                                                            2 * radius))
-        placed = np.concatenate([placed, body + (x, y, z)])
+                                                            extent[:k], 2 * radius))
+        placed.append(body + (x, y, z))
+        extent[k] = (*placed[-1][:, ::2].min(axis=0), *placed[-1][:, ::2].max(axis=0))
         scene.add_rigid(shape, (x, y, z), rotation=q,
                         density=rng.choice([400.0, 800.0, 1500.0]),
                         angular_velocity=rng.normal(0, 2, 3), name=f"body{k}")
+    top = max(b[:, 1].max() for b in placed)
     scene.add_box_container((-half, 0, -half), (half, max(0.22 * (bodies // per_layer + 2),
-                                                          placed[:, 1].max() + 0.1), half),
+                                                          top + 0.1), half),
                             friction=0.5)
     watch_energy(scene)      # nothing drives it: its energy may only fall (check)
     return scene
@@ -59,11 +62,19 @@ def _particles(shape, radius):
     return probe.positions(probe.add_rigid(shape, (0.0, 0.0, 0.0)))
 
 
-def _clear_above(body, placed, gap):
+def _clear_above(body, placed, extent, gap):
     """The least height to lift `body` (points at height 0) by so that each of its points is
-    at least `gap` from every point of `placed` it could meet, coming down from above."""
+    at least `gap` from every point of the bodies `placed` (a list of point arrays, their
+    extents across (x0, z0, x1, z1) in `extent`) it could meet, coming down from above.
+    Only the bodies whose extent overlaps its own are looked at, so that a build of n
+    bodies costs about n times the few under each, not n^2 points."""
     lo, hi = body.min(axis=0) - gap, body.max(axis=0) + gap
-    near = placed[np.all((placed[:, ::2] > lo[::2]) & (placed[:, ::2] < hi[::2]), axis=1)]
+    under = np.nonzero(np.all(extent[:, :2] < hi[::2], axis=1) &
+                       np.all(extent[:, 2:] > lo[::2], axis=1))[0]
+    if not len(under):
+        return 0.0
+    near = np.concatenate([placed[i] for i in under])
+    near = near[np.all((near[:, ::2] > lo[::2]) & (near[:, ::2] < hi[::2]), axis=1)]
     if not len(near):
         return 0.0
     across = np.hypot(body[:, None, 0] - near[None, :, 0], body[:, None, 2] - near[None, :, 2])
