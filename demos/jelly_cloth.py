@@ -5,11 +5,12 @@ position-based cloth through the particle contacts.
 
 The jellies differ in stiffness (Young's modulus 1.5e4, 3e4 and 6e4 Pa) and start at
 different heights, so they land in turn. The check asserts that the cloth gives under the
-jellies' weight, that they rest on it (not through it), and that each keeps its volume
-within 3%."""
+jellies' weight, that they rest on it (not through it), that each keeps its volume
+within 3%, and that no energy is gained (the jellies' strain energy counted)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "jelly_cloth"
 description = "jelly cubes dropped into a cloth hammock, resting on it (MPM coupled with cloth)"
@@ -44,6 +45,7 @@ def build(radius=0.006, slack=0.08, substeps=1, iterations=4, stretch_compliance
                             name=f"jelly{k}", color=color)
     scene.add_plane(friction=0.5)
     scene.on_frame(_watch)
+    watch_energy(scene)      # the jellies' strain energy counted (check)
     return scene
 
 
@@ -57,6 +59,7 @@ def _watch(world):
 def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the scene"
+    assert_no_energy_gain(world)
     cloth = x[world.bodies["hammock"].slice]
     mpm = world.group("mpm")
     volumes = mpm.volumes()

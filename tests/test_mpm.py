@@ -5,6 +5,7 @@ import pytest
 
 import unified as u
 from unified import mpm_lab
+from unified.stats import assert_no_energy_gain, watch_energy
 
 
 @pytest.mark.parametrize("tau_ratio", [0.1, 0.2])
@@ -40,6 +41,55 @@ def test_a_dropped_jelly_bounces_and_keeps_its_volume():
     r = mpm_lab.bounce()
     assert r["volume_error_max"] < 0.02, r
     assert r["rebound_speed"] > 0.3 * r["impact_speed"], r
+
+
+@pytest.mark.parametrize("material", ["neo_hookean", "herschel_bulkley"])
+def test_the_stored_energy_is_the_materials_energy_density(material):
+    """Every point given one deformation: the stats' elastic energy is n V0 psi, psi the
+    energy density whose Kirchhoff stress the step uses (Neo-Hookean: mu/2 (tr F^T F - 3)
+    - mu ln J + lambda/2 ln^2 J, Bonet & Wood 5.27; Herschel-Bulkley's elastic part:
+    K/2 ((J^2 - 1)/2 - ln J) + G/2 (tr b_e - 3), Yue et al. 2015), to f32 round-off."""
+    scene = u.Scene(radius=0.005, gravity=(0.0, 0.0, 0.0))
+    mat = u.NeoHookean(5e4, 0.3) if material == "neo_hookean" else \
+        u.HerschelBulkley(yield_stress=50.0, bulk=2e4, shear=2e3)
+    scene.add_mpm_block((0, 0, 0), (0.04, 0.04, 0.04), mat, spacing=0.01)
+    world = scene.build()
+    group = world.group("mpm")
+    n = group.count
+    assert world.stats()["residuals"]["mpm"]["elastic_energy"] == 0.0
+    if material == "neo_hookean":
+        F = np.array([[1.1, 0.05, 0.0], [0.0, 0.95, 0.02], [0.03, 0.0, 1.02]])
+        J = np.linalg.det(F)
+        psi = mat.mu / 2 * (np.trace(F.T @ F) - 3) - mat.mu * np.log(J) + \
+            mat.lam / 2 * np.log(J) ** 2
+    else:
+        F = np.diag([1.1, 1.0, 1 / 1.1])        # the isochoric elastic b_e
+        J = 0.97
+        psi = 2e4 / 2 * ((J * J - 1) / 2 - np.log(J)) + 2e3 / 2 * (np.trace(F) - 3)
+    group.F.from_numpy(np.broadcast_to(F, (n, 3, 3)).astype(np.float32).copy())
+    group.J.from_numpy(np.full(n, J, dtype=np.float32))
+    stored = group.residual(world)["elastic_energy"]
+    assert psi > 0 and stored == pytest.approx(n * 0.01 ** 3 * psi, rel=1e-4)
+
+
+@pytest.mark.parametrize("youngs_modulus", [2e4, 1e5])
+def test_a_bouncing_jelly_gains_no_energy_once_its_strain_energy_counts(youngs_modulus):
+    """A 10 cm Neo-Hookean cube dropped 10 cm onto the floor: its impact stores up to
+    0.5-0.7 J of strain energy, which the rebound gives back; with it counted the total
+    never rises by more than 1% of what it has released plus 1 mJ (measured 2.3 mJ and 0
+    against about 0.66 J released; left out, the rebound "gained" 0.61 and 0.45 J)."""
+    scene = u.Scene(radius=0.005, substeps=1)
+    scene.add_plane(friction=0.5)
+    scene.add_mpm_block((-0.05, 0.1, -0.05), (0.05, 0.2, 0.05),
+                        u.NeoHookean(youngs_modulus, 0.45), spacing=0.01, name="jelly")
+    watch_energy(scene)
+    world = scene.build()
+    peak = 0.0
+    for _ in range(60):
+        peak = max(peak, world.step()["residuals"]["mpm"]["elastic_energy"])
+    assert peak > 0.3
+    assert_no_energy_gain(world)
+    assert world.notes["energy_released"] > 0.3
 
 
 def test_mass_and_momentum_are_conserved_in_free_flight():

@@ -145,6 +145,22 @@ def _kirchhoff(kind, row, F, J):
 
 
 @ti.func
+def _stored_energy(kind, row, F, J):
+    """The elastic energy density psi [J/m^3] (per rest volume) whose Kirchhoff stress is
+    _kirchhoff's: Neo-Hookean mu/2 (tr(F^T F) - 3) - mu ln J + lambda/2 (ln J)^2 (Bonet &
+    Wood, eq. 5.27); Herschel-Bulkley K/2 ((J^2 - 1)/2 - ln J) + G/2 (tr(b_e) - 3) (Yue et
+    al. 2015, eq. 3): the elastic part, which the flow does not keep."""
+    psi = 0.0
+    lnj = ti.log(ti.max(J, 0.05))
+    if kind == NEO_HOOKEAN:
+        psi = 0.5 * row[1] * ((F.transpose() @ F).trace() - 3.0) - row[1] * lnj + \
+            0.5 * row[2] * lnj * lnj
+    else:
+        psi = 0.5 * row[2] * (0.5 * (J * J - 1.0) - lnj) + 0.5 * row[1] * (F.trace() - 3.0)
+    return psi
+
+
+@ti.func
 def _return_map(row, b, h):
     """Herschel-Bulkley return mapping of the trial b_e: (new b_e, plastic strain increment,
     equivalent stress over yield, 0 without a yield stress)."""
@@ -392,11 +408,12 @@ def _share_corrections(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
 def _mpm_measures(x: ti.types.ndarray(), ids: ti.types.ndarray(), J: ti.types.ndarray(),
                   pdata: ti.types.ndarray(), release: ti.types.ndarray(),
                   clock: ti.types.ndarray(), grid: ti.types.ndarray(),
-                  window: ti.types.ndarray(), dx: float,
+                  window: ti.types.ndarray(), dx: float, F: ti.types.ndarray(),
+                  mat: ti.types.ndarray(), table: ti.types.ndarray(),
                   streams: ti.template(), out: ti.types.ndarray()):
     """out: released count, max |J - 1|, sum |J - 1|, sum plastic strain, max stress over
-    yield, particles outside the grid, mass on the grid's window."""
-    for c in range(7):
+    yield, particles outside the grid, mass on the grid's window, stored elastic energy."""
+    for c in range(8):
         out[c] = 0.0
     size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
     for k in range(ids.shape[0]):
@@ -407,6 +424,9 @@ def _mpm_measures(x: ti.types.ndarray(), ids: ti.types.ndarray(), J: ti.types.nd
             out[2] += e
             out[3] += pdata[k, PLASTIC]
             ti.atomic_max(out[4], pdata[k, OVER])
+            row = ti.Vector([table[mat[k], c] for c in ti.static(range(ROW))])
+            out[7] += pdata[k, VOL] * _stored_energy(ti.cast(row[0], ti.i32), row, F[k],
+                                                     J[k])
             X = x[ids[k]] / dx - ti.Vector([window[0], window[1], window[2]]).cast(float)
             if X.min() < 1.0 or X[0] > size[0] - 2.0 or X[1] > size[1] - 2.0 or \
                     X[2] > size[2] - 2.0:
@@ -506,7 +526,7 @@ class MaterialPoints(Constraint):
         self.window = ti.ndarray(ti.i32, 6)         # first node (cells), span (nodes)
         self.shapes = packed_shapes(world.colliders)
         self.n_shapes = len(world.colliders)
-        self._measures = ti.ndarray(real, 7)
+        self._measures = ti.ndarray(real, 8)
         self.reset(world)
 
     def reset(self, world):
@@ -550,8 +570,8 @@ class MaterialPoints(Constraint):
     # ---------------------------------------------------------------- reading
     def measures(self, world):
         _mpm_measures(world.particles.x, self.ids, self.J, self.pdata, self.release,
-                      self.clock, self.grid, self.window, self.dx, self.streams,
-                      self._measures)
+                      self.clock, self.grid, self.window, self.dx, self.F, self.mat,
+                      self.table, self.streams, self._measures)
         return self._measures.to_numpy()
 
     def time(self):
@@ -562,7 +582,8 @@ class MaterialPoints(Constraint):
         m = self.measures(world)
         n = max(m[0], 1.0)
         out = {"volume_error_max": float(m[1]), "volume_error_mean": float(m[2] / n),
-               "plastic_strain_mean": float(m[3] / n), "outside": int(m[5])}
+               "plastic_strain_mean": float(m[3] / n), "outside": int(m[5]),
+               "elastic_energy": float(m[7])}
         if any(mat.kind == HERSCHEL_BULKLEY and mat.yield_stress > 0
                for mat in self.materials):
             out["stress_over_yield_max"] = float(m[4])
