@@ -30,8 +30,9 @@ vulkan:
 demo: setup
 	$(BIN)/unified run $(DEMO) --headless --frames $(FRAMES) --video out/$(DEMO).mp4 --out out/$(DEMO)_frames --stats out/$(DEMO).jsonl --check
 
+# Two pytest processes at once on a 2-core machine (tests/run_shards.py; -j 1: one).
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python tests/run_shards.py -q
 
 # The README's image: frame 90 of the showcase.
 images: setup

@@ -37,3 +37,24 @@ def min_pair_distance(x):
         d[np.arange(len(idx)), idx] = np.inf
         best = min(best, d.min())
     return best
+
+
+def pytest_addoption(parser):
+    parser.addoption("--shard", default=None, metavar="K/N",
+                     help="run only every N-th test from the K-th (0-based), in collection "
+                          "order: tests/run_shards.py runs N of them at once")
+
+
+def pytest_collection_modifyitems(config, items):
+    shard = config.getoption("--shard")
+    if not shard:
+        return
+    try:
+        k, n = (int(v) for v in shard.split("/"))
+        assert 0 <= k < n
+    except (ValueError, AssertionError):
+        raise pytest.UsageError(f"--shard {shard!r}: expected K/N with 0 <= K < N") from None
+    # Alternate, so that a file's heavy neighbours (one case at two settings) split up.
+    keep = [item for j, item in enumerate(items) if j % n == k]
+    config.hook.pytest_deselected(items=[item for j, item in enumerate(items) if j % n != k])
+    items[:] = keep
