@@ -14,7 +14,8 @@ fell below its start. "drivers" names the groups that may do work on the scene
 groups), starred where their work is not measured, and "unseen" the stored energy the
 total leaves out (hard constraints store none, nor do rigid bodies, and a target-volume
 gas is a source whose work p dV is counted; a force-driven scene's springs and
-conservative fields are counted; an ideal gas's and the material points' energy are not): a gain with neither is energy
+conservative fields are counted, and the material points' strain energy; an ideal gas's
+energy is not): a gain with neither is energy
 from nowhere. --set changes a Scene setting before the build (substeps=12,
 stabilization_iterations=0, max_depenetration_speed=0.01), --build passes an argument to
 the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
@@ -78,9 +79,8 @@ def audit(name, frames=None, settings=(), build=()):
             gain, at = e - low, frame + 1
     # a target-volume gas is a source (its work p dV is counted); an ideal gas stores
     # energy (n R T ln V) the total leaves out; rigid bodies are exactly rigid
-    unseen = sorted({label for cls, label in UNSEEN.items() for g in world.groups
-                     if isinstance(g, cls) and getattr(g, "model", "") != "target_volume"} |
-                    ({"mpm"} & {g.name for g in world.groups}))
+    unseen = sorted(label for cls, label in UNSEEN.items() for g in world.groups
+                    if isinstance(g, cls) and getattr(g, "model", "") != "target_volume")
     names, unmeasured = drivers(world, module)
     return dict(name=name, frames=world.frame, released=start - low, gain=gain, at=at,
                 first=first, work=world.stats()["driver_work"], drivers=names,
