@@ -5,6 +5,7 @@ Newmark keep their orbits. Pick one with `unified run orbit --integrator NAME`."
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "orbit"
 description = "particles circling a centre on springs: each integrator's drift (--integrator)"
@@ -40,6 +41,7 @@ def build(integrator="symplectic_euler", rings=6, steps_per_orbit=60, **settings
     scene.add_particles(rings_xyz, mass=[1.0] * len(rings_xyz),
                         fixed=list(range(len(rings_xyz))), name="exact_orbits",
                         color=(0.7, 0.72, 0.78)).draw_radius = 0.006
+    watch_energy(scene)      # the springs' energy is the field energy (check)
     return scene
 
 
@@ -55,3 +57,11 @@ def check(world):
     if world.integrator in ("symplectic_euler", "verlet", "rk4", "newmark"):
         drift = error(world)
         assert drift < 0.15, f"{world.integrator} drifted {drift:.0%} off its orbits"
+    if world.integrator != "forward_euler" and world.last_h and "energy_first" in world.notes:
+        # Symplectic Euler conserves a modified energy, H - h omega^2 x v / 2, so the true
+        # one swings without drifting, by at most omega h / 2 of it either way (Hairer,
+        # Lubich & Wanner, "Geometric Numerical Integration", IX.1): its rise may reach
+        # omega h E. Verlet, Newmark and RK4 stay far inside that, and backward Euler only
+        # loses energy; forward Euler gains (1 + (omega h)^2) per step: what it shows.
+        omega = np.sqrt(STIFFNESS / MASS)
+        assert_no_energy_gain(world, slack=omega * world.last_h * world.notes["energy_first"])

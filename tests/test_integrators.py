@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import unified as u
+from unified.stats import assert_no_energy_gain
 from conftest import run_python
 
 ORBIT = """
@@ -156,3 +157,22 @@ def test_a_force_driven_scene_counts_its_springs_potential_and_says_which_fields
     s.add_force(u.fields.Vortex())
     st = s.build().stats()
     assert st["driver_work"] is None and st["work_unmeasured"] == ["Vortex"]
+
+
+def test_the_orbit_demos_energy_check_holds_its_integrators_bound_and_catches_a_drift():
+    """The orbit demo's check bounds the energy's rise by omega h E (symplectic Euler's
+    modified energy): at 20 steps per orbit over its 600 frames symplectic Euler rises
+    4.8 J against a bound of 30 J (0.52 J against 10 J at the demo's 60; Verlet 0.03 J,
+    RK4, Newmark and backward Euler nothing), and the same bound fails on forward Euler's
+    growing orbits, for which the check asserts none."""
+    from unified import demos
+    module = demos.find("orbit")
+    worlds = {}
+    for name in ("symplectic_euler", "backward_euler", "forward_euler"):
+        world = worlds[name] = module.build(integrator=name, steps_per_orbit=20).build()
+        world.step(module.frames)
+        module.check(world)
+    assert worlds["symplectic_euler"].notes["energy_gain"] > 1.0     # it does swing
+    forward = worlds["forward_euler"]
+    with pytest.raises(AssertionError, match="from nowhere"):
+        assert_no_energy_gain(forward, slack=2 * np.pi / 20 * forward.notes["energy_first"])
