@@ -58,10 +58,11 @@ def check(world):
         drift = error(world)
         assert drift < 0.15, f"{world.integrator} drifted {drift:.0%} off its orbits"
     if world.integrator != "forward_euler" and world.last_h and "energy_first" in world.notes:
-        # Symplectic Euler conserves a modified energy, H - h omega^2 x v / 2, so the true
-        # one swings without drifting, by at most omega h / 2 of it either way (Hairer,
-        # Lubich & Wanner, "Geometric Numerical Integration", IX.1): its rise may reach
-        # omega h E. Verlet, Newmark and RK4 stay far inside that, and backward Euler only
-        # loses energy; forward Euler gains (1 + (omega h)^2) per step: what it shows.
-        omega = np.sqrt(STIFFNESS / MASS)
-        assert_no_energy_gain(world, slack=omega * world.last_h * world.notes["energy_first"])
+        # Symplectic Euler conserves a modified energy exactly, H~ = H - h omega^2 x v / 2
+        # (Hairer, Lubich & Wanner, "Geometric Numerical Integration", IX.1), and
+        # |x v| <= H / omega, so H swings within H~ / (1 +- omega h / 2) without drifting:
+        # a rise of at most E omega h / (1 - omega h / 2). Verlet, Newmark and RK4 stay far
+        # inside that, and backward Euler only loses energy; forward Euler gains a factor
+        # 1 + (omega h)^2 per step: what it shows.
+        wh = np.sqrt(STIFFNESS / MASS) * world.last_h
+        assert_no_energy_gain(world, slack=wh / (1 - wh / 2) * world.notes["energy_first"])

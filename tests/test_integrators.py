@@ -160,11 +160,12 @@ def test_a_force_driven_scene_counts_its_springs_potential_and_says_which_fields
 
 
 def test_the_orbit_demos_energy_check_holds_its_integrators_bound_and_catches_a_drift():
-    """The orbit demo's check bounds the energy's rise by omega h E (symplectic Euler's
-    modified energy): at 20 steps per orbit over its 600 frames symplectic Euler rises
-    4.8 J against a bound of 30 J (0.52 J against 10 J at the demo's 60; Verlet 0.03 J,
-    RK4, Newmark and backward Euler nothing), and the same bound fails on forward Euler's
-    growing orbits, for which the check asserts none."""
+    """The orbit demo's check bounds the energy's rise by E omega h / (1 - omega h / 2)
+    (symplectic Euler's modified energy): at 20 steps per orbit over its 600 frames
+    symplectic Euler rises 4.8 J against a bound of 35 J (its six planets, started at six
+    phases, swing less together than one alone), Verlet 0.03 J, RK4,
+    Newmark and backward Euler nothing; the same bound fails on forward Euler's growing
+    orbits, for which the check asserts none."""
     from unified import demos
     module = demos.find("orbit")
     worlds = {}
@@ -175,4 +176,5 @@ def test_the_orbit_demos_energy_check_holds_its_integrators_bound_and_catches_a_
     assert worlds["symplectic_euler"].notes["energy_gain"] > 1.0     # it does swing
     forward = worlds["forward_euler"]
     with pytest.raises(AssertionError, match="from nowhere"):
-        assert_no_energy_gain(forward, slack=2 * np.pi / 20 * forward.notes["energy_first"])
+        wh = 2 * np.pi / 20
+        assert_no_energy_gain(forward, slack=wh / (1 - wh / 2) * forward.notes["energy_first"])
