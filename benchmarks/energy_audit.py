@@ -44,7 +44,7 @@ def drivers(world, module):
     out, unmeasured = [], []
     for g in world.groups:
         own = type(g).__module__ == getattr(module, "__name__", None)
-        work = g.work(world)        # None: streams, turned ends (unmeasured)
+        work = g.work(world)        # None: streams, recyclers (unmeasured)
         if work is None:
             unmeasured.append(g.name)
         if own or work is None or work != 0 or isinstance(g, (Aerodynamics, FluidEmitter)):
@@ -98,9 +98,16 @@ def main():
                     help="arguments of the demo's build() (seed=2)")
     args = ap.parse_args()
 
+    def value(text):        # 12, 0.01, True, gauss-seidel
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return {"True": True, "False": False}.get(text, text)
+
     def numbers(items):
-        return [(k, float(v) if "." in v else int(v)) for k, v in
-                (item.split("=", 1) for item in items)]
+        return [(k, value(v)) for k, v in (item.split("=", 1) for item in items)]
     settings, build = numbers(args.set), numbers(args.build)
     u.init(arch="cpu", precision="f32")
     names = args.only.split(",") if args.only else sorted(demos.available())

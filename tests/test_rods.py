@@ -94,6 +94,28 @@ def test_a_small_end_turn_gives_a_twist_growing_linearly_along_the_rod():
     assert np.abs(x[:, 1:] - [0.5, 0.0]).max() < 0.01       # still straight
 
 
+@pytest.mark.parametrize("substeps, iterations", [(20, 2), (40, 2), (40, 4)])
+def test_a_turned_end_does_the_work_the_twist_stores(substeps, iterations):
+    """A 0.5 m rod (r = 1 cm, E = 1e7 Pa) clamped at both ends, one end turned a quarter
+    turn over 1 s: the turn's work (the stats' driver_work, each turn's change of the end's
+    bend-twist error times its force) is the twist energy it stores, G J theta^2 / 2L =
+    0.129 J with the rods' G = E / 3, within 1% (measured 0.07-0.11% under it at the three
+    settings), and so is the stats' elastic energy (0.03%)."""
+    scene = u.Scene(radius=0.01, substeps=substeps, iterations=iterations,
+                    gravity=(0, 0, 0), particle_collisions=False)
+    pts = u.straight_rod((-0.25, 0.5, 0), (0.25, 0.5, 0), segments=25)
+    angle = np.pi / 2
+    scene.add_rod(pts, radius=0.01, rest_shape="straight", young_modulus=1e7, clamp="both",
+                  twist_end=lambda t: angle * min(t, 1.0), name="rod")
+    world = scene.build()
+    assert world.stats()["driver_work"] == 0.0
+    st = world.step(75)
+    G, J = 1e7 / 3, np.pi * 0.01 ** 4 / 2
+    stored = G * J * angle ** 2 / (2 * 0.5)
+    assert st["driver_work"] == pytest.approx(stored, rel=0.01)
+    assert st["elastic_energy"] == pytest.approx(stored, rel=0.01)
+
+
 def arch(turns, frames=150, span=0.9):
     """A rod with a straight rest shape, bent into an arch (its ends 0.9 m apart, 0.99 m of
     rod, so it has slack) with a 1 mm out-of-plane imperfection; one end turns."""

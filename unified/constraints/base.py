@@ -73,8 +73,7 @@ class Constraint:
         for the energy balance (stats "driver_work"): 0 for a constraint, whose forces are
         internal (what they do is stored or lost); what a driver adds (wind, an emitter, a
         throw: energy brought in from outside); None for a driver that cannot measure its
-        work (a position-level one: a turned clamp, a moving collider, a scheduled ideal
-        gas)."""
+        work (a position-level one: a moving collider, a scheduled ideal gas)."""
         return 0.0
 
     def segments(self, world):

@@ -116,15 +116,22 @@ def closer_to_rest(rel, rest, lb):
 
 
 @ti.func
-def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, inv_h2,
-                reset):
-    sa, sb = pid[p, 0], pid[p, 1]
-    qa, qb = quat_at(seg, sa, S_Q), quat_at(seg, sb, S_Q)
+def _pair_error(seg: ti.template(), pid: ti.template(), pair: ti.template(), p):
+    """Bend-twist pair p's C = Omega - Omega_0, with rel = conj(q_a) q_b (its sign closer to
+    the rest rotation) and q_a."""
+    qa, qb = quat_at(seg, pid[p, 0], S_Q), quat_at(seg, pid[p, 1], S_Q)
     lb = pair[p, P_L]
     rest = vec3_at(pair, p, P_OM)
     rel = closer_to_rest(quat_mul(_conj(qa), qb), rest, lb)
-    omega = 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]])
-    C = omega - rest
+    return 2.0 / lb * ti.Vector([rel[1], rel[2], rel[3]]) - rest, rel, qa
+
+
+@ti.func
+def _bend_twist(seg: ti.template(), pid: ti.template(), pair: ti.template(), p, inv_h2,
+                reset):
+    sa, sb = pid[p, 0], pid[p, 1]
+    lb = pair[p, P_L]
+    C, rel, qa = _pair_error(seg, pid, pair, p)
     if reset != 0:
         put_at(pair, p, P_LAM, ti.Vector([0.0, 0.0, 0.0]), 3)
     lam = vec3_at(pair, p, P_LAM)
@@ -204,9 +211,24 @@ def _angular_velocity(seg: ti.types.ndarray(), inv_h: float, spin: float,
 
 
 @kernel
-def _set_orientation(seg: ti.types.ndarray(), s: ti.i32, w: float, x: float, y: float,
-                     z: float):
+def _drive_orientation(seg: ti.types.ndarray(), pid: ti.types.ndarray(),
+                       pair: ti.types.ndarray(), s: ti.i32, w: float, x: float, y: float,
+                       z: float, inv_h2: float, count: ti.i32, work: ti.types.ndarray()):
+    """Turn segment s to (w, x, y, z) and add the work of the turn to work[0]: for each
+    bend-twist pair at s, its last substep's force -lambda / h^2 (the energy's gradient in
+    C, C / alpha, once converged) times the change dC the turn makes (the position-level
+    work rule of a moving wall, for a turned end)."""
+    ti.loop_config(serialize=True)
+    for p in range(count):
+        if pid[p, 0] == s or pid[p, 1] == s:
+            C, _rel, _qa = _pair_error(seg, pid, pair, p)
+            work[0] += inv_h2 * vec3_at(pair, p, P_LAM).dot(C)
     seg[s, S_Q], seg[s, S_Q + 1], seg[s, S_Q + 2], seg[s, S_Q + 3] = w, x, y, z
+    ti.loop_config(serialize=True)
+    for p in range(count):
+        if pid[p, 0] == s or pid[p, 1] == s:
+            C, _rel, _qa = _pair_error(seg, pid, pair, p)
+            work[0] -= inv_h2 * vec3_at(pair, p, P_LAM).dot(C)
 
 
 from .rod_direct import K_COUNT, _solve_rods  # noqa: E402 (it builds on this module's funcs)
@@ -405,17 +427,23 @@ class RodDrivers(Constraint):
 
     def attach(self, world):
         self.time = world.time
+        self._work = ti.ndarray(runtime.real(), 1)
+        self._work.fill(0)
 
     def reset(self, world):
         self.time = 0.0
+        self._work.fill(0)
 
     def work(self, world):
-        """Turned ends do work through the rods' constraints: not measured."""
-        return None if self.drivers else 0.0
+        """The work [J] the turned ends have done on the rods: each turn's change of its
+        bend-twist pairs' error times their last force (_drive_orientation)."""
+        return float(self._work.to_numpy()[0])
 
     def begin_substep(self, world, h):
         self.time += h
+        rods = self.rods
         for s, drive in self.drivers:
             q = np.asarray(drive(self.time), dtype=float)
             q = q / np.linalg.norm(q)
-            _set_orientation(self.rods.seg, int(s), *q.tolist())
+            _drive_orientation(rods.seg, rods.pid, rods.pair, int(s), *q.tolist(),
+                               1.0 / (h * h), rods._n_pairs, self._work)
