@@ -41,8 +41,22 @@ def min_pair_distance(x):
 
 def pytest_addoption(parser):
     parser.addoption("--shard", default=None, metavar="K/N",
-                     help="run only every N-th test from the K-th (0-based), in collection "
-                          "order: tests/run_shards.py runs N of them at once")
+                     help="run the K-th (0-based) of N shares of the tests, balanced by "
+                          "tests/durations.txt: tests/run_shards.py runs N of them at once")
+
+
+WEIGHTS = ROOT / "tests" / "durations.txt"     # "seconds nodeid": the slowest tests
+
+
+def shard_weights():
+    """{nodeid: seconds} of the slowest tests (tests/run_shards.py --record writes them)."""
+    out = {}
+    if WEIGHTS.exists():
+        for line in WEIGHTS.read_text().splitlines():
+            if line.strip() and not line.startswith("#"):
+                seconds, node = line.split(None, 1)
+                out[node.strip()] = float(seconds)
+    return out
 
 
 def pytest_collection_modifyitems(config, items):
@@ -54,7 +68,24 @@ def pytest_collection_modifyitems(config, items):
         assert 0 <= k < n
     except (ValueError, AssertionError):
         raise pytest.UsageError(f"--shard {shard!r}: expected K/N with 0 <= K < N") from None
-    # Alternate, so that a file's heavy neighbours (one case at two settings) split up.
-    keep = [item for j, item in enumerate(items) if j % n == k]
-    config.hook.pytest_deselected(items=[item for j, item in enumerate(items) if j % n != k])
-    items[:] = keep
+    # Tests sharing a module-scoped fixture (test_cli's captures) stay together, or each
+    # shard would build it. Then the longest first, each to the least loaded shard (the
+    # slowest tests' recorded seconds, about a second for the rest): every shard computes
+    # the same split, and keeps its tests in collection order.
+    weights = shard_weights()
+    groups = {}
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        shared = defs is not None and any(
+            d[-1].scope == "module" for d in defs.name2fixturedefs.values() if d)
+        key = item.nodeid.split("::")[0] if shared else item.nodeid
+        groups.setdefault(key, []).append(item)
+    cost = {key: sum(weights.get(it.nodeid, 1.0) for it in group)
+            for key, group in groups.items()}
+    load, owner = [0.0] * n, {}
+    for key in sorted(groups, key=lambda key: -cost[key]):
+        owner[key] = min(range(n), key=load.__getitem__)
+        load[owner[key]] += cost[key]
+    mine = {id(it) for key, group in groups.items() if owner[key] == k for it in group}
+    config.hook.pytest_deselected(items=[it for it in items if id(it) not in mine])
+    items[:] = [it for it in items if id(it) in mine]
