@@ -3,11 +3,14 @@ bit-identical results to launching every kernel from Python, in every solver mod
 number of Python calls per substep does not grow with the number of groups; force-driven
 scenes (an integrator as the prediction) run with contacts, Jacobi groups, rigid bodies,
 cloth and fluid, and agree with the position-based loop where both apply."""
+import textwrap
+
 import numpy as np
 import pytest
 import taichi as ti
 
 import unified as u
+from conftest import run_python
 
 
 def mixed_scene(solver="gauss-seidel", integrator=None, fluid=True, chains=1):
@@ -196,3 +199,34 @@ def test_changed_settings_are_recorded_again():
     for eager, replayed in zip(*results):
         assert np.array_equal(eager, replayed)
     assert results[1][1][:, 1].min() == pytest.approx(0.28, abs=1e-6)
+
+
+def test_the_frontends_memoised_source_excerpts_are_taichis_own():
+    """unified.frontend_cache memoises the source excerpt Taichi's frontend formats for
+    every AST node (half of a first frame's time). In verify mode every excerpt is also
+    formatted afresh and compared: building and stepping scenes of every family (cloth, a
+    balloon, rigid bodies, a rod, fluid, grains, material points) raises no difference, and
+    most calls are served from the memo."""
+    out = run_python(textwrap.dedent("""
+        from unified import frontend_cache
+        assert frontend_cache.install(verify=True)
+        import unified as u
+        u.init(arch="cpu")
+        s = u.Scene(radius=0.02, substeps=2)
+        s.add_cloth_mesh(u.geometry.grid((0.3, 0.3), (6, 6), origin=(-0.15, 0.6, -0.15),
+                                          plane="xz"), name="cloth")
+        s.add_balloon(center=(0.5, 0.4, 0), radius=0.1, subdivisions=1, name="b")
+        s.add_rigid(u.Box((0.1, 0.1, 0.1)), (0, 0.2, 0.5))
+        s.add_rod(u.straight_rod((-0.5, 0.5, 0), (-0.2, 0.5, 0), segments=6), name="rod")
+        s.add_fluid_block((0.3, 0.05, 0.3), (0.45, 0.2, 0.45))
+        s.add_particle_block((-0.5, 0.05, 0.3), (-0.4, 0.15, 0.4))
+        s.add_mpm_block((-0.5, 0.3, -0.5), (-0.4, 0.4, -0.4), u.NeoHookean())
+        s.add_plane()
+        w = s.build()
+        w.step(2)
+        print("counts", len(frontend_cache._installed["memo"]),
+              frontend_cache._installed["calls"][0])
+    """))
+    assert out.returncode == 0, out.stderr[-3000:]
+    unique, calls = map(int, out.stdout.split("counts")[1].split())
+    assert unique > 1000 and calls > 3 * unique, (unique, calls)

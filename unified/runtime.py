@@ -8,6 +8,8 @@ import os
 import numpy as np
 import taichi as ti
 
+from . import frontend_cache
+
 ARCHS = {"cpu": "cpu", "gpu": "gpu", "cuda": "cuda", "vulkan": "vulkan"}
 PRECISIONS = {"f32": (ti.f32, np.float32), "f64": (ti.f64, np.float64)}
 
@@ -43,6 +45,7 @@ def init(arch="cpu", precision="f32", seed=None, debug=False):
             f"precision={_state['precision']!r}, seed={_state['seed']!r}; a process has one "
             f"runtime")
     ti_arch = getattr(ti, ARCHS[arch])
+    frontend_cache.install()    # half of a first frame's compile (frontend_cache.py)
     ti.init(arch=ti_arch, default_fp=PRECISIONS[precision][0], random_seed=seed or 0,
             debug=debug, log_level=os.environ.get("UNIFIED_TI_LOG", "warn"),
             offline_cache=True)
