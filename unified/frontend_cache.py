@@ -2,7 +2,7 @@
 first launch in a process (its offline cache keeps only the compiled code), and for every
 AST node it visits it formats a source excerpt (file, line and a ^^^ marker under the
 node, through textwrap) for the error messages and the debug info. That formatting was
-half of a first frame's time (rigid_stack: 5.2 s -> 2.7 s with this), because our ti.func
+up to half of a first frame's time (PERFORMANCE.md, "First frame"), because our ti.func
 helpers are inlined many times and the same nodes are formatted again and again. The
 excerpt depends only on the node's place in its source, so it is memoised by that place.
 
