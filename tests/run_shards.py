@@ -8,9 +8,7 @@ worst of theirs, and each shard's report is printed when it ends.
     python tests/run_shards.py [-j N] [--record] [pytest arguments...]
 
 -j defaults to the machine's cores, at most 2 (UNIFIED_TEST_JOBS overrides); -j 1 runs
-plain pytest. First, as many processes build every demo and step it twice (--no-warm skips
-it): on a fresh machine Taichi's offline cache is empty, and the shards, starting
-together, compiled the same kernels twice over; warmed, they load them. --record rewrites tests/durations.txt from this run's 40 slowest tests of
+plain pytest. --record rewrites tests/durations.txt from this run's 40 slowest tests of
 each shard (setup and call added up)."""
 import re
 import os
@@ -23,41 +21,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-WARM = """
-import unified as u
-from unified import demos
-u.init(arch="cpu", precision="f32", seed=0)
-for name in sorted(demos.available())[{k}::{n}]:
-    world = demos.build_scene(demos.find(name)).build()
-    world.step(2)
-"""
-
-
-def warm_cache(jobs):
-    """Fill Taichi's offline cache: every demo built and stepped twice (stats read), its
-    share in each of `jobs` processes. A failure here is left for the tests to report."""
-    procs = [subprocess.Popen([sys.executable, "-c", WARM.format(k=k, n=jobs)], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for k in range(jobs)]
-    for p in procs:
-        p.wait()
-
-
 def main(argv):
     jobs = int(os.environ.get("UNIFIED_TEST_JOBS", min(2, os.cpu_count() or 1)))
     if argv[:1] == ["-j"]:
         jobs, argv = int(argv[1]), argv[2:]
-    record, warm = "--record" in argv, "--no-warm" not in argv
-    argv = [a for a in argv if a not in ("--record", "--no-warm")] + \
-        (["--durations=40"] if record else [])
+    record = "--record" in argv
+    argv = [a for a in argv if a != "--record"] + (["--durations=40"] if record else [])
     base = [sys.executable, "-m", "pytest", *argv]
     if jobs <= 1:
         return subprocess.call(base, cwd=ROOT)
     t0 = time.perf_counter()
-    if warm:
-        warm_cache(jobs)
-        print(f"kernels compiled for every demo in {time.perf_counter() - t0:.0f} s",
-              flush=True)
     logs = [tempfile.TemporaryFile(mode="w+") for _ in range(jobs)]
     procs = [subprocess.Popen(base + ["--shard", f"{k}/{jobs}", "-p", "no:cacheprovider"],
                               cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
