@@ -1,8 +1,8 @@
 """The test suite on every core (make test): N pytest processes at once, each running its
 share of the tests (conftest's --shard, balanced by the slowest tests' seconds in
 tests/durations.txt), each with its own Taichi runtime. Most of the suite's kernels
-run on one thread (loops under 50k items stay serial), so on 2 cores two shards take about
-half the time of one process. Arguments are passed to each pytest; the exit status is the
+run on one thread (loops under 50k items stay serial), so two shards keep 2 cores busy
+(docs/PERFORMANCE.md, "Test suite", has what it saves). Arguments are passed to each pytest; the exit status is the
 worst of theirs, and each shard's report is printed when it ends.
 
     python tests/run_shards.py [-j N] [--record] [pytest arguments...]
@@ -10,8 +10,8 @@ worst of theirs, and each shard's report is printed when it ends.
 -j defaults to the machine's cores, at most 2 (UNIFIED_TEST_JOBS overrides); -j 1 runs
 plain pytest. --record rewrites tests/durations.txt from this run's 40 slowest tests of
 each shard (setup and call added up)."""
-import re
 import os
+import re
 import subprocess
 import sys
 import tempfile

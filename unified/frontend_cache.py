@@ -9,7 +9,7 @@ excerpt depends only on the node's place in its source, so it is memoised by tha
 install() wraps ASTTransformerContext.get_pos_info (Taichi's, unchanged) in that memo; it
 does nothing where Taichi's internals are not the ones this was written against, or with
 UNIFIED_FRONTEND_CACHE=0 in the environment (benchmarks/bench_first_frame.py compares).
-verify=True computes both every time and raises on any difference (tests/test_runtime.py).
+verify=True computes both every time and raises on any difference (tests/test_compiled.py).
 """
 import os
 

@@ -218,17 +218,22 @@ def _drive_orientation(seg: ti.types.ndarray(), pid: ti.types.ndarray(),
     bend-twist pair at s, its last substep's force -lambda / h^2 (the energy's gradient in
     C, C / alpha, once converged) times the change dC the turn makes (the position-level
     work rule of a moving wall, for a turned end)."""
-    ti.loop_config(serialize=True)
-    for p in range(count):
-        if pid[p, 0] == s or pid[p, 1] == s:
-            C, _rel, _qa = _pair_error(seg, pid, pair, p)
-            work[0] += inv_h2 * vec3_at(pair, p, P_LAM).dot(C)
+    before = _lambda_dot_error(seg, pid, pair, s, count)
     seg[s, S_Q], seg[s, S_Q + 1], seg[s, S_Q + 2], seg[s, S_Q + 3] = w, x, y, z
+    work[0] += inv_h2 * (before - _lambda_dot_error(seg, pid, pair, s, count))
+
+
+@ti.func
+def _lambda_dot_error(seg: ti.template(), pid: ti.template(), pair: ti.template(), s,
+                      count):
+    """sum of lambda . C over the bend-twist pairs at segment s."""
+    total = 0.0
     ti.loop_config(serialize=True)
     for p in range(count):
         if pid[p, 0] == s or pid[p, 1] == s:
             C, _rel, _qa = _pair_error(seg, pid, pair, p)
-            work[0] -= inv_h2 * vec3_at(pair, p, P_LAM).dot(C)
+            total += vec3_at(pair, p, P_LAM).dot(C)
+    return total
 
 
 from .rod_direct import K_COUNT, _solve_rods  # noqa: E402 (it builds on this module's funcs)
