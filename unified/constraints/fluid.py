@@ -235,16 +235,15 @@ def _walls(sh: ti.template(), wall: ti.template(), prm: ti.template(), p):
                                              pens[m2], h)
                             rho -= prm[P_SOLID] * r2
                             grad -= prm[P_SOLID] * g2
-        if pens.max() > 0:      # and with the later colliders, each one's contacts once
-            for c2 in range(c + 1, count):
-                kind2, a2, b2, s2, _mat2 = collider_shape(sh, c2)
-                normals2, pens2 = collider_contacts(kind2, a2, b2, s2, p, p, h, False)
-                for m, m2 in ti.static(ti.ndrange(3, 3)):
-                    if pens[m] > 0 and pens2[m2] > 0:
-                        r2, g2 = _corner(wall, normals[m, :], pens[m], normals2[m2, :],
-                                         pens2[m2], h)
-                        rho -= prm[P_SOLID] * r2
-                        grad -= prm[P_SOLID] * g2
+                for c2 in range(c + 1, count):      # and with the later colliders
+                    kind2, a2, b2, s2, _mat2 = collider_shape(sh, c2)
+                    normals2, pens2 = collider_contacts(kind2, a2, b2, s2, p, p, h, False)
+                    for m2 in ti.static(range(3)):
+                        if pens2[m2] > 0:
+                            r2, g2 = _corner(wall, normals[m, :], pens[m], normals2[m2, :],
+                                             pens2[m2], h)
+                            rho -= prm[P_SOLID] * r2
+                            grad -= prm[P_SOLID] * g2
     return rho, grad
 
 
