@@ -205,6 +205,43 @@ def test_chain_stretch_falls_as_iterations_grow(solver):
     assert max(hanging_chain_stretch(solver, k, direct=True) for k in (1, 4)) < 1e-4
 
 
+def hanging_column(solver, sor, substeps, iterations, links=8, rest=0.1, mass=0.05,
+                   compliance=1e-2):
+    """A column of `links` compliant links (a plain DistanceConstraints group, so it goes
+    through the solver mode's XPBD passes) hanging from a pinned particle, settled for 3 s
+    (damped at 10 / s, about critically for its slowest mode):
+    each link's elongation over Hooke's alpha T_k (T_k the weight below it), and the stats'
+    stored energy over sum alpha T_k^2 / 2."""
+    scene = u.Scene(substeps=substeps, iterations=iterations, solver=solver, sor=sor,
+                    damping=10.0, radius=0.01, particle_collisions=False)
+    h = scene.add_particles([[0.0, 1.0 - k * rest, 0.0] for k in range(links + 1)],
+                            mass=mass, fixed=[0])
+    pairs = h.start + np.stack([np.arange(links), np.arange(1, links + 1)], axis=1)
+    scene.add_constraint(u.DistanceConstraints(pairs, np.full((links, 1), rest), compliance,
+                                               "column"))
+    world = scene.build()
+    world.step(180)
+    tension = (links - np.arange(links)) * mass * G
+    elongation = -np.diff(world.positions()[:, 1]) - rest
+    energy = world.stats()["elastic_energy"] / (0.5 * compliance * np.sum(tension ** 2))
+    return elongation / (compliance * tension), energy
+
+
+@pytest.mark.parametrize("solver, sor", [("jacobi", 1.0), ("jacobi", 1.5),
+                                         ("gauss-seidel", 1.0)])
+def test_a_hanging_compliant_column_stretches_as_its_compliance_says(solver, sor):
+    """Reference: Hooke's law, link k stretched by alpha T_k and storing alpha T_k^2 / 2.
+    Under Jacobi the average over each particle's constraints used to apply only part of
+    each multiplier (omega / 2 here), so the column hung up to 1.9x softer than its
+    compliance (omega 1; 1.25x at 1.5) at any iteration count, and its stored energy read
+    3.1x; the particles' masses are now split among their constraints (Tonge et al.
+    2012)."""
+    for substeps, iterations in ((10, 20), (20, 10)):
+        ratio, energy = hanging_column(solver, sor, substeps, iterations)
+        assert np.all(np.abs(ratio - 1) < 0.01), (substeps, iterations, ratio)
+        assert abs(energy - 1) < 0.02, (substeps, iterations, energy)
+
+
 def test_phase_filter_turns_self_collision_off_but_not_contact_with_others():
     scene = u.Scene(dt=1 / 60, substeps=4, gravity=(0, 0, 0), radius=0.02)
     ghost = scene.add_particles([[0, 0, 0], [0.01, 0, 0]], self_collide=False, name="ghost")

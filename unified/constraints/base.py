@@ -12,9 +12,10 @@ grad the (arity x 3) matrix dC/dp; the base class supplies XPBD (Macklin, Muelle
 Chentanez 2016):
     dlambda = (-C - alpha~ lambda) / (sum_k w_k |grad_k|^2 + alpha~),  alpha~ = alpha / h^2,
     dx_k = w_k grad_k dlambda,
-in every solver mode: Jacobi with averaging and SOR factor omega, Gauss-Seidel over colour
-batches (greedy colouring at attach), and a global solve for all lambdas by matrix-free
-conjugate gradients. Kernels are built once per subclass and shared by all its instances.
+in every solver mode: Jacobi with averaging and SOR factor omega (each particle's mass split
+among the constraints that move it, so that the average keeps the compliance), Gauss-Seidel
+over colour batches (greedy colouring at attach), and a global solve for all lambdas by
+matrix-free conjugate gradients. Kernels are built once per subclass and shared by all its instances.
 """
 import numpy as np
 import taichi as ti
@@ -107,8 +108,12 @@ def _build_kernels(cls):
 
     @ti.func
     def solve_one(x: ti.template(), inv_mass: ti.template(), idx: ti.template(),
-                  data: ti.template(), j, inv_h2, reset):
-        """XPBD update of constraint j: returns (ids, dlambda, grad); dlambda 0 if inactive."""
+                  data: ti.template(), j, inv_h2, reset, share: ti.template(), omega,
+                  split: ti.template()):
+        """XPBD update of constraint j: returns (ids, dlambda, grad); dlambda 0 if inactive.
+        split (Jacobi): each particle's mass is split among the share[k] constraints of the
+        group that move it (Tonge et al. 2012), so w_k share_k in the denominator, and lambda
+        sums omega dlambda, the multiplier the averaged apply gives the particles."""
         ids = idx[j]
         dl = 0.0
         C, grad = constraint(x, idx, data, j)
@@ -118,10 +123,13 @@ def _build_kernels(cls):
             a = data[j, A] * inv_h2
             denom = a
             for k in ti.static(range(arity)):
-                denom += inv_mass[ids[k]] * grad[k, :].norm_sqr()
+                w = inv_mass[ids[k]]
+                if ti.static(split):
+                    w *= ti.max(share[ids[k]], 1.0)
+                denom += w * grad[k, :].norm_sqr()
             if denom > EPS:
                 dl = (-C - a * data[j, L]) / denom
-                data[j, L] += dl
+                data[j, L] += omega * dl if ti.static(split) else dl
         return ids, dl, grad
 
     @kernel
@@ -133,7 +141,8 @@ def _build_kernels(cls):
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(start, end):
-            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
+            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset, inv_mass,
+                                      1.0, False)
             if dl != 0:
                 for k in ti.static(range(arity)):
                     if ti.static(track):    # sum m D x dx (ScalarConstraint.spin)
@@ -146,15 +155,27 @@ def _build_kernels(cls):
                        dx: ti.types.ndarray(), dn: ti.types.ndarray(), inv_h2: float,
                        reset: ti.i32, omega: float, serial: ti.template(),
                        serial_apply: ti.template()):
+        # dn first counts each particle's share, the active constraints that move it, so
+        # that the apply's average, omega sum(dx) / share, moves it by omega w grad
+        # dlambda per constraint: the compliance then holds at the fixed point. Counted
+        # only where dlambda != 0, a cloth hung 6.4x softer than its compliance.
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
-            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset)
+            ids = idx[j]
+            if ids[arity] != 0:
+                for k in ti.static(range(arity)):
+                    if inv_mass[ids[k]] > 0:
+                        dn[ids[k]] += 1.0
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
+        for j in range(idx.shape[0]):
+            ids, dl, grad = solve_one(x, inv_mass, idx, data, j, inv_h2, reset, dn, omega,
+                                      True)
             if dl != 0:
                 for k in ti.static(range(arity)):
                     if inv_mass[ids[k]] > 0:
-                        dx[ids[k]] += inv_mass[ids[k]] * dl * grad[k, :]
-                        dn[ids[k]] += 1.0
+                        dx[ids[k]] += dn[ids[k]] * inv_mass[ids[k]] * dl * grad[k, :]
         jacobi_apply(x, x, dx, dn, omega, False, serial_apply)      # one launch per pass
 
     @kernel
@@ -167,8 +188,7 @@ def _build_kernels(cls):
         C^2 / 2 alpha overstated it many times over: the solver had not applied that force
         (a tablecloth landing "stored" 11 J where its fall released 0.06 J). Before any
         substep (lambda 0, inv_h2 0) it is C^2 / 2 alpha. Under the Jacobi solver lambda
-        sums the corrections before they are averaged, so there it reads high (up to the
-        model's bound)."""
+        is the multiplier the averaged apply gave the particles (solve_one, split)."""
         m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
             if idx[j][arity] != 0:
