@@ -1,9 +1,12 @@
 """A balloon inflates on the floor and is knocked around by a volley of heavy balls: rigid
 balls wait on the floor on either side and, once the balloon is full, are thrown at it one
-after another, from left and right in turn."""
+after another, from left and right in turn. The check asserts the balloon's volume, that the
+volley moves it but keeps it in the picture, and that no energy is gained (the gas's work p dV
+and the throws' counted)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "balloon"
 description = "a balloon inflating (pressure ramp) and knocked around by a volley of balls"
@@ -61,6 +64,7 @@ def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=10, iterat
         velocities.append((-side * 2.5, 2.2, -0.5 * z))
     scene.add_constraint(Throws(balls, [t for t, _, _ in THROWS], velocities))
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.5)
+    watch_energy(scene)      # the gas's and the throws' work counted (check)
     return scene
 
 
@@ -76,3 +80,4 @@ def check(world):
         off = float(np.hypot(c[0], c[2]))
         assert off > 0.05, f"the volley did not move the balloon (centre {off:.3f} m off)"
         assert off < 0.8, f"the balloon was knocked {off:.2f} m away, out of the picture"
+    assert_no_energy_gain(world)
