@@ -56,6 +56,13 @@ bench: setup
 	$(BIN)/python benchmarks/bench_capture.py --write
 	$(BIN)/python benchmarks/bench_render.py --write
 	$(BIN)/python benchmarks/bench_demos.py --write
+	$(BIN)/python benchmarks/bench_parallel.py --write
+	$(BIN)/python benchmarks/bench_first_frame.py --write
+	$(BIN)/python benchmarks/bench_deep_water.py --write
+	$(BIN)/python benchmarks/bench_deep_water.py --warm 0 --write
+	$(BIN)/python benchmarks/bench_sound.py --write
+	$(BIN)/python benchmarks/bench_mpm.py --write
+	$(BIN)/python benchmarks/energy_audit.py --write
 	$(BIN)/python benchmarks/bench_peers.py --write
 
 # The peers' venvs for bench_peers.py (../shared/peers/README.md): optional, outside git.
