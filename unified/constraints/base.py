@@ -15,7 +15,8 @@ Chentanez 2016):
 in every solver mode: Jacobi with averaging and SOR factor omega (each particle's mass split
 among the constraints that move it, so that the average keeps the compliance), Gauss-Seidel
 over colour batches (greedy colouring at attach), and a global solve for all lambdas by
-matrix-free conjugate gradients. Kernels are built once per subclass and shared by all its instances.
+matrix-free conjugate gradients. Kernels are built once per subclass and shared by all its
+instances.
 """
 import numpy as np
 import taichi as ti
@@ -157,8 +158,9 @@ def _build_kernels(cls):
                        serial_apply: ti.template()):
         # dn first counts each particle's share, the active constraints that move it, so
         # that the apply's average, omega sum(dx) / share, moves it by omega w grad
-        # dlambda per constraint: the compliance then holds at the fixed point. Counted
-        # only where dlambda != 0, a cloth hung 6.4x softer than its compliance.
+        # dlambda per constraint, and lambda sums what the particles were given: the
+        # compliance then holds at the fixed point. lambda summed dlambda while the apply
+        # gave omega / share of it, and a cloth hung 6.4x softer than its compliance.
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
