@@ -132,14 +132,6 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         # stabilization pass removes the rest without adding speed.
                         target = ti.min(rest, sep_ref + dep_step)
                     pen = target - sep
-                    if ti.static(not friction):
-                        # Stabilization leaves a resting contact between grains, no deeper
-                        # than what this substep's main pass removes, to the frictional pass:
-                        # moved here without friction, piles crept down their slopes at cm/s.
-                        # Grains only: a rigid pile's bodies, left to the main pass, gained
-                        # 92 J (2.4% of what they released).
-                        if pen <= dep_step and (phase[i] & phase[j] & GRAIN) != 0:
-                            pen = 0.0
                     # The contact's normal and friction displacements so far this substep
                     # (friction passes): friction is bounded by mu times the whole normal
                     # displacement, not by the overlap left for this pass (tiny after the
@@ -336,8 +328,8 @@ class ParticleContacts(Constraint):
 
     def stabilize(self, world, h):
         ps = world.particles
-        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0,
-                   self.max_depenetration_speed * h, False, True, self._last(world, True))
+        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0, 0.0, False, True,
+                   self._last(world, True))
 
     def project(self, world, h):
         ps = world.particles
