@@ -491,6 +491,37 @@ def test_meshes_in_assets_make_a_balloon_and_a_cloth():
     assert abs(world.stats()["residuals"]["ball.volume"]["volume_ratio"] - 1) < 0.01
 
 
+def hanging_stretchy_cloth(solver, substeps=20, iterations=40):
+    """A 9 x 9 cloth of compliant stretch edges (no shear, bending or tethers) hanging from
+    its top edge, damped to rest over 400 frames: its stored energy over half the work its
+    weight did (Clapeyron's theorem for a linear elastic body loaded from rest, so 1), and
+    its deepest sag [m]."""
+    scene = u.Scene(radius=0.02, substeps=substeps, iterations=iterations, solver=solver,
+                    damping=1.0, particle_collisions=False)
+    scene.add_cloth((0.4, 0.4), resolution=(9, 9), origin=(0, 1, 0), plane="xy",
+                    stretch_compliance=2e-3, shear=None, bending=None, tethers=False,
+                    self_collide=False, pinned=lambda p: p[:, 1] > 1.4 - 1e-6)
+    world = scene.build()
+    x0 = world.positions()
+    world.step(400)
+    x, w = world.positions(), world.particles.inv_mass.to_numpy()
+    free = w > 0
+    drop = x0[free, 1] - x[free, 1]
+    half_work = 0.5 * np.sum(9.81 * drop / w[free])
+    return world.stats()["elastic_energy"] / half_work, float(drop.max())
+
+
+def test_a_jacobi_cloth_is_as_stiff_as_its_compliance_and_stores_what_its_load_did():
+    """Under Jacobi each particle of a cloth is moved by about six stretch edges: its stored
+    energy read 6.2x half the work of its weight, and it sagged 6.2x as deep as in
+    Gauss-Seidel order, at any iteration count (its masses now split among the edges,
+    base.py). Converged (20 x 40), both orders hang the same cloth."""
+    jacobi, sag_j = hanging_stretchy_cloth("jacobi")
+    gs, sag_gs = hanging_stretchy_cloth("gauss-seidel")
+    assert abs(jacobi - 1) < 0.03 and abs(gs - 1) < 0.03, (jacobi, gs)
+    assert abs(sag_j / sag_gs - 1) < 0.05, (sag_j, sag_gs)
+
+
 @pytest.mark.parametrize("solver, bound", [("jacobi", 0.04), ("gauss-seidel", 0.01),
                                            ("cg", 0.01)])
 def test_cloth_groups_converge_in_every_solver_mode(solver, bound):

@@ -160,7 +160,7 @@ def _build_kernels(cls):
         # that the apply's average, omega sum(dx) / share, moves it by omega w grad
         # dlambda per constraint, and lambda sums what the particles were given: the
         # compliance then holds at the fixed point. lambda summed dlambda while the apply
-        # gave omega / share of it, and a cloth hung 6.4x softer than its compliance.
+        # gave omega / share of it, and a cloth hung 6.2x softer than its compliance.
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
