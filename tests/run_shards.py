@@ -2,8 +2,9 @@
 share of the tests (conftest's --shard, balanced by the slowest tests' seconds in
 tests/durations.txt), each with its own Taichi runtime. Most of the suite's kernels
 run on one thread (loops under 50k items stay serial), so two shards keep 2 cores busy
-(docs/PERFORMANCE.md, "Test suite", has what it saves). Arguments are passed to each pytest; the exit status is the
-worst of theirs, and each shard's report is printed when it ends.
+(docs/PERFORMANCE.md, "Test suite", has what it saves). Arguments are passed to each
+pytest; the exit status is the worst of theirs, and each shard's report is printed when it
+ends.
 
     python tests/run_shards.py [-j N] [--record] [pytest arguments...]
 

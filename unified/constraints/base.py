@@ -161,6 +161,7 @@ def _build_kernels(cls):
         # dlambda per constraint, and lambda sums what the particles were given: the
         # compliance then holds at the fixed point. lambda summed dlambda while the apply
         # gave omega / share of it, and a cloth hung 6.2x softer than its compliance.
+        # Counted every pass, not kept: tearing and set_active_mask change the shares.
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for j in range(idx.shape[0]):
