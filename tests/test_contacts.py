@@ -69,12 +69,12 @@ def test_a_knocked_tower_falls_and_stands_until_struck():
 
 
 @pytest.mark.slow
-def test_a_collapsed_pile_is_as_high_as_its_friction_holds_it():
+def test_a_collapsed_pile_is_as_high_as_its_friction_holds_it_and_comes_to_rest():
     """A loose column of 1536 grains at the granular demo's settings (3 x 2, sor 1.5): the
-    pile left after 6 s stands higher for each larger mu, and at mu = 1 it lies nearly still
-    (99th-percentile speed 1.2 mm/s; at mu <= 0.6 piles still creep at a few cm/s, the
-    report's contacts section)."""
-    runs = {mu: lab.repose(mu, side=8) for mu in (0.2, 0.4, 0.6, 0.8, 1.0)}
+    pile left after 10 s stands higher for each larger mu, and every pile lies still (99th-
+    percentile speed under 1 mm/s; measured 0.05-0.3). While the stabilization removed all
+    of a resting pile's overlap, without friction, piles at mu <= 0.6 crept at 14-53 mm/s."""
+    runs = {mu: lab.repose(mu, side=8, seconds=10.0) for mu in (0.2, 0.4, 0.6, 0.8, 1.0)}
     heights = [runs[mu]["height"] for mu in sorted(runs)]
     assert all(b > a for a, b in zip(heights, heights[1:])), runs
-    assert runs[1.0]["p99_speed"] < 2e-3, runs[1.0]
+    assert all(r["p99_speed"] < 1e-3 for r in runs.values()), runs

@@ -11,7 +11,15 @@ Overlaps present at the start of a substep (spawned overlapping, or left over) a
 the stabilization pass of sec. 4.4: contacts projected on the start positions move x and
 x_prev together, so separating adds no velocity. The main pass corrects the penetration that
 arises during the substep in full, and older overlap at no more than a bounded speed, so
-particles spawned inside each other drift apart instead of exploding.
+particles spawned inside each other drift apart instead of exploding. Between grains the
+stabilization leaves a slop (half the main pass's allowance, as Box2D's linear slop) that
+the main pass removes, with friction: the few iterations of a substep leave a resting
+pile's gravity partly unresolved, and when the stabilization removed all of that overlap,
+along the normals and without friction, the pile's grains slid a little every substep (a
+collapsed pile crept at 14-53 mm/s whatever mu; it rests now). The main pass's allowance
+between grains is the other half, so the two together still bound what an over-dense
+spawn's layers add up to in the last iteration's sweep (with the whole allowance, an
+over-dense block threw grains out of its box).
 """
 import taichi as ti
 
@@ -24,6 +32,10 @@ from ..quaternion import quat_to_matrix
 from .rigid import FACES, GRAD, PHI, Q
 
 SHOCK_LEVEL = 0.02  # a neighbour lower by more than this x 2r is below (the sweep fixes it)
+# Between grains the stabilization leaves an overlap of up to this share of the main pass's
+# allowance (max depenetration speed x h) to the main pass, whose allowance shrinks by as
+# much (module docstring).
+GRAIN_SLOP = 0.5
 FACE_COS = 0.9     # a rigid-rigid contact within ~26 deg of the surface normal is face on face
 
 
@@ -130,8 +142,14 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         # Overlap left at the start of the substep is pushed apart here at no
                         # more than dep_step (= max depenetration speed x h) per substep; the
                         # stabilization pass removes the rest without adding speed.
-                        target = ti.min(rest, sep_ref + dep_step)
+                        allowance = dep_step
+                        if (phase[i] & phase[j] & GRAIN) != 0:
+                            allowance = (1.0 - GRAIN_SLOP) * dep_step
+                        target = ti.min(rest, sep_ref + allowance)
                     pen = target - sep
+                    if ti.static(not friction):     # stabilization: dep_step is the slop
+                        if (phase[i] & phase[j] & GRAIN) != 0:
+                            pen -= dep_step
                     # The contact's normal and friction displacements so far this substep
                     # (friction passes): friction is bounded by mu times the whole normal
                     # displacement, not by the overlap left for this pass (tiny after the
@@ -328,7 +346,8 @@ class ParticleContacts(Constraint):
 
     def stabilize(self, world, h):
         ps = world.particles
-        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0, 0.0, False, True,
+        self._pass(world, ps.x_prev, ps.x_prev, ps.x, 0.0, 0.0,
+                   GRAIN_SLOP * self.max_depenetration_speed * h, False, True,
                    self._last(world, True))
 
     def project(self, world, h):
