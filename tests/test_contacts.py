@@ -72,7 +72,7 @@ def test_a_knocked_tower_falls_and_stands_until_struck():
 def test_a_collapsed_pile_is_as_high_as_its_friction_holds_it_and_comes_to_rest():
     """A loose column of 1536 grains at the granular demo's settings (3 x 2, sor 1.5): the
     pile left after 10 s stands higher for each larger mu, and every pile lies still (99th-
-    percentile speed under 1 mm/s; measured 0.05-0.3). While the stabilization removed all
+    percentile speed under 1 mm/s; measured 0.04-0.31). While the stabilization removed all
     of a resting pile's overlap, without friction, piles at mu <= 0.6 crept at 14-53 mm/s."""
     runs = {mu: lab.repose(mu, side=8, seconds=10.0) for mu in (0.2, 0.4, 0.6, 0.8, 1.0)}
     heights = [runs[mu]["height"] for mu in sorted(runs)]
