@@ -72,6 +72,31 @@ def test_the_stored_energy_is_the_materials_energy_density(material):
     assert psi > 0 and stored == pytest.approx(n * 0.01 ** 3 * psi, rel=1e-4)
 
 
+def test_a_flowing_liquid_keeps_its_elastic_part_isochoric_and_stores_what_it_can():
+    """A Newtonian liquid (Herschel-Bulkley, no yield stress) slumping for half a second:
+    every point's elastic b_e keeps det 1 (Yue et al. 2015: it is isochoric), and the
+    stored energy it reads is a small part of the potential energy its fall released
+    (measured 1.4%). The return map kept b_e's trace while it shrank its deviator, so
+    det(b_e) grew with every flow step (to 1.15 here) and the reading with it, to more
+    than the fall had released (0.367 J of 0.352 J)."""
+    scene = u.Scene(radius=0.005)
+    scene.add_plane(friction=0.5)
+    R, H = 0.05, 0.1
+    scene.add_mpm_block((-R, 0, -R), (R, H, R),
+                        u.HerschelBulkley(yield_stress=0.0, consistency=2.0, bulk=1e5,
+                                          shear=1e4),
+                        spacing=0.01, inside=lambda p: p[:, 0] ** 2 + p[:, 2] ** 2 <= R * R)
+    world = scene.build()
+    start = world.stats()["potential_energy"]
+    world.step(30)
+    stats = world.stats()
+    det = np.linalg.det(world.group("mpm").F.to_numpy())
+    assert np.abs(det - 1.0).max() < 1e-3, np.abs(det - 1.0).max()
+    released = start - stats["potential_energy"]
+    assert released > 0.3
+    assert stats["residuals"]["mpm"]["elastic_energy"] < 0.05 * released, stats
+
+
 @pytest.mark.parametrize("youngs_modulus", [2e4, 1e5])
 def test_a_bouncing_jelly_gains_no_energy_once_its_strain_energy_counts(youngs_modulus):
     """A 10 cm Neo-Hookean cube dropped 10 cm onto the floor: its impact stores up to

@@ -193,6 +193,10 @@ def _return_map(row, b, h):
                     lo = mid
             s = 0.5 * (lo + hi)
         b = tr / 3.0 * I + (s / s_trial) * dev
+        # Back to det(b_e) = 1: with its trace kept and its deviator shrunk, b_e's volume
+        # grew at every flow step, and G tr(b_e) / 3 (the flow rule's modulus) and the
+        # stored energy G / 2 (tr(b_e) - 3) with it, though the stress had relaxed.
+        b *= ti.pow(ti.max(b.determinant(), 1e-12), -1.0 / 3.0)
         d_plastic = (s_trial - s) / g_hat
         s_trial = s
     if tau_y > 0:       # the equivalent stress over the yield stress (at most 1 at rest)
