@@ -276,7 +276,8 @@ class ParticleContacts(Constraint):
     mass_scaling: s >= 0, the effective mass ratio per particle diameter of height is e^s
     (Macklin et al. 2014, sec. 4.3; 0 turns it off). `up` is the direction against gravity.
     max_depenetration_speed [m/s]: the fastest that overlap present at the start of a substep
-    is pushed apart by the main pass (the stabilization pass removes it without speed).
+    is pushed apart by the main pass (the stabilization pass removes it without speed;
+    between grains each takes half of that allowance's depth, GRAIN_SLOP).
     """
 
     needs_neighbors = True
