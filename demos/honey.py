@@ -14,6 +14,7 @@ layers (mpm.add_mpm_stream), which the thread would keep as beads."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "honey"
 description = "a thread of honey coiling as it lands on a plate (viscous liquid, MPM)"
@@ -33,6 +34,7 @@ def build(radius=0.00125, viscosity=50.0, height=0.12, speed=0.1, substeps=1, **
     scene.add_mpm_stream((0.0, height, 0.0), honey, speed=speed, radius=NOZZLE, until=4.0,
                          density=1400.0, name="honey", color=(0.86, 0.56, 0.12))
     scene.on_frame(_watch)
+    watch_energy(scene)      # the nozzle's work counted (check)
     return scene
 
 
@@ -78,6 +80,7 @@ def check(world):
     x = world.positions("honey")
     assert np.all(np.isfinite(x)), "NaN in the honey"
     assert x[:, 1].min() > -1e-3, "honey below the plate"
+    assert_no_energy_gain(world)
     if world.time > 3.0:
         off = np.array(world.notes.get("offset", [0.0]))
         assert np.median(off) > 0.25 * NOZZLE, \

@@ -10,6 +10,7 @@ measured each frame by _watch)."""
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "shaving_cream"
 description = "foam squeezed onto a plate: a pile that holds its shape (yield stress, MPM)"
@@ -34,6 +35,7 @@ def build(radius=0.0025, yield_stress=60.0, height=0.16, speed=0.4, substeps=1, 
     scene.add_mpm_stream((0.0, height, 0.0), foam(yield_stress), speed=speed, radius=0.015,
                          until=UNTIL, density=100.0, name="cream", color=(0.96, 0.96, 0.93))
     scene.on_frame(_watch)
+    watch_energy(scene)      # the nozzle's work counted (check)
     return scene
 
 
@@ -56,6 +58,7 @@ def check(world):
     x = world.positions("cream")
     assert np.all(np.isfinite(x)), "NaN in the foam"
     assert x[:, 1].min() > -1e-3, "foam below the plate"
+    assert_no_energy_gain(world)
     notes = world.notes
     if world.time < UNTIL + 0.5 or "time" not in notes:
         return

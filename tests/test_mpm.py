@@ -195,6 +195,27 @@ def test_a_stream_releases_its_particles_at_the_nozzle_over_time():
     assert h.emitter.emitted == h.count
 
 
+@pytest.mark.parametrize("substeps", [1, 60])
+def test_a_streams_energy_balance_holds_with_its_nozzles_work(substeps):
+    """A stream poured 0.3 m onto a plate, at the substeps its waves ask (10 a frame) and at
+    60: its nozzle does (negative) work, carrying what it holds at its speed against gravity
+    and putting its held points on the grid back to that speed, and the energy never rises
+    by more than 1% of what it has released plus 1 mJ beyond it (measured 0.10 and 0.06 mJ
+    of 0.73 and 0.72 J). The nozzle's work was not measured (None), so no stream could be
+    checked."""
+    scene = u.Scene(radius=0.005, substeps=substeps)
+    scene.add_plane(friction=0.5)
+    scene.add_mpm_stream((0, 0.3, 0), u.HerschelBulkley(consistency=5.0), speed=0.5,
+                         until=0.4, spacing=0.01)
+    watch_energy(scene)
+    world = scene.build()
+    world.step(60)
+    work = world.stats()["driver_work"]
+    assert work is not None and work < 0, work
+    assert world.notes["energy_released"] > 0.01, world.notes
+    assert_no_energy_gain(world)
+
+
 def test_a_scene_without_mpm_has_no_mpm_group():
     scene = u.Scene()
     scene.add_particle_block((0, 0, 0), (0.1, 0.1, 0.1))

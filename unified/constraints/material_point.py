@@ -230,8 +230,8 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                  release: ti.types.ndarray(), clock: ti.types.ndarray(),
                  grid: ti.types.ndarray(), window: ti.types.ndarray(),
                  shapes: ti.types.ndarray(), n_shapes: ti.i32,
-                 h: float, dx: float, flip: float, streams: ti.template(),
-                 serial: ti.template()):
+                 h: float, dx: float, flip: float, gravity: ti.types.ndarray(),
+                 work: ti.types.ndarray(), streams: ti.template(), serial: ti.template()):
     inv_dx = 1.0 / dx
     size = ti.Vector([grid.shape[0], grid.shape[1], grid.shape[2]])
     t_end = clock[0] + h
@@ -243,12 +243,16 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
     # of them take part in the transfer as a heavy, moving wall, so the material that left
     # hangs from the nozzle (without them each layer fell free of the next).
     if ti.static(streams):
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
         for k in range(ids.shape[0]):
             i = ids[k]
             if release[k, TAU] > t_end:
                 vel = ti.Vector([release[k, VEL], release[k, VEL + 1], release[k, VEL + 2]])
                 out = ti.Vector([release[k, OUT], release[k, OUT + 1], release[k, OUT + 2]])
                 x[i] = out + vel * (t_end - release[k, TAU])
+                # the nozzle's work: it carries them at its speed against gravity
+                work[0] -= pdata[k, MASS] * gravity[0].dot(x[i] - x_prev[i])
                 x_grid[k] = x[i]
                 x_start[k] = x_prev[i]
                 v[i] = vel
@@ -346,6 +350,24 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 F[k] = b
                 pdata[k, PLASTIC] += d_plastic
                 pdata[k, OVER] = over
+        elif ti.static(streams):
+            if _on_grid(release, k, t_end, dx, streams):
+                # A held point on the grid, weighing NOZZLE_MASS times its own mass there: it
+                # would leave with v' (the transfer's velocity, as a released point's) and
+                # the nozzle puts it back to its own speed, doing 1/2 M (v^2 - v'^2) of work:
+                # what it gives the thread it holds, and what it takes back.
+                i = ids[k]
+                base, fx, w = _stencil(x_prev[i], o, inv_dx, size)
+                new_v = ti.Vector([0.0, 0.0, 0.0])
+                old_v = ti.Vector([0.0, 0.0, 0.0])
+                for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+                    gv = grid[base + ti.Vector([a, b, c])]
+                    weight = w[a, 0] * w[b, 1] * w[c, 2]
+                    new_v += weight * ti.Vector([gv[0], gv[1], gv[2]])
+                    old_v += weight * ti.Vector([gv[4], gv[5], gv[6]])
+                left = new_v + flip * (v[i] - old_v)
+                held = NOZZLE_MASS * pdata[k, MASS]
+                work[0] += 0.5 * held * (v[i].dot(v[i]) - left.dot(left))
 
 
 @kernel
@@ -531,6 +553,7 @@ class MaterialPoints(Constraint):
         self.shapes = packed_shapes(world.colliders)
         self.n_shapes = len(world.colliders)
         self._measures = ti.ndarray(real, 8)
+        self.work_done = ti.ndarray(real, 1)        # [J] the streams' nozzles, since frame 0
         self.reset(world)
 
     def reset(self, world):
@@ -547,6 +570,7 @@ class MaterialPoints(Constraint):
         self.J.from_numpy(np.ones(n, dtype=runtime.np_real()))
         self.pdata.from_numpy(self._pdata0)
         self.clock.fill(0)
+        self.work_done.fill(0)
         self.grid.fill(0)
         self.window.from_numpy(np.zeros(6, dtype=np.int32))
 
@@ -555,7 +579,8 @@ class MaterialPoints(Constraint):
         _mpm_substep(ps.x, ps.x_prev, ps.v, ps.step, self.x_grid, self.x_start, self.ids,
                      self.F, self.C, self.J, self.pdata, self.mat, self.table, self.release,
                      self.clock, self.grid, self.window, self.shapes, self.n_shapes, h,
-                     self.dx, self.flip, self.streams, self.serial)
+                     self.dx, self.flip, world.gravity_vec, self.work_done, self.streams,
+                     self.serial)
 
     def _share(self, world, also_prev):
         if self.moved_by_others:
@@ -594,9 +619,10 @@ class MaterialPoints(Constraint):
         return out
 
     def work(self, world):
-        """A stream's material is moved out of its nozzle along the stream: what that brings
-        in is not measured (None); blocks get no work from outside."""
-        return None if self.streams else 0.0
+        """[J] what the streams' nozzles did since frame 0 (they carry the material they
+        hold at their speed against gravity, and put the held points on the grid back to it
+        every substep: _mpm_substep); blocks get no work from outside."""
+        return float(self.work_done.to_numpy()[0]) if self.streams else 0.0
 
     def grid_mass(self, world):
         """[kg] the mass on the grid after the last substep's transfers (a stream's held
