@@ -138,17 +138,18 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                             n, sep = _sdf_normal(i, j, d, dist, body, rigid, bodies, rest)
                             sep_ref = (x_ref[i] - x_ref[j]).dot(n)
                     target = rest
+                    grains = (phase[i] & phase[j] & GRAIN) != 0
                     if ti.static(friction):
                         # Overlap left at the start of the substep is pushed apart here at no
                         # more than dep_step (= max depenetration speed x h) per substep; the
                         # stabilization pass removes the rest without adding speed.
                         allowance = dep_step
-                        if (phase[i] & phase[j] & GRAIN) != 0:
+                        if grains:
                             allowance = (1.0 - GRAIN_SLOP) * dep_step
                         target = ti.min(rest, sep_ref + allowance)
                     pen = target - sep
                     if ti.static(not friction):     # stabilization: dep_step is the slop
-                        if (phase[i] & phase[j] & GRAIN) != 0:
+                        if grains:
                             pen -= dep_step
                     # The contact's normal and friction displacements so far this substep
                     # (friction passes): friction is bounded by mu times the whole normal

@@ -97,6 +97,27 @@ def _stencil(xp, origin, inv_dx, size):
 
 
 @ti.func
+def _grid_to_particle(grid: ti.template(), xp, vp, origin, inv_dx, size, dx, flip):
+    """What the grid gives a point at xp of velocity vp: (the grid's velocity there, the
+    APIC matrix C, the velocity it leaves with: the grid's, keeping `flip` of what the
+    transfer smoothed away)."""
+    base, fx, w = _stencil(xp, origin, inv_dx, size)
+    new_v = ti.Vector([0.0, 0.0, 0.0])
+    old_v = ti.Vector([0.0, 0.0, 0.0])
+    new_C = ti.Matrix.zero(float, 3, 3)
+    for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
+        off = ti.Vector([a, b, c])
+        dpos = (off.cast(float) - fx) * dx
+        weight = w[a, 0] * w[b, 1] * w[c, 2]
+        gv = grid[base + off]
+        vi = ti.Vector([gv[0], gv[1], gv[2]])
+        new_v += weight * vi
+        old_v += weight * ti.Vector([gv[4], gv[5], gv[6]])
+        new_C += 4.0 * inv_dx * inv_dx * weight * vi.outer_product(dpos)
+    return new_v, new_C, new_v + flip * (vp - old_v)
+
+
+@ti.func
 def _node(q, span):
     """The q-th node of a window spanning `span` nodes (row-major)."""
     return ti.Vector([q // (span[1] * span[2]), (q // span[2]) % span[1], q % span[2]])
@@ -323,21 +344,8 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
         if _released(release, k, t_end, streams):
             i = ids[k]
             xp = x_prev[i]
-            base, fx, w = _stencil(xp, o, inv_dx, size)
-            new_v = ti.Vector([0.0, 0.0, 0.0])
-            old_v = ti.Vector([0.0, 0.0, 0.0])
-            new_C = ti.Matrix.zero(float, 3, 3)
-            for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
-                off = ti.Vector([a, b, c])
-                dpos = (off.cast(float) - fx) * dx
-                weight = w[a, 0] * w[b, 1] * w[c, 2]
-                gv = grid[base + off]
-                vi = ti.Vector([gv[0], gv[1], gv[2]])
-                new_v += weight * vi
-                old_v += weight * ti.Vector([gv[4], gv[5], gv[6]])
-                new_C += 4.0 * inv_dx * inv_dx * weight * vi.outer_product(dpos)
-            # Moves with the grid's velocity; keeps `flip` of what the transfer smoothed away.
-            v[i] = new_v + flip * (v[i] - old_v)
+            new_v, new_C, left = _grid_to_particle(grid, xp, v[i], o, inv_dx, size, dx, flip)
+            v[i] = left
             x[i] = xp + h * new_v
             x_grid[k] = x[i]
             x_start[k] = xp
@@ -357,15 +365,8 @@ def _mpm_substep(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.
                 # the nozzle puts it back to its own speed, doing 1/2 M (v^2 - v'^2) of work:
                 # what it gives the thread it holds, and what it takes back.
                 i = ids[k]
-                base, fx, w = _stencil(x_prev[i], o, inv_dx, size)
-                new_v = ti.Vector([0.0, 0.0, 0.0])
-                old_v = ti.Vector([0.0, 0.0, 0.0])
-                for a, b, c in ti.static(ti.ndrange(3, 3, 3)):
-                    gv = grid[base + ti.Vector([a, b, c])]
-                    weight = w[a, 0] * w[b, 1] * w[c, 2]
-                    new_v += weight * ti.Vector([gv[0], gv[1], gv[2]])
-                    old_v += weight * ti.Vector([gv[4], gv[5], gv[6]])
-                left = new_v + flip * (v[i] - old_v)
+                _v, _C, left = _grid_to_particle(grid, x_prev[i], v[i], o, inv_dx, size, dx,
+                                                 flip)
                 held = NOZZLE_MASS * pdata[k, MASS]
                 work[0] += 0.5 * held * (v[i].dot(v[i]) - left.dot(left))
 
