@@ -12,11 +12,10 @@ the demos' checks, counting from the end of frame 1, leave out); "released" the 
 fell below its start. "drivers" names the groups that may do work on the scene
 (a balloon's gas, wind, emitters and streams, turned rod ends, the scene file's own
 groups), starred where their work is not measured, and "unseen" the stored energy the
-total leaves out (hard constraints store none, nor do rigid bodies, and a target-volume
-gas is a source whose work p dV is counted; a force-driven scene's springs and
-conservative fields are counted, and the material points' strain energy; an ideal gas's
-energy is not): a gain with neither is energy
-from nowhere. --set changes a Scene setting before the build (substeps=12,
+total leaves out (hard constraints' stretch is counted, rigid bodies store none, a
+target-volume gas is a source whose work p dV is counted; a force-driven scene's springs
+and conservative fields are counted, and the material points' strain energy; an ideal
+gas's energy is not): a gain with neither is energy from nowhere. --set changes a Scene setting before the build (substeps=12,
 stabilization_iterations=0, max_depenetration_speed=0.01), --build passes an argument to
 the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
 ENERGY markers (with --only, the other demos' rows are kept).

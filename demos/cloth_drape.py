@@ -11,6 +11,7 @@ import numpy as np
 
 import unified as u
 from unified import geometry
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "cloth_drape"
 description = "a round tablecloth draped over a ball, its skirt buckling into folds"
@@ -30,6 +31,7 @@ def build(size=0.75, radius=0.02, substeps=12, iterations=3, **settings):
     scene.add_aerodynamics(cloth, drag=1.0, lift=0.3)     # still air: drag calms the skirt
     scene.add_sphere_collider(BALL[0], r, friction=0.6)
     scene.add_plane((0, 0, 0), (0, 1, 0), friction=0.3)
+    watch_energy(scene)     # the air only takes energy out; its work is counted (check)
     return scene
 
 
@@ -66,6 +68,7 @@ def check(world):
     assert not inside.any(), f"{inside.sum()} cloth particles inside the ball"
     strain = world.stats()["residuals"]["cloth.stretch"]["max_strain"]
     assert strain < 0.05, f"cloth stretched by {strain:.1%} (more than 5%)"
+    assert_no_energy_gain(world)
     if world.time > 2.0:            # landed: it still covers the ball, centred, in folds
         off = np.hypot(*(x.mean(axis=0) - centre)[[0, 2]])
         assert off < 0.03, f"the cloth slid {off:.3f} m off the ball's axis"

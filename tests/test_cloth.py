@@ -491,15 +491,15 @@ def test_meshes_in_assets_make_a_balloon_and_a_cloth():
     assert abs(world.stats()["residuals"]["ball.volume"]["volume_ratio"] - 1) < 0.01
 
 
-def hanging_stretchy_cloth(solver, substeps=20, iterations=40):
-    """A 9 x 9 cloth of compliant stretch edges (no shear, bending or tethers) hanging from
-    its top edge, damped to rest over 400 frames: its stored energy over half the work its
-    weight did (Clapeyron's theorem for a linear elastic body loaded from rest, so 1), and
-    its deepest sag [m]."""
+def hanging_stretchy_cloth(solver, substeps=20, iterations=40, compliance=2e-3):
+    """A 9 x 9 cloth of stretch edges of `compliance` (no shear, bending or tethers) hanging
+    from its top edge, damped to rest over 400 frames: its stored energy over half the work
+    its weight did (Clapeyron's theorem for a linear elastic body loaded from rest, so 1),
+    and its deepest sag [m]."""
     scene = u.Scene(radius=0.02, substeps=substeps, iterations=iterations, solver=solver,
                     damping=1.0, particle_collisions=False)
     scene.add_cloth((0.4, 0.4), resolution=(9, 9), origin=(0, 1, 0), plane="xy",
-                    stretch_compliance=2e-3, shear=None, bending=None, tethers=False,
+                    stretch_compliance=compliance, shear=None, bending=None, tethers=False,
                     self_collide=False, pinned=lambda p: p[:, 1] > 1.4 - 1e-6)
     world = scene.build()
     x0 = world.positions()
@@ -520,6 +520,24 @@ def test_a_jacobi_cloth_is_as_stiff_as_its_compliance_and_stores_what_its_load_d
     gs, sag_gs = hanging_stretchy_cloth("gauss-seidel")
     assert abs(jacobi - 1) < 0.03 and abs(gs - 1) < 0.03, (jacobi, gs)
     assert abs(sag_j / sag_gs - 1) < 0.05, (sag_j, sag_gs)
+
+
+@pytest.mark.parametrize("solver", ["gauss-seidel", "jacobi"])
+def test_a_hard_cloth_stores_what_its_load_did_at_any_step(solver):
+    """Hard (compliance 0) edges solved with a few iterations still stretch under a load,
+    by less as the steps shrink and the iterations grow, and give that stretch back: an
+    elastic material of the step's making. They were counted as storing nothing (energy
+    from nowhere where a tablecloth's stretched rim sprang back: cloth_drape "gained" 15 mJ,
+    46 mJ at 6 substeps). Their count, |C| |f| / 2 as for a compliant edge, is half the work
+    the weight did (Clapeyron) within 3% whatever the sag (measured 0.990-1.018 at sags of
+    0.12-26 mm; in f32 the 0.2 mm sag of 20 x 8 iterations under Jacobi reads 1.032, 1.000
+    in f64)."""
+    sags = []
+    for substeps, iterations in ((5, 1), (10, 2), (10, 4)):
+        ratio, sag = hanging_stretchy_cloth(solver, substeps, iterations, compliance=0.0)
+        assert abs(ratio - 1) < 0.03, (substeps, iterations, ratio, sag)
+        sags.append(sag)
+    assert sags[0] > 10 * sags[2] > 0, sags        # the material is the step's: it stiffens
 
 
 @pytest.mark.parametrize("solver, bound", [("jacobi", 0.04), ("gauss-seidel", 0.01),

@@ -43,7 +43,7 @@ def residuals(world):
 
 
 def add_energy(world, stats):
-    """stats["elastic_energy"]: the groups' stored elastic energy (each compliant group's
+    """stats["elastic_energy"]: the groups' stored elastic energy (each constraint group's
     "elastic_energy" residual), and stats["energy"] = kinetic + gravity's potential +
     elastic + the spin energy of what the particles' kinetic energy leaves out (a group's
     "spin_energy": rod segments' rotation) [J]; in a force-driven scene also

@@ -189,9 +189,14 @@ def _build_kernels(cls):
         h^2 the force the last substep applied; converged, that is the model's C^2 / 2 alpha,
         and it is never counted above it. Unconverged (few iterations on a stiff cloth),
         C^2 / 2 alpha overstated it many times over: the solver had not applied that force
-        (a tablecloth landing "stored" 11 J where its fall released 0.06 J). Before any
-        substep (lambda 0, inv_h2 0) it is C^2 / 2 alpha. Under the Jacobi solver lambda
-        is the multiplier the averaged apply gave the particles (solve_one, split)."""
+        (a tablecloth landing "stored" 11 J where its fall released 0.06 J). A hard one
+        (alpha 0) stores |C| |f| / 2 too: a finite number of iterations leaves it the error
+        C under the force f, an elastic material whose compliance |C| / |f| depends on the
+        step and the iterations (Macklin, Mueller & Chentanez 2016, sec. 3), and what its
+        stretch gives back was energy from nowhere while it was counted as none. Before
+        any substep (lambda 0, inv_h2 0) a compliant one stores C^2 / 2 alpha, a hard one
+        nothing. Under the Jacobi solver lambda is the multiplier the averaged apply gave
+        the particles (solve_one, split)."""
         m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
             if idx[j][arity] != 0:
@@ -200,13 +205,12 @@ def _build_kernels(cls):
                 ti.atomic_max(m, e)
                 total += e
                 count += 1
-                if data[j, A] > 0:      # the stored energy of a compliant one (docstring)
-                    model = 0.5 * C * C / data[j, A]
-                    lam = data[j, L]
-                    if lam != 0 and inv_h2 > 0:
-                        energy += ti.min(0.5 * ti.abs(C * lam) * inv_h2, model)
-                    else:
-                        energy += model
+                lam, alpha = data[j, L], data[j, A]     # stored energy: the docstring
+                stored = 0.5 * ti.abs(C * lam) * inv_h2
+                if alpha > 0:
+                    model = 0.5 * C * C / alpha
+                    stored = ti.min(stored, model) if lam != 0 and inv_h2 > 0 else model
+                energy += stored
         out[0], out[1], out[2] = m, total / ti.max(count, 1), energy
 
     @kernel
@@ -394,7 +398,6 @@ class ScalarConstraint(Constraint):
             bad = self.indices[(self.indices < 0) | (self.indices >= n)][0]
             raise ValueError(f"{self.name}: particle index {bad} out of range [0, {n})")
         self.mode = world.solver
-        self._compliant = bool(np.any(self.compliance > 0))    # stores elastic energy
         self.serial = runtime.serial(self.count)
         self.serial_sweep = runtime.serial(self.count, self.serial_limit)
         order, self.color_offsets = self.constraint_order(ps.inv_mass)
@@ -523,8 +526,7 @@ class ScalarConstraint(Constraint):
                                  1.0 / h ** 2 if h else 0.0, self._out)
         worst, mean, energy = self._out.to_numpy().tolist()
         out = {self.residual_key: float(worst), self.mean_key: float(mean)}
-        if self._compliant:
-            out["elastic_energy"] = float(energy)
+        out["elastic_energy"] = float(energy)
         return out
 
 
