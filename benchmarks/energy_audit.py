@@ -48,9 +48,9 @@ def drivers(world, module):
             unmeasured.append(g.name)
         if own or work is None or work != 0 or isinstance(g, (Aerodynamics, FluidEmitter)):
             out.append(g.name)
-    fields = world.solver_impl.integrator.working_fields() \
-        if world.solver_impl.integrator is not None else []
-    return out + fields, unmeasured + fields
+    integrator = world.solver_impl.integrator       # force fields with no potential
+    fields = [type(f).__name__ for f in integrator.working] if integrator is not None else []
+    return out + fields, unmeasured
 
 
 def net_energy(world):

@@ -8,6 +8,7 @@ import numpy as np
 import taichi as ti
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "particle_dreams"
 description = "fountains of particles in a vortex and turbulence, bouncing, recycled"
@@ -32,13 +33,23 @@ def _uniform(i, life, k, seed):
     return ti.f32(h >> ti.u32(8)) / 16777216.0
 
 
+@ti.func
+def _energy(x, v, m, g):
+    return m * (0.5 * v.norm_sqr() - g.dot(x))
+
+
 @ti.kernel
-def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray(),
-             lives: ti.types.ndarray(), source: ti.types.ndarray(), lifetime: float,
-             speed: float, h: float, seed: ti.i32):
+def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+             gravity: ti.types.ndarray(), age: ti.types.ndarray(), lives: ti.types.ndarray(),
+             source: ti.types.ndarray(), lifetime: float, speed: float, h: float,
+             seed: ti.i32, work: ti.types.ndarray()):
     """Age every particle by h. Before its birth (age < 0) it waits, held still, at its
-    fountain; one past its lifetime starts again there."""
+    fountain; one past its lifetime starts again there. work[0] += the energy (kinetic and
+    gravity's) this gives or takes."""
+    g = gravity[0]
     for i in range(x.shape[0]):
+        m = 1.0 / inv_mass[i]
+        before = _energy(x[i], v[i], m, g)
         age[i] += h
         if age[i] < 0:              # not born yet: waiting, still, in its fountain's mouth
             x[i] = ti.Vector([source[i, 0], source[i, 1], source[i, 2]])
@@ -51,6 +62,7 @@ def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), age: ti.types.ndarray
             r = ti.Vector([_uniform(i, lives[i], k, seed) for k in ti.static(range(3))])
             spread = ti.Vector([r[0] - 0.5, 0.0, r[1] - 0.5]) * SPREAD
             v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * r[2])
+        work[0] += _energy(x[i], v[i], m, g) - before
 
 
 class Lifetimes(u.Constraint):
@@ -73,20 +85,24 @@ class Lifetimes(u.Constraint):
         self.lives = ti.ndarray(ti.i32, len(self.sources))
         self.source = ti.ndarray(runtime.real(), (len(self.sources), 3))
         self.source.from_numpy(self.sources.astype(runtime.np_real()))
+        self._work = ti.ndarray(runtime.real(), 1)
         self.reset(world)
 
     def work(self, world):
-        return None         # a recycled particle is born anew: its energy is not measured
+        """[J] since the start: the energy the rebirths gave (a particle shot up anew) and
+        took (one that had fallen and slowed, or waited in its fountain's mouth)."""
+        return float(self._work.to_numpy()[0])
 
     def reset(self, world):
         from unified import runtime
         self.age.from_numpy(self.ages.astype(runtime.np_real()))
         self.lives.fill(0)
+        self._work.fill(0.0)
 
     def end_substep(self, world, h):
         ps = world.particles
-        _recycle(ps.x, ps.v, self.age, self.lives, self.source, self.lifetime, self.speed, h,
-                 self.seed)
+        _recycle(ps.x, ps.v, ps.inv_mass, world.gravity_vec, self.age, self.lives, self.source,
+                 self.lifetime, self.speed, h, self.seed, self._work)
 
     def residual(self, world):
         return {"oldest": float(self.age.to_numpy().max())}
@@ -123,6 +139,7 @@ def build(count=6000, lifetime=3.0, speed=6.0, substeps=2, seed=1, **settings):
     scene.add_plane(friction=0.8, restitution=0.6)
     colors = np.repeat([c for _, c in FOUNTAINS], per, axis=0)
     scene.add_constraint(Lifetimes(sources, lifetime, speed, rng, colors))
+    watch_energy(scene)     # the fountains, the vortex and the turbulence do work (check)
     return scene
 
 
@@ -130,6 +147,7 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the particles"
     assert x[:, 1].min() > -1e-3, "a particle went through the floor"
+    assert_no_energy_gain(world)
     group = world.group("lifetimes")
     oldest = group.residual(world)["oldest"]
     assert oldest <= group.lifetime + 1e-6 or world.time == 0, "a particle outlived its lifetime"

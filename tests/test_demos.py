@@ -78,11 +78,14 @@ def test_helix_spring_demo_bounces_and_keeps_its_shape():
 def test_particle_dreams_recycles_its_particles():
     """With 1 s lifetimes, after 1.5 s every particle has been born, none is older than its
     lifetime, some were just reborn at their fountains, all are above the floor, and (the
-    check) each fountain's jet stands more than 0.75 m high."""
+    check) each fountain's jet stands more than 0.75 m high and the energy never rose
+    beyond the work of the rebirths, the vortex and the turbulence, all measured now (the
+    rebirths gave energy: driver_work > 0)."""
     module = demos.find("particle_dreams")
     world = module.build(count=600, lifetime=1.0).build()
     world.step(90)
     module.check(world)
+    assert world.stats()["driver_work"] > 0 and "energy_gain" in world.notes
     x = world.positions()
     ages = world.group("lifetimes").age.to_numpy()
     assert x[:, 1].max() < 20 and ages.max() <= 1.0 + 1e-6 and (ages < 0.2).any()

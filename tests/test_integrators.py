@@ -137,11 +137,11 @@ def test_forces_need_a_force_driven_scene():
         scene.add_force(u.Drag(linear=1.0))
 
 
-def test_a_force_driven_scene_counts_its_springs_potential_and_says_which_fields_do_work():
+def test_a_force_driven_scene_counts_its_springs_potential_and_its_fields_work():
     """stats["field_energy"]: a bob on a 100 N/m spring, released 10 cm stretched in zero
     gravity, holds k x^2 / 2 = 0.5 J there, and the total (kinetic + springs) stays at it
     within 1% over a second of oscillation (Verlet, 377 steps per period); a Vortex field has
-    no potential, so its work is unmeasured and named, while Drag (it only takes) is not."""
+    no potential, so its work is driver_work (Drag, which only takes, is left out of it)."""
     s = u.Scene(gravity=(0, 0, 0), integrator="verlet", substeps=10, particle_collisions=False)
     s.add_particles([[0.0, 0.0, 0.0], [0.35, 0.0, 0.0]], mass=[1.0, 1.0],
                     fixed=[True, False])
@@ -156,7 +156,47 @@ def test_a_force_driven_scene_counts_its_springs_potential_and_says_which_fields
     assert min(energies) == pytest.approx(0.5, rel=0.01)
     s.add_force(u.fields.Vortex())
     st = s.build().stats()
-    assert st["driver_work"] is None and st["work_unmeasured"] == ["Vortex"]
+    assert st["driver_work"] == 0.0 and "work_unmeasured" not in st
+
+
+def test_the_work_of_fields_with_no_potential_is_the_energy_they_give():
+    """50 particles stirred by a Vortex and Turbulence (no potential: they do work) in zero
+    gravity, for a second: the energy gained (3.05 J) equals the fields' measured work
+    (driver_work) to round-off under forward and symplectic Euler (the impulse h f of the
+    force at the step's start gives exactly h f . (v0 + v1) / 2), and to second order under
+    Verlet, RK4 and Newmark (the power's trapezoid: measured 3e-5, 3e-5, 1e-4 at 2 substeps,
+    4x less at 4); backward Euler, which damps, gains less than the work (1.4% at 2
+    substeps, 0.7% at 4). Their work was unmeasured before (driver_work None)."""
+    code = textwrap.dedent("""
+        import numpy as np, unified as u
+        u.init(arch="cpu", precision="f64")
+        rng = np.random.default_rng(0)
+        x = rng.uniform(-0.5, 0.5, (50, 3)) + [0.0, 2.0, 0.0]
+        for name in u.INTEGRATORS:
+            for substeps in (2, 4):
+                s = u.Scene(integrator=name, substeps=substeps, gravity=(0, 0, 0),
+                            particle_collisions=False)
+                s.add_particles(x, mass=0.01)
+                s.add_force(u.Vortex(strength=5.0, radius=0.3, inflow=1.0))
+                s.add_force(u.Turbulence(strength=2.0, scale=0.5, speed=0.5))
+                world = s.build()
+                e0 = world.stats()["energy"]
+                st = world.step(60)
+                print("RESULT", name, substeps, st["energy"] - e0, st["driver_work"])
+    """)
+    out = run_python(code)
+    assert out.returncode == 0, out.stderr
+    rows = [line.split()[1:] for line in out.stdout.splitlines() if line.startswith("RESULT")]
+    error = {(name, int(n)): (float(de) - float(w)) / float(w) for name, n, de, w in rows}
+    assert len(error) == 2 * len(u.INTEGRATORS)
+    for name in u.INTEGRATORS:
+        coarse, fine = error[name, 2], error[name, 4]
+        if name in ("forward_euler", "symplectic_euler"):
+            assert abs(coarse) < 1e-9 and abs(fine) < 1e-9, (name, coarse, fine)
+        elif name == "backward_euler":
+            assert -0.03 < coarse < 0 and -0.015 < fine < 0, (name, coarse, fine)
+        else:
+            assert abs(coarse) < 3e-4 and abs(fine) < abs(coarse) / 3, (name, coarse, fine)
 
 
 def test_the_orbit_demos_energy_check_holds_its_integrators_bound_and_catches_a_drift():

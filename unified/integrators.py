@@ -85,6 +85,17 @@ def _field_add(field: ti.template(), x: ti.types.ndarray(), v: ti.types.ndarray(
 
 
 @ti.kernel
+def _field_work(f: ti.types.ndarray(), v0: ti.types.ndarray(), v: ti.types.ndarray(),
+                inv_mass: ti.types.ndarray(), dt: float, work: ti.types.ndarray()):
+    """work[0] += dt f . (v0 + v) / 2 over the free particles (Integrator.field_work)."""
+    total = 0.0         # a reduction (thread-local sums), not an atomic add per particle
+    for i in range(v.shape[0]):
+        if inv_mass[i] > 0:
+            total += 0.5 * dt * f[i].dot(v0[i] + v[i])
+    work[0] += total
+
+
+@ti.kernel
 def _euler(x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(),
            inv_mass: ti.types.ndarray(), h: float, symplectic: ti.i32):
     """Forward Euler (x with the old v) or symplectic Euler (x with the new v)."""
@@ -191,6 +202,14 @@ class Integrator:
         self.r, self.p, self.q, self.d = vec(), vec(), vec(), vec()
         self.time = 0.0
         self.cg_iterations = 0          # in the last step, for the report
+        # The fields with no potential do work the stats count (field_work): their force at
+        # each step's start, and the velocity then (left out: drag, which only takes).
+        self.working = [f for f in self.fields
+                        if type(f).potential is ForceField.potential and not isinstance(f, Drag)]
+        self.others = [f for f in self.fields if f not in self.working]
+        self.fw, self.vw = (vec(), vec()) if self.working else (None, None)
+        self.work = ti.ndarray(real, 1)         # [J] since the start
+        self.work.fill(0.0)
         self._step = getattr(self, "_" + integrator)
 
     def max_step(self):
@@ -214,11 +233,12 @@ class Integrator:
         return SAFETY * limit / omega if omega > 0 else np.inf
 
     # ---------------------------------------------------------------- forces
-    def forces(self, x, v, t, out, acceleration=False):
-        """out = f(x, v, t), or a = M^-1 f with `acceleration`."""
+    def forces(self, x, v, t, out, acceleration=False, fields=None):
+        """out = f(x, v, t), or a = M^-1 f with `acceleration` (of the springs and `fields`,
+        all of the scene's by default)."""
         inv = self.world.particles.inv_mass
         _spring_sum(x, v, self.pairs, self.spring, inv, out, int(acceleration))
-        for field in self.fields:
+        for field in self.fields if fields is None else fields:
             _field_add(field, x, v, inv, out, t, int(acceleration))
         return out
 
@@ -244,16 +264,45 @@ class Integrator:
                 e += pot if pot is not None else 0.0
         return float(e)
 
-    def working_fields(self):
-        """The fields whose work the stats cannot measure: those with no potential, drag
-        left out (it only takes energy)."""
-        return [type(f).__name__ for f in self.fields
-                if type(f).potential is ForceField.potential and not isinstance(f, Drag)]
+    def field_work(self):
+        """The work [J] the fields with no potential (Wind, Vortex, Turbulence, your own)
+        have done since the start, drag left out (it only takes energy). The Euler schemes
+        take the force once, at the step's start, and the impulse h f then gives a particle
+        exactly h f . (v0 + v1) / 2 of kinetic energy: that is their step's work (the
+        balance then holds to round-off; with gravity it swings by gravity's own error,
+        h m g . (v1 - v0) / 2 a step, which telescopes). The others take the power at both
+        ends, h (f0 . v0 + f1 . v1) / 2, the trapezoidal rule (second order)."""
+        return float(self.work.to_numpy()[0])
+
+    def reset(self):
+        self.time = 0.0
+        self.work.fill(0.0)
 
     # ---------------------------------------------------------------- the step
     def predict(self, h):
         """Advance x and v of every free particle by h under the forces alone."""
-        self._step(h)
+        ps = self.world.particles
+        euler = self.integrator in ("forward_euler", "symplectic_euler")
+        if self.working:
+            _clear(self.fw)
+            for field in self.working:
+                _field_add(field, ps.x, ps.v, ps.inv_mass, self.fw, self.time, 0)
+            _combine(self.vw, ps.v, 0.0, ps.v, ps.inv_mass, 0)
+        if self.working and euler:      # the same step, the working forces taken once
+            a = self.forces(ps.x, ps.v, self.time, self.a0, True, self.others)
+            _combine(a, a, 1.0, self.fw, ps.inv_mass, 1)
+            _euler(ps.x, ps.v, a, ps.inv_mass, h, int(self.integrator == "symplectic_euler"))
+        else:
+            self._step(h)
+        if self.working:
+            if euler:
+                _field_work(self.fw, self.vw, ps.v, ps.inv_mass, h, self.work)
+            else:
+                _field_work(self.fw, self.vw, self.vw, ps.inv_mass, 0.5 * h, self.work)
+                _clear(self.fw)
+                for field in self.working:
+                    _field_add(field, ps.x, ps.v, ps.inv_mass, self.fw, self.time + h, 0)
+                _field_work(self.fw, ps.v, ps.v, ps.inv_mass, 0.5 * h, self.work)
         self.time += h
 
     def _accel(self, x, v, t, out):

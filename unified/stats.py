@@ -90,7 +90,8 @@ def add_work(world, stats):
         else:
             total += float(w)
     integrator = world.solver_impl.integrator   # force fields with no potential do work too
-    unmeasured += integrator.working_fields() if integrator is not None else []
+    if integrator is not None:
+        total += integrator.field_work()
     stats["driver_work"] = None if unmeasured else total
     if unmeasured:
         stats["work_unmeasured"] = unmeasured

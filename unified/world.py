@@ -305,4 +305,4 @@ class World:
         self.frame, self.time, self._last_stats, self.last_h = 0, 0.0, None, None
         self.notes = {}
         if self.integrator is not None:
-            self.solver_impl.integrator.time = 0.0
+            self.solver_impl.integrator.reset()
