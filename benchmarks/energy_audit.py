@@ -15,9 +15,9 @@ groups), starred where their work is not measured, and "unseen" the stored energ
 total leaves out (hard constraints' stretch is counted, rigid bodies store none, a
 target-volume gas is a source whose work p dV is counted; a force-driven scene's springs
 and conservative fields are counted, and the material points' strain energy; an ideal
-gas's energy is not): a gain with neither is energy from nowhere. --set changes a Scene setting before the build (substeps=12,
-stabilization_iterations=0, max_depenetration_speed=0.01), --build passes an argument to
-the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
+gas's energy is not): a gain with neither is energy from nowhere. --set changes a Scene
+setting before the build (substeps=12, stabilization_iterations=0,
+max_depenetration_speed=0.01), --build passes an argument to the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
 ENERGY markers (with --only, the other demos' rows are kept).
 """
 import argparse

@@ -47,6 +47,7 @@ def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.nd
     fountain; one past its lifetime starts again there. work[0] += the energy (kinetic and
     gravity's) this gives or takes."""
     g = gravity[0]
+    total = 0.0         # a reduction (thread-local sums), not an atomic add per particle
     for i in range(x.shape[0]):
         m = 1.0 / inv_mass[i]
         before = _energy(x[i], v[i], m, g)
@@ -62,7 +63,8 @@ def _recycle(x: ti.types.ndarray(), v: ti.types.ndarray(), inv_mass: ti.types.nd
             r = ti.Vector([_uniform(i, lives[i], k, seed) for k in ti.static(range(3))])
             spread = ti.Vector([r[0] - 0.5, 0.0, r[1] - 0.5]) * SPREAD
             v[i] = speed * (ti.Vector([0.0, 1.0, 0.0]) + spread) * (0.8 + 0.4 * r[2])
-        work[0] += _energy(x[i], v[i], m, g) - before
+        total += _energy(x[i], v[i], m, g) - before
+    work[0] += total
 
 
 class Lifetimes(u.Constraint):

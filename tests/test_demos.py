@@ -41,7 +41,7 @@ def test_cloth_demos_keep_strain_under_five_percent(name, group):
     """The cloth demos at their default settings, for their default frames: after the first
     second (the drop onto the sphere, the flag's first swing) max edge strain stays under 5%
     in every frame, the cloth stays in the camera's frame, and the demo's check passes at
-    the end (both assert that they gained no energy beyond the air's work: the flag 0.5 mJ
+    the end (both assert that they gained no energy beyond the air's work: the flag 0.7 mJ
     against the wind's 1.1 J of work; the tablecloth 15 mJ of the 0.39 J it released, 3.9%,
     until its hard edges' stretch was counted as stored energy, now 0.5 mJ)."""
     module = demos.find(name)
