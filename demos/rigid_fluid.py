@@ -3,6 +3,7 @@ light ones float, the heavy ones sink (buoyancy from the fluid's pressure on the
 import numpy as np
 
 import unified as u
+from unified.stats import assert_no_energy_gain, watch_energy
 
 name = "rigid_fluid"
 description = "boxes of different densities floating and sinking in a tank of water"
@@ -21,6 +22,7 @@ def build(radius=0.01, substeps=6, iterations=None, **settings):
         scene.add_rigid(u.Box((0.08, 0.08, 0.08)), (0.09 + 0.14 * k, 0.3, 0.2), density=rho,
                         name=f"box{int(rho)}", color=colors[k])
     scene.add_box_container((0, 0, 0), (0.6, 0.6, 0.4), friction=0.2)
+    watch_energy(scene)     # nothing drives it: its energy may only fall (check)
     return scene
 
 
@@ -28,6 +30,7 @@ def check(world):
     x = world.positions()
     assert np.all(np.isfinite(x)), "NaN in the tank"
     assert x[:, 1].min() > -1e-3, "something below the floor"
+    assert_no_energy_gain(world)
     if world.time > 2.5:            # settled: the light boxes float, the heavy ones sank
         y = {rho: world.rigid_transforms()[f"box{int(rho)}"]["position"][1]
              for rho in DENSITIES}

@@ -468,3 +468,30 @@ def test_still_water_in_a_closed_box_gains_no_energy_at_small_steps(substeps):
     assert start["potential_energy"] > 5.0
     assert rise < 0.01 * start["potential_energy"], rise
     assert max(f["max_speed"] for f in frames) < 0.5
+
+
+def test_s_corr_stores_the_energy_its_push_gives():
+    """Two fluid particles squeezed to half the lattice spacing in zero gravity, too few
+    for the density constraint to act (it only pushes where fluid is denser than rest):
+    only s_corr's repulsion moves them. The stats count its pair potential
+    (FluidDensity.scorr_energy; 0.40 mJ here), and the kinetic energy they fly apart with
+    never exceeds it and tends to it as the step shrinks (measured 0.44, 0.65 and 0.88 of
+    it at 4, 16 and 64 substeps: the position-based step loses, first order). Uncounted, it
+    was energy from nowhere: rigid_fluid's water gained 0.21 J of the 5.4 J it released
+    as it spread."""
+    shares = []
+    for substeps in (4, 16, 64):
+        scene = u.Scene(gravity=(0, 0, 0), substeps=substeps, radius=0.005)
+        scene.add_fluid_block((0, 1, 0), (0.021, 1.011, 0.011), spacing=0.01, viscosity=0.0)
+        world = scene.build()
+        x = world.particles.x.to_numpy()
+        assert len(x) == 2
+        x = x.mean(axis=0) + 0.5 * (x - x.mean(axis=0))
+        world.particles.x.from_numpy(x)
+        world.particles.x_prev.from_numpy(x)
+        stored = world.stats()["elastic_energy"]
+        end = world.step(30)
+        assert end["elastic_energy"] < 1e-3 * stored          # flown apart
+        shares.append(end["kinetic_energy"] / stored)
+    assert stored > 0 and shares[0] < shares[1] < shares[2] <= 1.0 + 1e-3, shares
+    assert shares[2] > 0.8, shares

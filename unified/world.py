@@ -212,12 +212,12 @@ class World:
     def stats(self):
         """The last frame's stats: frame, time [s], wall [s] (simulation only), particles,
         kinetic_energy, potential_energy (gravity's, -sum m g . x), elastic_energy (what the
-        constraint groups, hard ones' stretch included, rods and material points store;
-        stats.add_energy), field_energy (a force-driven scene's springs and conservative
-        fields) and energy (their sum, with the rods' spin) [J], driver_work (what wind,
-        emitters, throws and force fields have brought in since frame 0 [J]; None, with
-        work_unmeasured naming them, where a driver cannot measure it),
-        max_speed [m/s], nan_count, residuals {group: {measure: value}}. Residuals (and so
+        constraint groups, hard ones' stretch included, rods, material points and the
+        fluid's artificial pressure store; stats.add_energy), field_energy (a force-driven
+        scene's springs and conservative fields) and energy (their sum, with the rods'
+        spin) [J], driver_work (what wind, emitters, throws and force fields have brought
+        in since frame 0 [J]; None, with work_unmeasured naming them, where a driver
+        cannot measure it), max_speed [m/s], nan_count, residuals {group: {measure: value}}. Residuals (and so
         the elastic and total energy) are measured when asked for, on the current state, so
         stepping with step(stats=False) and not reading them does not pay for them."""
         if self._last_stats is None:

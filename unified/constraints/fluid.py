@@ -23,7 +23,9 @@ eps is `relaxation` times the denominator of the rest lattice, and s_corr is div
 denominator (the paper's values assume h ~ 1), so both mean the same at every scale. s_corr
 is a displacement added at every pass, so it is also scaled with the step (scorr_scale:
 (h / h_ref)^2 x 4 / iterations, at most 1) to be the same artificial pressure at every step:
-unscaled, a still tank stood 32% below its rest density at 32 substeps.
+unscaled, a still tank stood 32% below its rest density at 32 substeps. A central pair
+push, it has a pair potential, which the stats count as the fluid's elastic_energy
+(FluidDensity.scorr_energy): left out, the energy it gave back was energy from nowhere.
 The stats' density errors are two-way, over interior particles (FluidDensity.density_report):
 an expanded fluid is not reported as exact.
 
@@ -72,6 +74,18 @@ H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is giv
 WARM_START = 0.5
 WARM_MIN = 0.05
 WALL_SAMPLES = 64       # rows of the wall-density table over distances 0..h
+
+
+def scorr_potential(prm, samples=1024):
+    """psi(r) for r = 0 .. h in `samples` steps: the integral from r to h of
+    (W(s) / W(dq))^n |W_spiky'(s)| (V folded in, as in prm), the radial potential of s_corr's
+    push per unit of k' (FluidDensity.scorr_energy)."""
+    h, n = prm[P_H], prm[P_SCORR_N]
+    s = np.linspace(0.0, h, 16 * samples + 1)
+    f = (prm[P_SCORR_W] * prm[P_POLY] * (h * h - s * s) ** 3) ** n * abs(prm[P_SPIKY]) * \
+        (h - s) ** 2
+    tail = np.concatenate([np.cumsum(((f[1:] + f[:-1]) / 2 * np.diff(s))[::-1])[::-1], [0.0]])
+    return tail[::16]
 
 
 def poly6_np(r, h):
@@ -489,17 +503,29 @@ def _velocity_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), phase: ti.typ
 def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
             nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
             sh: ti.types.ndarray(), wall: ti.types.ndarray(),
-            one_sided: float, few: ti.i32, out: ti.types.ndarray()):
+            one_sided: float, few: ti.i32, psi: ti.types.ndarray(), out: ti.types.ndarray()):
     """out = (max |e|, sum |e|, sum e, count) over interior particles (|grad_i C_i| under
     `one_sided`: a particle at the surface or a wall has its neighbours on one side, and
     the unilateral constraint lets it be light or squeezed; and more than `few`
     neighbours: a lone particle or a small drop has no gradient either), then
     (max compression, sum of compression, count) over all fluid, neighbours sum and max;
-    e = rho / rho0 - 1."""
+    e = rho / rho0 - 1; then sum_i m_i sum_j psi(r_ij) over fluid pairs (s_corr's potential,
+    psi sampled on [0, h]: FluidDensity.scorr_energy)."""
     a_max, a_sum, s_sum, n_in = 0.0, 0.0, 0.0, 0
-    c_max, c_sum, n, nb_sum, nb_max = 0.0, 0.0, 0, 0, 0
+    c_max, c_sum, n, nb_sum, nb_max, pot = 0.0, 0.0, 0, 0, 0, 0.0
+    h = prm[P_H]
+    last = psi.shape[0] - 1
     for i in range(x.shape[0]):
         if _active_fluid(phase[i], inv_mass[i]):
+            if prm[P_SCORR_K] > 0:
+                for k in range(nbr_count[i]):
+                    j = nbr[i, k]
+                    r = (x[i] - x[j]).norm()
+                    if _neighbor_kind(phase[j], inv_mass[j]) == 1 and r < h:
+                        u = r / h * last
+                        a = ti.min(ti.cast(u, ti.i32), last - 1)
+                        t = u - a
+                        pot += ((1.0 - t) * psi[a] + t * psi[a + 1]) / inv_mass[i]
             r, g, _s, count = _density_sums(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, i)
             e = r - 1.0
             ti.atomic_max(c_max, ti.max(e, 0.0))
@@ -513,7 +539,7 @@ def _report(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types
                 s_sum += e
                 n_in += 1
     out[0], out[1], out[2], out[3] = a_max, a_sum, s_sum, n_in
-    out[4], out[5], out[6], out[7], out[8] = c_max, c_sum, n, nb_sum, nb_max
+    out[4], out[5], out[6], out[7], out[8], out[9] = c_max, c_sum, n, nb_sum, nb_max, pot
 
 
 @kernel
@@ -603,6 +629,7 @@ class FluidDensity(Constraint):
         prm[P_AKINCI] = self.rest_density * self.volume * 32.0 / (math.pi * h ** 9)
         prm[P_MASS] = self.rest_density * self.spacing ** 3     # a fluid particle [kg]
         self._prm_host = prm
+        self._psi = scorr_potential(prm)
         self._wall_table = wall_table(self.spacing, h, self.volume)
         self.velocity_pass = viscosity > 0 or vorticity > 0 or cohesion > 0 or \
             surface_tension > 0
@@ -625,7 +652,9 @@ class FluidDensity(Constraint):
             self.omega = ti.Vector.ndarray(3, real, n)
             self.normal = ti.Vector.ndarray(3, real, n)
             self.v_new = ti.Vector.ndarray(3, real, n)
-        self._out = ti.ndarray(real, 9)
+        self._out = ti.ndarray(real, 10)
+        self.psi = ti.ndarray(real, len(self._psi))
+        self.psi.from_numpy(self._psi.astype(runtime.np_real()))
         self.serial = runtime.serial(n, runtime.NEIGHBOR_PARALLEL_MIN)
 
     def _args(self, world):
@@ -701,14 +730,30 @@ class FluidDensity(Constraint):
         and expansion alike; density_error_signed: its signed mean (negative: expanded);
         compression_max / _mean: the constraint's own (unilateral) error over all fluid."""
         _report(*self._args(world), self.INTERIOR * self.half_space_gradient,
-                self.rest_neighbors // 4, self._out)
-        a_max, a_sum, s_sum, n_in, c_max, c_sum, n, nb_sum, nb_max = \
+                self.rest_neighbors // 4, self.psi, self._out)
+        a_max, a_sum, s_sum, n_in, c_max, c_sum, n, nb_sum, nb_max, pot = \
             self._out.to_numpy().tolist()
         n, n_in = max(int(n), 1), max(int(n_in), 1)
         return dict(density_error_max=a_max, density_error_mean=a_sum / n_in,
                     density_error_signed=s_sum / n_in, compression_max=c_max,
                     compression_mean=c_sum / n, neighbors_mean=nb_sum / n,
-                    neighbors_max=int(nb_max))
+                    neighbors_max=int(nb_max), elastic_energy=self.scorr_energy(world, pot))
+
+    def scorr_energy(self, world, pot):
+        """The energy [J] s_corr's repulsion stores. A pass moves fluid particle i by
+        dx_i = -k' s sum_j (W(r_ij) / W(dq))^n grad W_spiky (s = scorr_scale; SOR omega),
+        a central pair push, and over a substep's passes that is a force m_i dx_i x
+        iterations / h^2: the gradient of the pair potential m k' s omega iterations / h^2
+        psi(r), psi(r) = the integral from r to the kernel radius of (W / W(dq))^n
+        |W_spiky'| (scorr_potential; `pot` = sum_i m_i sum_j psi(r_ij), each pair twice). It
+        is not small (2.3 J in rigid_fluid's tank, where the fall releases 4.7 J), and the
+        water gives it back as it spreads: counted, rigid_fluid's 0.21 J "gain" is gone.
+        Before any substep it is read at the scene's substep."""
+        h = world.last_h or (world.dt / world.substeps if isinstance(world.substeps, int)
+                             else H_REF)
+        k = self._prm_host[P_SCORR_K]
+        return 0.5 * pot * k * self.scorr_scale(h, world.iterations) * world.sor * \
+            world.iterations / h ** 2
 
     def residual(self, world):
         return self.density_report(world)
