@@ -96,6 +96,7 @@ def _build_kernels(cls):
     """
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
     A, L = n_par, n_par + 1     # columns of alpha and lambda in data
+    hard_stores = not cls.unilateral
 
     @ti.func
     def params(data: ti.template(), j):
@@ -193,9 +194,12 @@ def _build_kernels(cls):
         (alpha 0) stores |C| |f| / 2 too: a finite number of iterations leaves it the error
         C under the force f, an elastic material whose compliance |C| / |f| depends on the
         step and the iterations (Macklin, Mueller & Chentanez 2016, sec. 3), and what its
-        stretch gives back was energy from nowhere while it was counted as none. Before
-        any substep (lambda 0, inv_h2 0) a compliant one stores C^2 / 2 alpha, a hard one
-        nothing. Under the Jacobi solver lambda is the multiplier the averaged apply gave
+        stretch gives back was energy from nowhere while it was counted as none. Not a hard
+        unilateral one (a tether): it engages as an impact, and its lambda is mostly the
+        impulse that stopped the particle, not a spring's force (a jelly landing on a
+        trampoline "stored" 23 mJ in its tethers at the bounce, more than the bounce gave
+        back). Before any substep (lambda 0, inv_h2 0) a compliant one stores C^2 / 2
+        alpha, a hard one nothing. Under the Jacobi solver lambda is the multiplier the averaged apply gave
         the particles (solve_one, split)."""
         m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
@@ -210,6 +214,8 @@ def _build_kernels(cls):
                 if alpha > 0:
                     model = 0.5 * C * C / alpha
                     stored = ti.min(stored, model) if lam != 0 and inv_h2 > 0 else model
+                elif ti.static(not hard_stores):
+                    stored = 0.0
                 energy += stored
         out[0], out[1], out[2] = m, total / ti.max(count, 1), energy
 
@@ -343,6 +349,7 @@ class ScalarConstraint(Constraint):
     param_count = 0
     residual_key = "max_error"
     mean_key = "mean_error"
+    unilateral = False          # engages only past a limit (a tether): hard, it stores none
     cg_iterations = 20          # conjugate-gradient steps per projection in the global mode
     serial_limit = 500_000
     # A (1,) vector ndarray, or None: an owner of closed bodies (VolumeConstraint) sets it on

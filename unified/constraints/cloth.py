@@ -76,6 +76,7 @@ class Tethers(ScalarConstraint):
     param_count = 1
     residual_key = "max_tether_excess"
     mean_key = "mean_tether_excess"
+    unilateral = True
     evaluate = staticmethod(tether)
 
     @staticmethod
