@@ -199,8 +199,8 @@ def _build_kernels(cls):
         impulse that stopped the particle, not a spring's force (a jelly landing on a
         trampoline "stored" 23 mJ in its tethers at the bounce, more than the bounce gave
         back). Before any substep (lambda 0, inv_h2 0) a compliant one stores C^2 / 2
-        alpha, a hard one nothing. Under the Jacobi solver lambda is the multiplier the averaged apply gave
-        the particles (solve_one, split)."""
+        alpha, a hard one nothing. Under the Jacobi solver lambda is the multiplier the
+        averaged apply gave the particles (solve_one, split)."""
         m, total, count, energy = 0.0, 0.0, 0, 0.0
         for j in range(idx.shape[0]):
             if idx[j][arity] != 0:
