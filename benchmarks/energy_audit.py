@@ -1,6 +1,6 @@
 """Energy audit of the demos (issue 18): each demo at its defaults over its default frames,
-with the stats' total energy (kinetic + gravity's potential + the compliant groups' elastic
-energy) read after every frame.
+with the stats' total energy (kinetic + gravity's potential + what the groups store) read
+after every frame, the scenes' random jitter seeded (SEED) so that the table repeats.
 
     python benchmarks/energy_audit.py [--write] [--only NAME,NAME] [--frames N]
                                       [--set KEY=VALUE ...] [--build KEY=VALUE ...]
@@ -17,8 +17,9 @@ target-volume gas is a source whose work p dV is counted; a force-driven scene's
 and conservative fields are counted, and the material points' strain energy; an ideal
 gas's energy is not): a gain with neither is energy from nowhere. --set changes a Scene
 setting before the build (substeps=12, stabilization_iterations=0,
-max_depenetration_speed=0.01), --build passes an argument to the demo's build() (seed=2). --write puts the table in docs/PERFORMANCE.md between the
-ENERGY markers (with --only, the other demos' rows are kept).
+max_depenetration_speed=0.01), --build passes an argument to the demo's build() (seed=2).
+--write puts the table in docs/PERFORMANCE.md between the ENERGY markers (with --only, the
+other demos' rows are kept).
 """
 import argparse
 import sys
@@ -35,6 +36,9 @@ from unified.emitter import FluidEmitter  # noqa: E402
 from unified.forces import Aerodynamics  # noqa: E402
 
 UNSEEN = {VolumeConstraint: "gas"}
+# Unseeded, the demos' jittered starts (granular's column) differ between processes, and so
+# did their rows (granular's first frame 0.309-0.353 J); with one seed the table repeats.
+SEED = 1
 
 
 def drivers(world, module):
@@ -108,9 +112,10 @@ def main():
     def numbers(items):
         return [(k, value(v)) for k, v in (item.split("=", 1) for item in items)]
     settings, build = numbers(args.set), numbers(args.build)
-    u.init(arch="cpu", precision="f32")
+    u.init(arch="cpu", precision="f32", seed=SEED)     # the jittered starts repeat
     names = args.only.split(",") if args.only else sorted(demos.available())
-    lines = [machine() + "".join(f", {k} = {v}" for k, v in settings + build), "",
+    lines = [machine() + f", seed {SEED}" + "".join(f", {k} = {v}" for k, v in settings + build),
+             "",
              "| demo | frames | released [J] | drivers' work [J] | gain [J] | gain / released "
              "| at frame | in frame 1 [J] | drivers (* work not measured) | unseen |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
