@@ -284,37 +284,42 @@ class Integrator:
         ps = self.world.particles
         euler = self.integrator in ("forward_euler", "symplectic_euler")
         if self.working:
-            _clear(self.fw)
-            for field in self.working:
-                _field_add(field, ps.x, ps.v, ps.inv_mass, self.fw, self.time, 0)
+            self._working_force(self.time)
             _combine(self.vw, ps.v, 0.0, ps.v, ps.inv_mass, 0)
-        if self.working and euler:      # the same step, the working forces taken once
-            a = self.forces(ps.x, ps.v, self.time, self.a0, True, self.others)
-            _combine(a, a, 1.0, self.fw, ps.inv_mass, 1)
-            _euler(ps.x, ps.v, a, ps.inv_mass, h, int(self.integrator == "symplectic_euler"))
-        else:
-            self._step(h)
+        self._step(h)
         if self.working:
             if euler:
                 _field_work(self.fw, self.vw, ps.v, ps.inv_mass, h, self.work)
             else:
                 _field_work(self.fw, self.vw, self.vw, ps.inv_mass, 0.5 * h, self.work)
-                _clear(self.fw)
-                for field in self.working:
-                    _field_add(field, ps.x, ps.v, ps.inv_mass, self.fw, self.time + h, 0)
+                self._working_force(self.time + h)
                 _field_work(self.fw, ps.v, ps.v, ps.inv_mass, 0.5 * h, self.work)
         self.time += h
+
+    def _working_force(self, t):
+        """fw = the force of the fields with no potential on the particles as they are."""
+        ps = self.world.particles
+        _clear(self.fw)
+        for field in self.working:
+            _field_add(field, ps.x, ps.v, ps.inv_mass, self.fw, t, 0)
 
     def _accel(self, x, v, t, out):
         return self.forces(x, v, t, out, acceleration=True)
 
-    def _forward_euler(self, h):
+    def _euler_step(self, h, symplectic):
         ps = self.world.particles
-        _euler(ps.x, ps.v, self._accel(ps.x, ps.v, self.time, self.a0), ps.inv_mass, h, 0)
+        if self.working:        # their force at the step's start is fw already (predict)
+            a = self.forces(ps.x, ps.v, self.time, self.a0, True, self.others)
+            _combine(a, a, 1.0, self.fw, ps.inv_mass, 1)
+        else:
+            a = self._accel(ps.x, ps.v, self.time, self.a0)
+        _euler(ps.x, ps.v, a, ps.inv_mass, h, symplectic)
+
+    def _forward_euler(self, h):
+        self._euler_step(h, 0)
 
     def _symplectic_euler(self, h):
-        ps = self.world.particles
-        _euler(ps.x, ps.v, self._accel(ps.x, ps.v, self.time, self.a0), ps.inv_mass, h, 1)
+        self._euler_step(h, 1)
 
     def _verlet(self, h):
         ps = self.world.particles
