@@ -351,6 +351,38 @@ def test_rigid_boxes_float_at_their_density(substeps):
     assert r["error"] < 0.05, (r["fractions"], r["expected"])
 
 
+@pytest.mark.parametrize("substeps, iterations", [(4, None), (15, None), (8, 8)])
+def test_drops_of_water_rest_on_a_box_and_gain_no_energy(substeps, iterations):
+    """Single drops falling 11 cm onto a resting 8 cm box (its top particles at y = 0.07
+    m) stay on its top: none gets into the box, and the energy never rises above what the
+    fall released (the showcase's frame 64: a stream's particle passed into a box and left
+    it at 6.9 m/s). A drop has too few neighbours for the density to push it, so the fluid
+    met rigid particles through nothing: one drop sank into the box, one above a particle
+    was shot out at 12 m/s. Each drop stands 2r from the top particles it touches: 1.41 r
+    above their layer over the middle of four, 2 r on one."""
+    from unified import stats
+    scene = u.Scene(radius=0.01, substeps=substeps, iterations=iterations)
+    scene.add_plane(friction=0.5)
+    scene.add_rigid(u.Box((0.08, 0.08, 0.08)), (0, 0.04, 0), density=500.0, name="box")
+    spots = [(-0.02, -0.02), (0.01, 0.01), (0.025, -0.017), (-0.013, 0.022)]
+    for k, (x, z) in enumerate(spots):
+        scene.add_fluid_block((x - 0.01, 0.2, z - 0.01), (x + 0.01, 0.22, z + 0.01),
+                              name=f"drop{k}")
+    world = scene.build()
+    start = low = stats.net_energy(world.stats())
+    gain, deepest = 0.0, 1.0
+    for _ in range(30):
+        e = stats.net_energy(world.step())
+        low = min(low, e)
+        gain = max(gain, e - low)
+        for k in range(len(spots)):
+            p = world.positions(f"drop{k}")[0]
+            if np.all(np.abs(p[[0, 2]]) < 0.04):
+                deepest = min(deepest, p[1])
+    assert deepest > 0.07 + 1.3 * 0.01, deepest
+    assert gain <= 0.01 * (start - low), (gain, start - low)
+
+
 def test_deep_water_density_grows_linearly_with_depth():
     """A still tank 30 layers deep at the defaults (4 x 4): read as a weakly compressible
     fluid, rho / rho0 - 1 = rho0 g depth / K grows linearly with depth. Measured over bands

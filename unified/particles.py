@@ -35,8 +35,9 @@ REST_REACH = 1.5           # x 2r: the rest distance under which REST_FILTER pai
 def collides(phase_i, phase_j):
     """Phase filter (Macklin et al. 2014, sec. 6.1): same group collides only if flagged;
     two fluid particles never meet through contacts (their density constraint keeps them
-    apart), nor fluid and a rigid body's particles (the density keeps the fluid out, and
-    its pressure moves the body by momentum, where a contact would move it as a target);
+    apart), nor fluid and a rigid body's particles (the fluid's density and its own
+    contacts keep it out, and move the body by momentum, where a contact here would move
+    it as a target);
     two material points never meet through contacts either (the MPM grid's stress keeps
     them apart, whatever block they came from)."""
     same = (phase_i & GROUP_MASK) == (phase_j & GROUP_MASK)

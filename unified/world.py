@@ -28,6 +28,7 @@ class World:
         self.radius, self.solver, self.sor = scene.radius, scene.solver, scene.sor
         self.damping, self.check_nan = scene.damping, scene.check_nan
         self.stabilization_iterations = scene.stabilization_iterations
+        self.max_depenetration_speed = scene.max_depenetration_speed
         self.gravity = scene.gravity.copy()
         self.gravity_vec = vector_arg(self.gravity)
         x, v, inv_mass, phase = scene.arrays()
@@ -55,7 +56,7 @@ class World:
             mat = scene.contact_material
             groups.append(ParticleContacts(scene.radius, mat["friction"],
                                            mat["static_friction"], scene.mass_scaling,
-                                           scene.max_depenetration_speed, self._up()))
+                                           self.max_depenetration_speed, self._up()))
         self.groups = groups + [g for g in scene.groups if not g.solve_last] + last + \
             [g for g in scene.groups if g.solve_last]
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)

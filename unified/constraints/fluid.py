@@ -37,10 +37,16 @@ height. Two perpendicular walls each add their half-space, so the quarter beyond
 taken off once (corner_table): counted twice, it pushed the fluid along a box's edges and
 walls, and a block at rest in a closed box gained 1.8 J in its first frame at 24
 substeps. Rigid particles take the fluid's pressure as momentum (ParticleSet.push, summed by
-their body as impulses, not fitted as targets), and fluid meets them only through the
-density, not through particle contacts: otherwise a box floated as if it weighed only its
-touched particles (a 500 kg/m^3 box 0.04 submerged). Part of the pressure is carried from
-substep to substep (WARM_START), so deep water needs less compression to stand.
+their body as impulses, not fitted as targets): moved as targets by the particle contacts,
+a box floated as if it weighed only its touched particles (a 500 kg/m^3 box 0.04
+submerged). A drop or a stream's thin front has too few neighbours for the density to
+push it, so the fluid also meets rigid particles through contacts of its own, at the
+particle contacts' distance 2r (_rigid_contact): the fluid particle takes the whole
+overlap (averaged over the rigid particles it overlaps; a body outweighs a particle of
+water) and the rigid particle the opposite momentum, in push. With the density alone a
+drop sank into a box, and one was shot out of it at 12 m/s. Part of the pressure is
+carried from substep to substep (WARM_START), so deep water needs less compression to
+stand.
 
 At the velocity level (end_substep), from the velocities v = (x - x_prev) / h:
   XSPH viscosity   v_i += c V sum_j (v_j - v_i) W_ij
@@ -65,7 +71,7 @@ from .colliders import collider_contacts, collider_shape, packed_shapes
 H_REF, ITERATIONS_REF = 1.0 / 240.0, 4     # the step at which s_corr's k is given (scorr_scale)
 # Layout of the packed parameter array (one launch argument instead of a dozen).
 (P_H, P_POLY, P_SPIKY, P_EPS, P_SOLID, P_SCORR_K, P_SCORR_N, P_SCORR_W, P_XSPH, P_VORT,
- P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_WALLS, P_COUNT) = range(16)
+ P_COHESION, P_TENSION, P_AKINCI, P_MASS, P_WALLS, P_REACH, P_COUNT) = range(17)
 # The fraction of the last substep's pressure (its summed lambdas) applied again at the next
 # substep's first pass, at the reference step H_REF and longer (warm_start scales it down
 # for shorter steps). A still 30-layer tank at the defaults: 0 -> 11% compression at the
@@ -318,11 +324,47 @@ def _lambda_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template()
 
 
 @ti.func
-def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.template(),
-                     nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
-                     sh: ti.template(), wall: ti.template(), lam: ti.template(),
-                     dx: ti.template(), dn: ti.template(), push: ti.template(), scorr_scale,
+def _rigid_contact(i, j, x: ti.template(), x_prev: ti.template(), prm: ti.template(), dep_step):
+    """Fluid particle i against rigid particle j: (pen, n), how far i is to move along n
+    (from j to i) to stand P_REACH off j: the overlap that arose in this substep in full, and
+    older overlap (in x_prev) at most dep_step, as the particle contacts do."""
+    d = x[i] - x[j]
+    r = d.norm()
+    target = ti.min(prm[P_REACH], (x_prev[i] - x_prev[j]).norm() + dep_step)
+    pen = ti.max(target - r, 0.0)
+    n = ti.Vector([0.0, 0.0, 0.0])
+    if r > 1e-9 * prm[P_REACH]:
+        n = d / r
+    return pen, n
+
+
+@ti.func
+def _rigid_contact_count(i, x: ti.template(), x_prev: ti.template(), phase: ti.template(),
+                         nbr: ti.template(), nbr_count: ti.template(), prm: ti.template(),
+                         dep_step):
+    """How many rigid particles fluid particle i overlaps in this pass (as its own loop in
+    _correction_loop counts them)."""
+    c = 0
+    for k in range(nbr_count[i]):
+        j = nbr[i, k]
+        if (phase[j] & RIGID) != 0:
+            pen, _n = _rigid_contact(i, j, x, x_prev, prm, dep_step)
+            if pen > 0:
+                c += 1
+    return c
+
+
+@ti.func
+def _correction_loop(x: ti.template(), x_prev: ti.template(), phase: ti.template(),
+                     inv_mass: ti.template(), nbr: ti.template(), nbr_count: ti.template(),
+                     prm: ti.template(), sh: ti.template(), wall: ti.template(),
+                     lam: ti.template(), dx: ti.template(), dn: ti.template(),
+                     push: ti.template(), scorr_scale, omega, dep_step, rigid: ti.template(),
                      serial: ti.template()):
+    """The pressure's corrections (dx, averaged by dn; a rigid particle's in push), and with
+    `rigid` the contacts of fluid and rigid particles (module docstring): the fluid particle
+    takes the whole overlap, averaged over the rigid particles it overlaps, and the rigid
+    particle the opposite momentum."""
     h2 = prm[P_H] * prm[P_H]
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -330,9 +372,12 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
         w = inv_mass[i]
         if w > 0:
             fluid_i = (phase[i] & FLUID) != 0
+            rigid_i = (phase[i] & RIGID) != 0
             p = x[i]
             li = lam[i]
             acc = ti.Vector([0.0, 0.0, 0.0])
+            contact = ti.Vector([0.0, 0.0, 0.0])
+            contacts = 0
             if fluid_i:         # the walls push back by the same lambda
                 _rho_w, grad_w = _walls(sh, wall, prm, p)
                 acc += li * grad_w
@@ -343,6 +388,18 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
                 if kind != 0:
                     d = p - x[j]
                     r2 = d.norm_sqr()
+                    if ti.static(rigid):
+                        if fluid_i and (phase[j] & RIGID) != 0:
+                            pen, n = _rigid_contact(i, j, x, x_prev, prm, dep_step)
+                            if pen > 0:
+                                contact += pen * n
+                                contacts += 1
+                        elif rigid_i and kind == 1:
+                            pen, n = _rigid_contact(j, i, x, x_prev, prm, dep_step)
+                            if pen > 0:     # the momentum j takes, the other way
+                                c = _rigid_contact_count(j, x, x_prev, phase, nbr, nbr_count,
+                                                         prm, dep_step)
+                                acc -= w / inv_mass[j] * pen / c * n
                     if r2 < h2:
                         g = _spiky(d, ti.sqrt(r2), prm)
                         if fluid_i and kind == 1:
@@ -363,8 +420,12 @@ def _correction_loop(x: ti.template(), phase: ti.template(), inv_mass: ti.templa
                             # (grad_j C_i), scaled by its mass relative to the fluid's.
                             acc += w * prm[P_MASS] * prm[P_SOLID] * lam[j] * g
                             touched = True
-            if (phase[i] & RIGID) != 0:
-                push[i] += acc      # momentum for its body to sum (ShapeMatching)
+            if contacts > 0:
+                acc += contact / contacts
+            if rigid_i:
+                # momentum for its body to sum (ShapeMatching), over-relaxed as the fluid's
+                # own share is in the Jacobi apply: the pair's momenta stay equal and opposite
+                push[i] += omega * acc
             elif fluid_i or touched:
                 dx[i] += acc
                 dn[i] += 1.0
@@ -380,39 +441,31 @@ def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.type
 
 
 @kernel
-def _corrections(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                 nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-                 sh: ti.types.ndarray(), wall: ti.types.ndarray(), lam: ti.types.ndarray(),
-                 dx: ti.types.ndarray(), dn: ti.types.ndarray(), push: ti.types.ndarray(),
-                 scorr_scale: float, serial: ti.template()):
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
-                     scorr_scale, serial)
-
-
-@kernel
-def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
-                  inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
-                  nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
-                  sh: ti.types.ndarray(), wall: ti.types.ndarray(), rho: ti.types.ndarray(),
-                  lam: ti.types.ndarray(), dlam: ti.types.ndarray(), dx: ti.types.ndarray(),
-                  dn: ti.types.ndarray(), push: ti.types.ndarray(), omega: float,
-                  scorr_scale: float, warm_start: float, first: ti.template(),
-                  warm: ti.template(), serial: ti.template(), serial_apply: ti.template()):
+def _density_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                  phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
+                  prm: ti.types.ndarray(), sh: ti.types.ndarray(), wall: ti.types.ndarray(),
+                  rho: ti.types.ndarray(), lam: ti.types.ndarray(), dlam: ti.types.ndarray(),
+                  dx: ti.types.ndarray(), dn: ti.types.ndarray(), push: ti.types.ndarray(),
+                  omega: float, scorr_scale: float, warm_start: float, dep_step: float,
+                  first: ti.template(), warm: ti.template(), rigid: ti.template(),
+                  serial: ti.template(), serial_apply: ti.template()):
     """One density iteration in one launch (a kernel's top-level loops run one after the
     other): with `first` (the substep's first), the last substep's summed pressure times
     warm_start starts this one's sum, and with `warm` it is applied again; then every
-    lambda, every correction and the Jacobi apply."""
+    lambda, every correction and the Jacobi apply. `rigid`: the scene has rigid bodies,
+    whose particles the fluid meets through contacts too (dep_step, _rigid_contact)."""
     if ti.static(first):
         for i in range(x.shape[0]):
             lam[i] *= warm_start
     if ti.static(warm):
-        _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx, dn, push,
-                         0.0, serial)
+        _correction_loop(x, x_prev, phase, inv_mass, nbr, nbr_count, prm, sh, wall, lam, dx,
+                         dn, push, 0.0, omega, dep_step, rigid, serial)
         jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
     _lambda_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, rho, lam, dlam, False,
                  serial)
-    _correction_loop(x, phase, inv_mass, nbr, nbr_count, prm, sh, wall, dlam, dx, dn, push,
-                     scorr_scale, serial)
+    _correction_loop(x, x_prev, phase, inv_mass, nbr, nbr_count, prm, sh, wall, dlam, dx, dn,
+                     push, scorr_scale, omega, dep_step, rigid, serial)
     jacobi_apply(x, x, dx, dn, omega, False, serial_apply)
 
 
@@ -640,6 +693,8 @@ class FluidDensity(Constraint):
         self.prm = ti.ndarray(real, P_COUNT)
         prm = self._prm_host.copy()
         prm[P_WALLS] = len(world.colliders)
+        prm[P_REACH] = 2.0 * world.radius       # the particle contacts' distance
+        self.rigid = bool(world.particles.push.shape[0] == n)     # fluid and rigid bodies
         self.prm.from_numpy(prm.astype(runtime.np_real()))
         self.walls = packed_shapes(world.colliders)
         self.wall_table = ti.ndarray(real, self._wall_table.shape)
@@ -675,9 +730,11 @@ class FluidDensity(Constraint):
         first = self._passes == 0
         self._passes += 1
         warm_start = self.warm_start(h)
-        _density_pass(*self._args(world), self.rho, self.lam, self.dlam, ps.dx, ps.dn,
-                      ps.push, world.sor, self.scorr_scale(h, world.iterations),
-                      warm_start, first, first and warm_start > 0, self.serial, ps.serial)
+        x, *rest = self._args(world)
+        _density_pass(x, ps.x_prev, *rest, self.rho, self.lam, self.dlam, ps.dx, ps.dn,
+                      ps.push, world.sor, self.scorr_scale(h, world.iterations), warm_start,
+                      world.max_depenetration_speed * h, first, first and warm_start > 0,
+                      self.rigid, self.serial, ps.serial)
 
     @staticmethod
     def warm_start(h):
