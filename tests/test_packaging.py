@@ -4,6 +4,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT, run_python
 
 
@@ -36,3 +38,22 @@ def test_the_package_ships_every_demo_and_mesh_and_finds_them_installed(tmp_path
     folder, count, found = got.stdout.strip().splitlines()[-3:]
     assert folder == str(site / "unified" / "scenes") and int(count) == len(demos)
     assert found == str(meshes)
+
+
+@pytest.mark.slow
+def test_a_first_compile_on_a_fresh_machine_prints_no_taichi_warning(tmp_path):
+    """On a fresh machine (an empty offline cache) every kernel is compiled on first use, and
+    Taichi's compile warnings would reach the user's terminal: a cloth and a rigid box (the
+    contacts' mass-splitting count with rigid bodies) printed "Assign may lose precision"
+    eight times, the showcase twelve."""
+    code = ("import unified as u\n"
+            "u.init()\n"
+            "scene = u.Scene(radius=0.02, substeps=2)\n"
+            "scene.add_cloth(size=(0.2, 0.2), resolution=(6, 6), origin=(-0.1, 0.3, -0.1))\n"
+            "scene.add_rigid(u.Box((0.08, 0.08, 0.08)), (0, 0.1, 0))\n"
+            "scene.add_plane()\n"
+            "scene.build().step()\n")
+    out = run_python(code, env={"TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path)})
+    assert out.returncode == 0, out.stderr
+    assert any(tmp_path.iterdir()), "the kernels were not compiled into the empty cache"
+    assert "Warning" not in out.stderr, out.stderr

@@ -193,9 +193,11 @@ def _contact_counts(x: ti.template(), x_ref: ti.template(), inv_mass: ti.templat
         c = 0.0
         if inv_mass[i] > 0:
             for k in range(nbr_count[i]):
-                _, _, _, _, _, _, acts = _touching(i, k, x, x_ref, phase, nbr, rest, dep_step,
-                                                   x_rest, reach2, body, rigid, bodies, slip,
-                                                   first, friction, sdf)
+                # one name per value: a reused `_` took an i32, then an f32 (a Taichi
+                # warning at every cold compile)
+                _j, _n, _pen, _lam_n, _lam_t, _meets, acts = _touching(
+                    i, k, x, x_ref, phase, nbr, rest, dep_step, x_rest, reach2, body, rigid,
+                    bodies, slip, first, friction, sdf)
                 c += acts
         dn[i] = c
 
