@@ -344,9 +344,10 @@ def test_density_error_reports_expansion_too():
 def test_rigid_boxes_float_at_their_density(substeps):
     """Archimedes: 8 cm boxes of density 300, 500 and 800 float with rho / rho_water of
     them under water, at the defaults and at twice the substeps, within 0.05 (measured
-    0.345, 0.512, 0.809 at 4 substeps; 0.345, 0.511, 0.813 at 8). Before, the fluid's
-    pressure moved a body as if it weighed only the particles it touched (contacts and the
-    fit of targets): a 0.1 m box of 500 kg/m^3 floated 0.04 submerged."""
+    0.317, 0.506, 0.806 at 4 substeps; 0.328, 0.506, 0.813 at 8; 0.345, 0.512, 0.809 and
+    0.345, 0.511, 0.813 before the fluid met rigid particles through contacts too). Once,
+    the fluid's pressure moved a body as if it weighed only the particles it touched
+    (contacts and the fit of targets): a 0.1 m box of 500 kg/m^3 floated 0.04 submerged."""
     r = lab.floating_boxes(substeps)
     assert r["error"] < 0.05, (r["fractions"], r["expected"])
 
