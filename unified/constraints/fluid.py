@@ -399,7 +399,7 @@ def _correction_loop(x: ti.template(), x_prev: ti.template(), phase: ti.template
                             if pen > 0:     # the momentum j takes, the other way
                                 c = _rigid_contact_count(j, x, x_prev, phase, nbr, nbr_count,
                                                          prm, dep_step)
-                                acc -= w / inv_mass[j] * pen / c * n
+                                acc -= w / inv_mass[j] * pen / ti.max(c, 1) * n
                     if r2 < h2:
                         g = _spiky(d, ti.sqrt(r2), prm)
                         if fluid_i and kind == 1:
