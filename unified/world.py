@@ -218,9 +218,10 @@ class World:
         scene's springs and conservative fields) and energy (their sum, with the rods'
         spin) [J], driver_work (what wind, emitters, throws and force fields have brought
         in since frame 0 [J]; None, with work_unmeasured naming them, where a driver
-        cannot measure it), max_speed [m/s], nan_count, residuals {group: {measure: value}}. Residuals (and so
-        the elastic and total energy) are measured when asked for, on the current state, so
-        stepping with step(stats=False) and not reading them does not pay for them."""
+        cannot measure it), max_speed [m/s], nan_count, residuals {group: {measure:
+        value}}. Residuals (and so the elastic and total energy) are measured when asked
+        for, on the current state, so stepping with step(stats=False) and not reading them
+        does not pay for them."""
         if self._last_stats is None:
             self._last_stats = frame_stats(self, 0.0)[0]
         if self._last_stats["residuals"] is None:

@@ -96,7 +96,7 @@ def _build_kernels(cls):
     """
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
     A, L = n_par, n_par + 1     # columns of alpha and lambda in data
-    hard_stores = not cls.unilateral
+    unilateral = cls.unilateral     # hard, it stores none (errors)
 
     @ti.func
     def params(data: ti.template(), j):
@@ -214,7 +214,7 @@ def _build_kernels(cls):
                 if alpha > 0:
                     model = 0.5 * C * C / alpha
                     stored = ti.min(stored, model) if lam != 0 and inv_h2 > 0 else model
-                elif ti.static(not hard_stores):
+                elif ti.static(unilateral):
                     stored = 0.0
                 energy += stored
         out[0], out[1], out[2] = m, total / ti.max(count, 1), energy

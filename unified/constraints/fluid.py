@@ -441,10 +441,10 @@ def _lambdas(x: ti.types.ndarray(), phase: ti.types.ndarray(), inv_mass: ti.type
 
 
 @kernel
-def _density_pass(x: ti.types.ndarray(), x_prev: ti.types.ndarray(),
-                  phase: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
-                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
-                  prm: ti.types.ndarray(), sh: ti.types.ndarray(), wall: ti.types.ndarray(),
+def _density_pass(x: ti.types.ndarray(), phase: ti.types.ndarray(),
+                  inv_mass: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                  nbr_count: ti.types.ndarray(), prm: ti.types.ndarray(),
+                  sh: ti.types.ndarray(), wall: ti.types.ndarray(), x_prev: ti.types.ndarray(),
                   rho: ti.types.ndarray(), lam: ti.types.ndarray(), dlam: ti.types.ndarray(),
                   dx: ti.types.ndarray(), dn: ti.types.ndarray(), push: ti.types.ndarray(),
                   omega: float, scorr_scale: float, warm_start: float, dep_step: float,
@@ -730,9 +730,8 @@ class FluidDensity(Constraint):
         first = self._passes == 0
         self._passes += 1
         warm_start = self.warm_start(h)
-        x, *rest = self._args(world)
-        _density_pass(x, ps.x_prev, *rest, self.rho, self.lam, self.dlam, ps.dx, ps.dn,
-                      ps.push, world.sor, self.scorr_scale(h, world.iterations), warm_start,
+        _density_pass(*self._args(world), ps.x_prev, self.rho, self.lam, self.dlam, ps.dx,
+                      ps.dn, ps.push, world.sor, self.scorr_scale(h, world.iterations), warm_start,
                       world.max_depenetration_speed * h, first, first and warm_start > 0,
                       self.rigid, self.serial, ps.serial)
 
