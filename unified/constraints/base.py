@@ -96,7 +96,7 @@ def _build_kernels(cls):
     """
     arity, n_par, evaluate, error = cls.arity, max(cls.param_count, 1), cls.evaluate, cls.error
     A, L = n_par, n_par + 1     # columns of alpha and lambda in data
-    unilateral = cls.unilateral     # hard, it stores none (errors)
+    unilateral = cls.unilateral     # a hard one stores no energy (the errors kernel)
 
     @ti.func
     def params(data: ti.template(), j):
