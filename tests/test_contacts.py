@@ -92,6 +92,25 @@ def test_a_ball_landing_on_a_compliant_line_gains_no_energy(substeps, iterations
     assert r["gain"] < 0.01 * r["released"], r
 
 
+@pytest.mark.parametrize("axis, gravity", [(0, 0.0), (1, 0.0), (0, 9.81)])
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (16, 4)])
+def test_blocks_of_grains_meeting_keep_their_momentum(axis, gravity, substeps, iterations):
+    """A block of grains sent at 1 m/s into its resting twin, in zero gravity or falling
+    side by side: nothing outside pushes along the axis they meet on, so their momentum
+    along it stays, and the inelastic contacts can only take kinetic energy away. Before,
+    the momentum grew 95% and 76% along x in zero gravity (4x2, 16x4), 93% and 68%
+    falling, and the kinetic energy 1.9x and 1.6x (the last pass's in-place sweep moved
+    each grain by its share of what overlap it found, so whichever came first took more),
+    and along y in zero gravity all of it went (the sweep and the mass scaling took the
+    lower block for the floor). Measured: 3e-4 and 4e-4 in zero gravity, the kinetic
+    energy 0.51 of the start's (a perfectly inelastic meeting of equal masses keeps 0.5);
+    falling, 1.0% and 2.0%: the sweep takes the lower grain of a pair more than
+    SHOCK_LEVEL lower for fixed, as piles need (6e-4 and 8e-4 without it)."""
+    r = lab.collision(axis, gravity, substeps, iterations)
+    assert r["momentum_error"] < (0.03 if gravity else 1e-3), r
+    assert 0.45 < r["energy_ratio"] < 0.6, r
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("iterations", [4, 8])
 def test_a_jelly_landing_on_a_cloth_gains_no_energy(iterations):

@@ -352,3 +352,47 @@ def landing(onto="line", substeps=26, iterations=4, drop=0.1, body=None, radius=
     e = np.array(energies)
     gain = float(np.max(e - np.minimum.accumulate(e)))
     return dict(gain=gain, released=float(e[0] - e.min()), reference=0.0, ms=ms)
+
+
+# ---------------------------------------------------------------- momentum between grains
+def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0.02,
+              seconds=0.5):
+    """Two 4 x 4 x 4 blocks of grains, one at rest, the other sent at `speed` m/s along
+    `axis` into it, with no floor; under `gravity` m/s^2 along -y they fall side by side
+    (axis 0 or 2). Nothing pushes them along `axis` from outside, so their momentum along
+    it must stay the start's, and the inelastic contacts can only take kinetic energy
+    away: that of the motion across gravity (all of it in zero gravity) may only fall.
+    Returns the momentum error over the start's momentum and that energy's ratio, end
+    over start (references 0 and at most 1)."""
+    if gravity and axis == 1:
+        raise ValueError("axis=1: under gravity the blocks meet across it (axis 0 or 2)")
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations,
+                  gravity=(0.0, -gravity, 0.0))
+    lower = np.full(3, 1.0)
+    upper = lower + 8 * radius - 1e-9
+    gap = np.zeros(3)
+    gap[axis] = 16 * radius
+    scene.add_particles(_block(lower, upper, radius), name="rest")
+    moving = np.zeros(3)
+    moving[axis] = -speed
+    scene.add_particles(_block(lower + gap, upper + gap, radius), velocities=moving,
+                        name="moving")
+    world = scene.build()
+    mass = 1.0 / world.particles.inv_mass.to_numpy()
+
+    def momentum_and_energy():
+        v = world.velocities()
+        if gravity:
+            v[:, 1] = 0.0       # the fall's motion: the weight's work, not the contacts'
+        return (mass[:, None] * v).sum(axis=0), 0.5 * float((mass * (v ** 2).sum(axis=1)).sum())
+    p0, e0 = momentum_and_energy()
+    ms = _timed(world, int(60 * seconds))
+    p1, e1 = momentum_and_energy()
+    return dict(momentum_error=float(abs(p1[axis] - p0[axis]) / abs(p0[axis])),
+                energy_ratio=e1 / e0, reference=0.0, ms=ms)
+
+
+def _block(lower, upper, radius):
+    """Grains of `radius` touching on a lattice filling [lower, upper]."""
+    side = [np.arange(lo + radius, hi, 2 * radius) for lo, hi in zip(lower, upper)]
+    return np.stack(np.meshgrid(*side, indexing="ij"), -1).reshape(-1, 3)

@@ -217,9 +217,9 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
     in the grid's bottom-up order, in place, each particle resolves its contacts one after
     another, taking the whole of each contact with a particle below it (which the sweep has
     already moved, and which it treats as fixed) and none of one above (that one takes it
-    when its turn comes); side by side contacts split as in Jacobi. One sweep carries the
-    support of the floor to the top of a pile however tall; Jacobi carries it one layer per
-    pass.
+    when its turn comes); two grains side by side move at once by their shares, so the
+    pair keeps its momentum. One sweep carries the support of the floor to the top of a
+    pile however tall; Jacobi carries it one layer per pass.
 
     Between particles that stack (STACKING) the masses are scaled (sec. 4.3: the lower one
     acts heavier). Elsewhere they are true, and the Jacobi pass splits each particle's
@@ -293,10 +293,24 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                         corr -= share * f * t
                                         lam_t += f * lt
                                     lam_n = normal
-                            if ti.static(shock):     # in place: the next contact sees it
+                            if ti.static(shock):
+                                # In place; between grains the pair together (a Gauss-
+                                # Seidel projection: j takes its share now, ratio x i's,
+                                # none when it counts as fixed below), so the next
+                                # contact sees both moved. Moving i alone, j later found
+                                # the rest of the overlap and took only its share of
+                                # that: the first of every side-by-side pair took more,
+                                # and grains meeting gained momentum and energy
+                                # (contacts_lab.collision). Other pairs still move one
+                                # at a time (docs/PERFORMANCE.md, energy audit: why).
+                                together = (phase[i] & phase[j] & GRAIN) != 0
                                 x[i] += corr
+                                if together:
+                                    x[j] -= ratio * corr
                                 if ti.static(also_other):
                                     x_other[i] += corr
+                                    if together:
+                                        x_other[j] -= ratio * corr
                             else:
                                 acc += corr
                                 cnt += 1.0
