@@ -16,6 +16,9 @@ milliseconds per frame it took.
   the granular demo's settings: its final height and flank angle against mu, and how still
   it lies.
 - stack: ten 0.2 m boxes stacked on the floor: the top box's drift over 10 s.
+- landing: a body dropped onto something compliant: the energy it gains (reference 0).
+- collision: two blocks of grains meeting, in zero gravity or falling side by side: the
+  change of their momentum along the axis they meet on (reference 0).
 """
 import math
 import time
@@ -369,14 +372,13 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
     scene = Scene(radius=radius, substeps=substeps, iterations=iterations,
                   gravity=(0.0, -gravity, 0.0))
     lower = np.full(3, 1.0)
-    upper = lower + 8 * radius - 1e-9
+    upper = lower + 8 * radius
     gap = np.zeros(3)
     gap[axis] = 16 * radius
-    scene.add_particles(_block(lower, upper, radius), name="rest")
+    scene.add_particle_block(lower, upper, name="rest")
     moving = np.zeros(3)
     moving[axis] = -speed
-    scene.add_particles(_block(lower + gap, upper + gap, radius), velocities=moving,
-                        name="moving")
+    scene.add_particle_block(lower + gap, upper + gap, velocity=moving, name="moving")
     world = scene.build()
     mass = 1.0 / world.particles.inv_mass.to_numpy()
 
@@ -384,15 +386,10 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
         v = world.velocities()
         if gravity:
             v[:, 1] = 0.0       # the fall's motion: the weight's work, not the contacts'
-        return (mass[:, None] * v).sum(axis=0), 0.5 * float((mass * (v ** 2).sum(axis=1)).sum())
+        energy = 0.5 * float((mass * (v ** 2).sum(axis=1)).sum())
+        return (mass[:, None] * v).sum(axis=0), energy
     p0, e0 = momentum_and_energy()
     ms = _timed(world, int(60 * seconds))
     p1, e1 = momentum_and_energy()
     return dict(momentum_error=float(abs(p1[axis] - p0[axis]) / abs(p0[axis])),
                 energy_ratio=e1 / e0, reference=0.0, ms=ms)
-
-
-def _block(lower, upper, radius):
-    """Grains of `radius` touching on a lattice filling [lower, upper]."""
-    side = [np.arange(lo + radius, hi, 2 * radius) for lo, hi in zip(lower, upper)]
-    return np.stack(np.meshgrid(*side, indexing="ij"), -1).reshape(-1, 3)

@@ -104,9 +104,9 @@ class Scene:
     stabilization_iterations: start-of-substep contact passes that remove overlaps without
     adding velocity; mass_scaling: contact mass ratio e^s per particle diameter of height,
     which lets piles stand with few iterations (0 turns it off; between grains, rigid bodies
-    and rods only, and not in zero gravity); max_depenetration_speed [m/s]: how fast overlap already present at a
-    substep's start may be pushed apart (between grains, half as fast: the contacts leave
-    them a slop, constraints/contact.py);
+    and rods only, and not in zero gravity); max_depenetration_speed [m/s]: how fast
+    overlap already present at a substep's start may be pushed apart (between grains, half
+    as fast: the contacts leave them a slop, constraints/contact.py);
     check_nan: a frame that produces NaN or Inf raises SimulationError.
     integrator: None (the position-based loop) or the name of a force integrator for a
     force-driven scene (integrators.py: "forward_euler", "symplectic_euler", "verlet",
