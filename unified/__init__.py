@@ -24,8 +24,8 @@ from .geometry import TriangleMesh, icosphere, load_obj
 from .integrators import INTEGRATORS
 from .launch import kernel
 from .materials import HerschelBulkley, NeoHookean
-from .rigid import Box, Capsule, Sphere
-from .rod import helix, straight_rod
+from .build_rigid import Box, Capsule, Sphere
+from .build_rod import helix, straight_rod
 from .runtime import init
 from .scene import Handle, Scene
 from .sound import RodSound

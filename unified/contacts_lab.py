@@ -27,7 +27,7 @@ import numpy as np
 
 from . import quaternion
 from .constraints.rigid import body_inertia
-from .rigid import Box, Capsule, Sphere, _voxels
+from .build_rigid import Box, Capsule, Sphere, _voxels
 from .scene import Scene
 
 G = 9.81

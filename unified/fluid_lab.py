@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from .rigid import Box
+from .build_rigid import Box
 from .scene import Scene
 
 G = 9.81

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cloth, fluid, geometry, mpm, rigid, rod, runtime
+from . import build_cloth, build_fluid, build_rigid, build_rod, geometry, mpm, runtime
 from .constraints.base import Constraint
 from .constraints.colliders import BOX, PLANE, SPHERE
 from .constraints.chain import ChainConstraints, path_walk
@@ -34,7 +34,7 @@ class Handle:
     colors: np.ndarray = None           # (count, 3) per-particle colours, drawn instead
     label: str = None                   # drawn in the image's legend, in the body's colour
     constraints: list = field(default_factory=list)
-    # Cloth and balloons (unified/cloth.py) fill these in:
+    # Cloth and balloons (unified/build_cloth.py) fill these in:
     triangles: np.ndarray = None        # (m, 3) particle ids of the surface
     show_particles: bool = True         # meshes draw as surfaces unless this is True
     mesh: object = None                 # the TriangleMesh it was made from (rest shape)
@@ -42,12 +42,12 @@ class Handle:
     triangle_edges: np.ndarray = None   # (m, 3) each triangle's stretch edges (-1: none)
     tearing: object = None              # its Tearing group, if it can tear
     volume: object = None               # a balloon's VolumeConstraint
-    # Fluids (unified/fluid.py) fill these in:
+    # Fluids (unified/build_fluid.py) fill these in:
     fluid: object = None                # the scene's FluidDensity group
     color_by: str = None                # "speed", "density" or None: how the renderer colours it
     emitter: object = None              # its FluidEmitter; only emitter.emitted particles are out
     draw_radius: float = None           # [m] drawn particle radius (default the scene's r)
-    # Rigid bodies (unified/rigid.py) fill these in:
+    # Rigid bodies (unified/build_rigid.py) fill these in:
     rigid: object = None                # the scene's ShapeMatching group
     rigid_body: int = None              # this body's index in it
     rigid_mesh: object = None           # its surface in the body frame (about its centre)
@@ -120,7 +120,7 @@ class Scene:
                  stabilization_iterations=2, mass_scaling=1.0, max_depenetration_speed=0.1,
                  check_nan=True, seed=None, integrator=None, newton_iterations=1,
                  name="scene"):
-        # iterations: 2 by default, 4 once the scene has fluid (fluid.py, FLUID_ITERATIONS)
+        # iterations: 2 by default, 4 once the scene has fluid (build_fluid.FLUID_ITERATIONS)
         self.iterations_given = iterations is not None
         iterations = 2 if iterations is None else iterations
         self.dt, self.substeps, self.iterations, self.radius = dt, substeps, iterations, radius
@@ -141,9 +141,9 @@ class Scene:
         self.handles = {}
         self.colliders = []
         self.groups = []
-        self._fluid = None          # the FluidDensity group all fluid shares (fluid.py)
-        self._rigid = None          # the ShapeMatching group all rigid bodies share (rigid.py)
-        self._rods = None           # the CosseratRods group all Cosserat rods share (rod.py)
+        self._fluid = None          # the FluidDensity group all fluid shares (build_fluid.py)
+        self._rigid = None          # the ShapeMatching group all bodies share (build_rigid.py)
+        self._rods = None           # the CosseratRods group all Cosserat rods share (build_rod.py)
         self._mpm = None            # the MaterialPoints group all MPM particles share (mpm.py)
         self._rod_drivers = None    # the RodDrivers group of the rods' turned ends
         self._sounds = None         # the RodSounds group of the sounding rods (sound.py)
@@ -333,7 +333,7 @@ class Scene:
         a flag, or two axis vectors) from its corner `origin`; `resolution` vertices per side
         (default: 2r apart). shear: "diagonal" (default) or "triangle". Other keywords as for
         add_cloth_mesh. Returns a Handle with .triangles and its constraint groups."""
-        return cloth.add_cloth(self, size, resolution, origin, plane, **kw)
+        return build_cloth.add_cloth(self, size, resolution, origin, plane, **kw)
 
     def add_cloth_mesh(self, mesh, **kw):
         """Cloth on any triangle mesh (unified.geometry.TriangleMesh, e.g. load_obj(path)).
@@ -345,7 +345,7 @@ class Scene:
         bool per vertex; self_collide; tear_strain: edges stretched beyond this strain are
         removed during the run; velocity; name; color; show_particles.
         """
-        return cloth.add_cloth_mesh(self, mesh, **kw)
+        return build_cloth.add_cloth_mesh(self, mesh, **kw)
 
     def add_balloon(self, mesh=None, center=(0.0, 1.0, 0.0), radius=0.25, subdivisions=3,
                     pressure=1.0, **kw):
@@ -357,7 +357,7 @@ class Scene:
         ambient_pressure, 101325 Pa by default), and the skin stretches until its tension
         balances it, so a stiffer skin inflates less. volume_compliance [m^3/N] (target
         volume only); tear_strain makes it burst. Other keywords as for add_cloth_mesh."""
-        return cloth.add_balloon(self, mesh, center, radius, subdivisions, pressure, **kw)
+        return build_cloth.add_balloon(self, mesh, center, radius, subdivisions, pressure, **kw)
 
     def add_aerodynamics(self, handle, wind=(0.0, 0.0, 0.0), drag=1.0, lift=0.5,
                          air_density=1.2):
@@ -374,15 +374,15 @@ class Scene:
     # ---------------------------------------------------------------- fluids
     def add_fluid_block(self, lower, upper, spacing=None, rest_density=1000.0, **kw):
         """Fill the box [lower, upper] [m] with fluid on a lattice of `spacing` (default 2r),
-        rest_density [kg/m^3]. Options (shared by all fluid of a scene; fluid.py has the
+        rest_density [kg/m^3]. Options (shared by all fluid of a scene; build_fluid.py has the
         defaults): smoothing (kernel radius h in spacings), relaxation, solid_weight,
         artificial_pressure (k, n, dq), viscosity (XSPH c), vorticity (epsilon),
         cohesion, surface_tension; also velocity, jitter, inside (a function of the lattice
         positions (n, 3) returning which to keep, e.g. a ball), name, color, color_by
         ("speed", "density" or None), draw_scale (drawn radius in half spacings; about 1.5
         gives a smoother, blobby look). Returns a Handle (kind "fluid")."""
-        return fluid.add_fluid_block(self, lower, upper, spacing, rest_density=rest_density,
-                                     **kw)
+        return build_fluid.add_fluid_block(self, lower, upper, spacing,
+                                           rest_density=rest_density, **kw)
 
     def add_fluid_emitter(self, position, direction=(0.0, -1.0, 0.0), speed=1.0, rate=None,
                           until=1.0, **kw):
@@ -390,8 +390,8 @@ class Scene:
         a disc of `radius` [m] (default 2 spacings) of particles, `rate` particles/s (default
         a continuous stream), from `start` to `until` [s]. Fluid options as for
         add_fluid_block. Its particles exist from the start, parked until released."""
-        return fluid.add_fluid_emitter(self, position, direction, speed, rate=rate,
-                                       until=until, **kw)
+        return build_fluid.add_fluid_emitter(self, position, direction, speed, rate=rate,
+                                             until=until, **kw)
 
     # ---------------------------------------------------------------- material points
     def add_mpm_block(self, lower, upper, material, density=1000.0, **kw):
@@ -422,13 +422,13 @@ class Scene:
         `position` [m], turned by `rotation` (a quaternion (w, x, y, z) or a 3x3 matrix);
         density [kg/m^3] (default 1000) or mass [kg]; velocity [m/s], angular_velocity
         [rad/s]. Returns a Handle (kind "rigid"); World.rigid_transforms() gives its pose."""
-        return rigid.add_rigid(self, shape, position, rotation, density, mass, velocity,
-                               angular_velocity, name, color)
+        return build_rigid.add_rigid(self, shape, position, rotation, density, mass,
+                                     velocity, angular_velocity, name, color)
 
     def set_rigid_sleeping(self, speed):
         """Freeze rigid bodies slower than `speed` [m/s] for 30 substeps until something
         pushes them (0, the default, turns sleeping off)."""
-        rigid.rigid_group(self).sleep_speed = positive(speed, "speed", allow_zero=True)
+        build_rigid.rigid_group(self).sleep_speed = positive(speed, "speed", allow_zero=True)
 
     # ---------------------------------------------------------------- rods
     def add_rod(self, points, radius=0.01, density=1000.0, stretch_shear_compliance=0.0,
@@ -448,8 +448,8 @@ class Scene:
         unified/constraints/rod.py); self_collide, name, color; sound: a unified.RodSound
         (its material, cross-section and damping) to hear the rod at the listener
         (set_listener; world.audio, unified/sound.py)."""
-        return rod.add_rod(self, points, radius, density, stretch_shear_compliance,
-                           bend_twist_compliance, rest_shape, fixed, clamp, **kw)
+        return build_rod.add_rod(self, points, radius, density, stretch_shear_compliance,
+                                 bend_twist_compliance, rest_shape, fixed, clamp, **kw)
 
     def add_sound(self, handle, sound, clamped=()):
         """Hear `handle` (a rod) with `sound` (unified.RodSound): add_rod(sound=...) calls

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from .constraints.distance import DistanceConstraints
-from .rod import straight_rod
+from .build_rod import straight_rod
 from .scene import Scene
 
 G = 9.81

@@ -18,7 +18,7 @@ own): a Newton step linearised where links have moved by more than their length 
 The same solve runs in every solver mode: it is exact for the group, so there is nothing to
 average. Scene.add_distance_constraints uses this group whenever its pairs form paths (no
 particle in more than two pairs, no loops), add_chain always. A grid cloth's stretch is two
-families of chains, its warp lines and its weft lines (cloth.py): each family's lines are
+families of chains, its warp lines and its weft lines (build_cloth.py): each family's lines are
 solved together, one family after the other, a line relaxation of the sheet; other meshes'
 edges keep XPBD.
 """
