@@ -54,15 +54,9 @@ class World:
             last.append(ClothCrossings(np.concatenate(sheets), scene.radius))
         if scene.particle_collisions and any_pair_collides(phase):
             mat = scene.contact_material
-            # Mass scaling and the shock sweep make the lower particle of a pair the
-            # heavier, for piles under gravity; with none there is no lower, and in zero
-            # gravity they only broke momentum (contacts_lab.collision along y).
-            weighed = bool(np.any(self.gravity))
             groups.append(ParticleContacts(scene.radius, mat["friction"],
-                                           mat["static_friction"],
-                                           scene.mass_scaling if weighed else 0.0,
-                                           self.max_depenetration_speed, self._up(),
-                                           shock_propagation=weighed))
+                                           mat["static_friction"], scene.mass_scaling,
+                                           self.max_depenetration_speed, self._up()))
         self.groups = groups + [g for g in scene.groups if not g.solve_last] + last + \
             [g for g in scene.groups if g.solve_last]
         radius = max((g.neighbor_radius for g in self.groups if g.needs_neighbors), default=0)
@@ -108,7 +102,7 @@ class World:
 
     def _up(self):
         g = np.linalg.norm(self.gravity)
-        return tuple(-self.gravity / g) if g > 0 else (0.0, 1.0, 0.0)
+        return tuple(-self.gravity / g) if g > 0 else None     # zero gravity: no up
 
     def active_groups(self):
         return [g for g in self.groups if g.enabled]

@@ -255,6 +255,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         # height), so support propagates up a pile quickly. Elsewhere true
                         # masses, split among the contacts in the Jacobi passes (docstring).
                         fluid = ((phase[i] | phase[j]) & FLUID) != 0
+                        grains = (phase[i] & phase[j] & GRAIN) != 0
                         rise = (x[i] - x[j]).dot(up)
                         ratio = inv_mass[j] / wi
                         if (phase[i] & STACKING) != 0 and (phase[j] & STACKING) != 0:
@@ -266,7 +267,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                             # Between grains only: a rigid body treated as fixed stopped a
                             # ball that struck it dead, and a cloth stood as a wall of
                             # particles stacked on each other.
-                            if (phase[i] & phase[j] & GRAIN) != 0:
+                            if grains:
                                 if rise > SHOCK_LEVEL * rest:
                                     ratio = 0.0         # j below: fixed, i takes it all
                                 elif rise < -SHOCK_LEVEL * rest:
@@ -303,13 +304,12 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                 # and grains meeting gained momentum and energy
                                 # (contacts_lab.collision). Other pairs still move one
                                 # at a time (docs/PERFORMANCE.md, energy audit: why).
-                                together = (phase[i] & phase[j] & GRAIN) != 0
                                 x[i] += corr
-                                if together:
+                                if grains:
                                     x[j] -= ratio * corr
                                 if ti.static(also_other):
                                     x_other[i] += corr
-                                    if together:
+                                    if grains:
                                         x_other[j] -= ratio * corr
                             else:
                                 acc += corr
@@ -388,7 +388,10 @@ class ParticleContacts(Constraint):
     mass_scaling: s >= 0, the effective mass ratio per particle diameter of height is e^s
     (Macklin et al. 2014, sec. 4.3; 0 turns it off), between the particles that stack
     (STACKING: grains, rigid bodies', rods'); cloth, chains, fluid and material points keep
-    their masses. `up` is the direction against gravity.
+    their masses. `up` is the direction against gravity; None (zero gravity) leaves mass
+    scaling and the shock sweep out: both take the lower particle of a pair for the
+    heavier, and with no gravity there is no lower (they only broke momentum:
+    contacts_lab.collision along y).
     max_depenetration_speed [m/s]: the fastest that overlap present at the start of a substep
     is pushed apart by the main pass (the stabilization pass removes it without speed;
     between grains each takes half of that allowance's depth, GRAIN_SLOP).
@@ -406,10 +409,11 @@ class ParticleContacts(Constraint):
         self.neighbor_radius = self.rest * (1.0 + margin)  # pairs can close in during a substep
         self.mu_k = float(friction)
         self.mu_s = float(friction if static_friction is None else static_friction)
-        self.k_scale = float(mass_scaling) / self.rest
+        weighed = up is not None
+        self.k_scale = float(mass_scaling) / self.rest if weighed else 0.0
         self.max_depenetration_speed = float(max_depenetration_speed)
-        self.up = tuple(float(c) for c in up)
-        self.shock_propagation = bool(shock_propagation)
+        self.up = tuple(float(c) for c in up) if weighed else (0.0, 1.0, 0.0)
+        self.shock_propagation = bool(shock_propagation) and weighed
         # The sweep's order: bottom-up to within SHOCK_LEVEL x 2r (closer is side by side).
         self.height_bin = SHOCK_LEVEL * self.rest if self.shock_propagation else None
         self._passes = 0
