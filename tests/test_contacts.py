@@ -102,14 +102,31 @@ def test_blocks_of_grains_meeting_keep_their_momentum(axis, gravity, substeps, i
     falling, and the kinetic energy 1.9x and 1.6x (the last pass's in-place sweep moved
     each grain by its share of what overlap it found, so whichever came first took more),
     and along y in zero gravity all of it went (the sweep and the mass scaling took the
-    lower block for the floor). Measured: 3e-4 and 4e-4 in zero gravity, the kinetic
+    lower block for the floor). Measured: 1.4e-5 and 2.6e-4 in zero gravity, the kinetic
     energy 0.51 of the start's (a perfectly inelastic meeting of equal masses keeps 0.5);
-    falling, 1.0% and 2.0% (4.1% and 3.2% in f64, the report): the sweep takes the lower
+    falling, 1.0% and 2.0% (3.5% and 3.8% in f64, the report): the sweep takes the lower
     grain of a pair more than SHOCK_LEVEL lower for fixed, as piles need (6e-4 and 8e-4
     without the sweep)."""
     r = lab.collision(axis, gravity, substeps, iterations)
     assert r["momentum_error"] < (0.06 if gravity else 1e-3), r
     assert 0.45 < r["energy_ratio"] < 0.6, r
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (16, 4)])
+def test_a_rod_striking_grains_in_zero_gravity_keeps_their_momentum(axis, substeps,
+                                                                   iterations):
+    """A free rod sent at 1 m/s across the face of a resting block of grains, between two
+    of its rows (each rod particle meets two grains, a grain one or two), in zero gravity:
+    the momentum along the strike stays, and the kinetic energy may only fall, to no less
+    than a perfectly inelastic meeting keeps (the rod's share of the mass, 0.058). Before,
+    rods' and grains' pairs kept whole masses with no height to scale them by, so the
+    averaging over unequal contact counts lost 49% and 47% of the momentum (4x2, 16x4)
+    and the energy fell to 0.038, below that bound. Measured: 9e-5 and 2e-4, 0.107 and
+    0.113."""
+    r = lab.collision(axis, 0.0, substeps, iterations, striker="rod")
+    assert r["momentum_error"] < 1e-3, r
+    assert r["inelastic"] < r["energy_ratio"] < 1.0, r
 
 
 @pytest.mark.slow

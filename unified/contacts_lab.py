@@ -359,26 +359,41 @@ def landing(onto="line", substeps=26, iterations=4, drop=0.1, body=None, radius=
 
 # ---------------------------------------------------------------- momentum between grains
 def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0.02,
-              seconds=0.5):
-    """Two 4 x 4 x 4 blocks of grains, one at rest, the other sent at `speed` m/s along
-    `axis` into it, with no floor; under `gravity` m/s^2 along -y they fall side by side
+              seconds=0.5, striker="block"):
+    """A 4 x 4 x 4 block of grains at rest, struck along `axis` at `speed` m/s by its twin
+    (striker "block") or by a free rod lying across the block's face between two of its
+    rows, so that each of the rod's particles meets two grains and each grain one or two
+    (striker "rod"), with no floor; under `gravity` m/s^2 along -y they fall side by side
     (axis 0 or 2). Nothing pushes them along `axis` from outside, so their momentum along
     it must stay the start's, and the inelastic contacts can only take kinetic energy
     away: that of the motion across gravity (all of it in zero gravity) may only fall.
     Returns the momentum error over the start's momentum and that energy's ratio, end
-    over start (references 0 and at most 1)."""
+    over start (references 0 and at most 1; with the momentum kept, at least `inelastic`,
+    the striker's share of the mass: what a perfectly inelastic meeting keeps)."""
     if gravity and axis == 1:
         raise ValueError("axis=1: under gravity the blocks meet across it (axis 0 or 2)")
+    if striker not in ("block", "rod"):
+        raise ValueError(f"striker={striker!r}: expected 'block' or 'rod'")
     scene = Scene(radius=radius, substeps=substeps, iterations=iterations,
                   gravity=(0.0, -gravity, 0.0))
     lower = np.full(3, 1.0)
     upper = lower + 8 * radius
-    gap = np.zeros(3)
-    gap[axis] = 16 * radius
     scene.add_particle_block(lower, upper, name="rest")
     moving = np.zeros(3)
     moving[axis] = -speed
-    scene.add_particle_block(lower + gap, upper + gap, velocity=moving, name="moving")
+    if striker == "block":
+        gap = np.zeros(3)
+        gap[axis] = 16 * radius
+        scene.add_particle_block(lower + gap, upper + gap, velocity=moving, name="moving")
+    else:
+        along, across = [k for k in (2, 0, 1) if k != axis][:2]
+        s = np.arange(lower[along] - radius, upper[along] + 1.5 * radius, 2 * radius)
+        points = np.empty((len(s), 3))
+        points[:, axis] = upper[axis] + 3 * radius       # a diameter clear of the face
+        points[:, along] = s
+        points[:, across] = lower[across] + 4 * radius   # between the block's 2nd and 3rd rows
+        scene.add_rod(points, radius=radius, rest_shape="straight", velocity=moving,
+                      name="moving")
     world = scene.build()
     mass = 1.0 / world.particles.inv_mass.to_numpy()
 
@@ -391,5 +406,7 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
     p0, e0 = momentum_and_energy()
     ms = _timed(world, int(60 * seconds))
     p1, e1 = momentum_and_energy()
+    striking = world.bodies["moving"].slice
     return dict(momentum_error=float(abs(p1[axis] - p0[axis]) / abs(p0[axis])),
-                energy_ratio=e1 / e0, reference=0.0, ms=ms)
+                energy_ratio=e1 / e0, inelastic=float(mass[striking].sum() / mass.sum()),
+                reference=0.0, ms=ms)

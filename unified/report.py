@@ -404,8 +404,9 @@ def contacts_section(quick):
              "rebound speed over its impact speed on a floor of restitution e; the same box "
              "released at 12 deg, which rocks back (reference: Housner's rigid block with "
              "inelastic impacts, housner_peak); two blocks of grains meeting at 1 m/s, in "
-             "zero gravity and falling side by side (reference: their momentum along the "
-             "meeting axis does not change; the error is its change over the start's); ten "
+             "zero gravity and falling side by side, and a rod striking a block across its "
+             "face in zero gravity (reference: their momentum along the meeting axis does "
+             "not change; the error is its change over the start's); ten "
              "stacked boxes; loose columns of grains collapsing at the granular demo's "
              "settings.", "",
              "| case | substeps x iterations | measured | reference | error | ms/frame |",
@@ -434,12 +435,13 @@ def contacts_section(quick):
         first = r["peaks"][1] if len(r["peaks"]) > 1 else 0.0
         row("rocking: first rebound, deg", f"{sub} x {it}", first, r["housner"],
             abs(first / r["housner"] - 1), r["ms"], ".2f")
-    for gravity in (0.0, contacts_lab.G):
+    for striker, gravity in (("block", 0.0), ("block", contacts_lab.G), ("rod", 0.0)):
         for sub, it in sorted({settings[0], settings[-1]}):
-            r = contacts_lab.collision(0, gravity, sub, it)
-            row(f"grains meeting{', falling' if gravity else ', zero g'}: momentum change",
+            r = contacts_lab.collision(0, gravity, sub, it, striker=striker)
+            case = "grains meeting" if striker == "block" else "rod striking grains"
+            row(f"{case}{', falling' if gravity else ', zero g'}: momentum change",
                 f"{sub} x {it}", r["momentum_error"], 0.0, r["momentum_error"], r["ms"],
-                ".4f")
+                ".1e")
     r = contacts_lab.stack(seconds=1.0 if quick else 10.0)
     lines += ["", f"Ten 0.2 m boxes at 4 x 2 for {1 if quick else 10} s: the top box drifts "
               f"{r['drift'] * 1e3:.3f} mm and sinks {r['sink'] * 1e3:.2f} mm "

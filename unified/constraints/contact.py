@@ -7,10 +7,12 @@ where d is the penetration depth. Contacts change every substep, so they cannot 
 they are always solved Jacobi-style (each particle gathers from its neighbour list; averaged by
 the contact count, relaxed by the scene's SOR factor), as in FleX, whatever the solver mode.
 Between particles that pile and stack (grains, rigid bodies, rods) the masses are scaled by
-height (sec. 4.3); elsewhere they are true and split among each particle's contacts (Tonge
-et al. 2012), so that the averaging keeps every pair's momentum: averaged with whole (or
-scaled) masses, a ball or a jelly landing on a compliant line or cloth gave it momentum it
-did not lose, and rose by more energy than the fall had released.
+height (sec. 4.3) where there is a height (under gravity, mass_scaling > 0); elsewhere they
+are true and split among each particle's contacts (Tonge et al. 2012), so that the
+averaging keeps every pair's momentum: averaged with whole (or scaled) masses, a ball or a
+jelly landing on a compliant line or cloth gave it momentum it did not lose, and rose by
+more energy than the fall had released, and in zero gravity a rod striking a block of
+grains lost half its momentum (contacts_lab.collision).
 
 Overlaps present at the start of a substep (spawned overlapping, or left over) are resolved by
 the stabilization pass of sec. 4.4: contacts projected on the start positions move x and
@@ -252,13 +254,15 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                 if meets:
                     if acts:
                         # Mass scaling (sec. 4.3) between particles that stack: w* = w exp(k
-                        # height), so support propagates up a pile quickly. Elsewhere true
-                        # masses, split among the contacts in the Jacobi passes (docstring).
+                        # height), so support propagates up a pile quickly. Elsewhere (and
+                        # with no height: k_scale 0) true masses, split among the contacts
+                        # in the Jacobi passes (docstring).
                         fluid = ((phase[i] | phase[j]) & FLUID) != 0
                         grains = (phase[i] & phase[j] & GRAIN) != 0
                         rise = (x[i] - x[j]).dot(up)
                         ratio = inv_mass[j] / wi
-                        if (phase[i] & STACKING) != 0 and (phase[j] & STACKING) != 0:
+                        if (phase[i] & STACKING) != 0 and (phase[j] & STACKING) != 0 and \
+                                k_scale > 0:
                             ratio *= ti.exp(-k_scale * rise)
                         elif ti.static(split and not shock):
                             ratio *= ti.max(dn[j], 1.0) / ti.max(dn[i], 1.0)
@@ -388,10 +392,10 @@ class ParticleContacts(Constraint):
     mass_scaling: s >= 0, the effective mass ratio per particle diameter of height is e^s
     (Macklin et al. 2014, sec. 4.3; 0 turns it off), between the particles that stack
     (STACKING: grains, rigid bodies', rods'); cloth, chains, fluid and material points keep
-    their masses. `up` is the direction against gravity; None (zero gravity) leaves mass
-    scaling and the shock sweep out: both take the lower particle of a pair for the
-    heavier, and with no gravity there is no lower (they only broke momentum:
-    contacts_lab.collision along y).
+    their masses, split among their contacts, as all do where mass scaling is off. `up` is
+    the direction against gravity; None (zero gravity) leaves mass scaling and the shock
+    sweep out: both take the lower particle of a pair for the heavier, and with no gravity
+    there is no lower (they only broke momentum: contacts_lab.collision along y).
     max_depenetration_speed [m/s]: the fastest that overlap present at the start of a substep
     is pushed apart by the main pass (the stabilization pass removes it without speed;
     between grains each takes half of that allowance's depth, GRAIN_SLOP).
@@ -427,12 +431,13 @@ class ParticleContacts(Constraint):
         # on a GPU every particle sweeps at once (reads of a neighbour may be a pass old).
         self.serial_shock = runtime.on_cpu()
         self.slip = None        # per neighbour slot: normal and friction displacement
-        # Whether any pair can meet with true masses (not both STACKING; fluid meets fluid
-        # through its density constraint only): then the Jacobi passes count contacts.
+        # Whether any pair can meet with true masses (not both STACKING while mass scaling
+        # is on; fluid meets fluid through its density constraint only): then the Jacobi
+        # passes count contacts.
         phase = world.particles.phase.to_numpy()
         fluid = (phase & FLUID) != 0
-        alone = ((phase & STACKING) == 0) & ~fluid
-        self.split = bool(alone.any() or (fluid.any() and (~fluid).any()))
+        true_masses = ~fluid if self.k_scale == 0 else ((phase & STACKING) == 0) & ~fluid
+        self.split = bool(true_masses.any() or (fluid.any() and (~fluid).any()))
 
     def _pass(self, world, x, x_ref, x_other, mu_s, mu_k, dep_step, friction, also_other,
               shock, first=False):
