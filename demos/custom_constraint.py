@@ -76,9 +76,9 @@ class MovingBox(u.Constraint):
         self.reset(world)
 
     def begin_substep(self, world, h):      # move the box once per substep
-        before = np.asarray(self.center(self.time), float)
+        before = self.c
         self.time += h
-        c = np.asarray(self.center(self.time), float)
+        self.c = c = np.asarray(self.center(self.time), float)
         self.lo.from_numpy((c - self.half)[None].astype(u.runtime.np_real()))
         self.hi.from_numpy((c + self.half)[None].astype(u.runtime.np_real()))
         self.moved.from_numpy((c - before)[None].astype(u.runtime.np_real()))
@@ -96,6 +96,7 @@ class MovingBox(u.Constraint):
 
     def reset(self, world):
         self.time = 0.0
+        self.c = np.asarray(self.center(0.0), float)    # the box's centre now
         self.done.fill(0.0)
 
     def work(self, world):                  # a driver: what its walls brought in [J]
@@ -103,14 +104,12 @@ class MovingBox(u.Constraint):
 
     def residual(self, world):              # reaches the stats as residuals[name]
         x = world.positions()[self.first:self.first + self.count]
-        c = np.asarray(self.center(self.time), float)
-        out = np.abs(x - c) - (self.half - self.radius)
+        out = np.abs(x - self.c) - (self.half - self.radius)
         return {"max_outside": float(max(out.max(), 0.0))}
 
     def segments(self, world):              # drawn as the box's twelve edges
-        c = np.asarray(self.center(self.time), float)
         corners = np.array([[(-1) ** (i >> k & 1 ^ 1) for k in range(3)] for i in range(8)])
-        corners = c + corners * self.half
+        corners = self.c + corners * self.half
         edges = [(i, i | 1 << k) for i in range(8) for k in range(3) if not i >> k & 1]
         return np.array([[corners[i], corners[j]] for i, j in edges])
 # --- end moving box

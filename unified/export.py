@@ -18,6 +18,7 @@
   UsdGeom.BasisCurves (rods); Blender, Houdini and Omniverse open it. Needs the usd extra
   (`pip install unified[usd]`, Pixar's usd-core).
 """
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -42,11 +43,12 @@ def parse_formats(formats):
 
 
 def usd_available():
+    """Whether usd-core's pxr.Usd imports here (the USD export needs it)."""
     try:
-        import pxr.Usd      # noqa: F401
-        return True
+        importlib.import_module("pxr.Usd")
     except ImportError:
         return False
+    return True
 
 
 def _surfaces(world):
