@@ -17,8 +17,9 @@ milliseconds per frame it took.
   it lies.
 - stack: ten 0.2 m boxes stacked on the floor: the top box's drift over 10 s.
 - landing: a body dropped onto something compliant: the energy it gains (reference 0).
-- collision: two blocks of grains meeting, in zero gravity or falling side by side: the
-  change of their momentum along the axis they meet on (reference 0).
+- collision: two blocks of grains meeting, in zero gravity or falling side by side, or a
+  rod striking a block: the change of their momentum along the axis they meet on
+  (reference 0).
 """
 import math
 import time
@@ -357,7 +358,7 @@ def landing(onto="line", substeps=26, iterations=4, drop=0.1, body=None, radius=
     return dict(gain=gain, released=float(e[0] - e.min()), reference=0.0, ms=ms)
 
 
-# ---------------------------------------------------------------- momentum between grains
+# ------------------------------------------------------- momentum between grains (and a rod)
 def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0.02,
               seconds=0.5, striker="block"):
     """A 4 x 4 x 4 block of grains at rest, struck along `axis` at `speed` m/s by its twin
