@@ -5,8 +5,9 @@ its walls do (Constraint.work). A curtain of beads swings on its tethers while a
 grains rides in the moving box; both draw themselves as lines (Constraint.segments). The
 file also defines a force field, a swirl, for force-driven scenes (EXTENDING.md adds it to
 one); this XPBD scene does not use it. The check asserts no energy balance: the packed
-grains gain about 1 J beyond the box's work, the contacts' unconverged overlap
-(docs/PERFORMANCE.md, "Energy audit")."""
+grains gain 0.22 J beyond the box's work (1.3% of what they release), in the contacts'
+last pass, whose support of a lower grain does not keep momentum (docs/PERFORMANCE.md,
+"Energy audit")."""
 import numpy as np
 import taichi as ti
 
