@@ -104,11 +104,24 @@ def test_blocks_of_grains_meeting_keep_their_momentum(axis, gravity, substeps, i
     and along y in zero gravity all of it went (the sweep and the mass scaling took the
     lower block for the floor). Measured: 1.4e-5 and 2.6e-4 in zero gravity, the kinetic
     energy 0.51 of the start's (a perfectly inelastic meeting of equal masses keeps 0.5);
-    falling, 1.0% and 2.0% (3.5% and 3.8% in f64, the report): the sweep takes the lower
-    grain of a pair more than SHOCK_LEVEL lower for fixed, as piles need (6e-4 and 8e-4
-    without the sweep)."""
+    falling, 1.0% and 2.0% (3.5% and 3.8% in f64, the report): mass scaling weighs the
+    lower grain of a pair heavier, as piles need (without it 9e-6 and 1.4e-4, the next
+    test; with the sweep's fixed lower grain left out, still 1.5% and 1.4%)."""
     r = lab.collision(axis, gravity, substeps, iterations)
     assert r["momentum_error"] < (0.06 if gravity else 1e-3), r
+    assert 0.45 < r["energy_ratio"] < 0.6, r
+
+
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (16, 4)])
+def test_grains_meeting_as_they_fall_without_mass_scaling_keep_their_momentum(substeps,
+                                                                            iterations):
+    """The falling meeting above with mass_scaling=0: no pair is weighed by height, so
+    every pair's masses are true and split among the contacts, and the momentum along the
+    meeting stays. Before, the grains kept whole masses there, neither scaled nor split:
+    1.0% and 2.1% off (4x2, 16x4). Measured: 9e-6 and 1.4e-4 (with mass scaling, 1.0% and
+    2.0%: the scaling's heavier lower grain)."""
+    r = lab.collision(0, lab.G, substeps, iterations, mass_scaling=0.0)
+    assert r["momentum_error"] < 1e-3, r
     assert 0.45 < r["energy_ratio"] < 0.6, r
 
 

@@ -360,12 +360,13 @@ def landing(onto="line", substeps=26, iterations=4, drop=0.1, body=None, radius=
 
 # ------------------------------------------------------- momentum between grains (and a rod)
 def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0.02,
-              seconds=0.5, striker="block"):
+              seconds=0.5, striker="block", mass_scaling=1.0):
     """A 4 x 4 x 4 block of grains at rest, struck along `axis` at `speed` m/s by its twin
     (striker "block") or by a free rod lying across the block's face between two of its
     rows, so that each of the rod's particles meets two grains and each grain one or two
     (striker "rod"), with no floor; under `gravity` m/s^2 along -y they fall side by side
-    (axis 0 or 2). Nothing pushes them along `axis` from outside, so their momentum along
+    (axis 0 or 2), the contacts scaling masses by height by `mass_scaling` (the Scene's).
+    Nothing pushes them along `axis` from outside, so their momentum along
     it must stay the start's, and the inelastic contacts can only take kinetic energy
     away: that of the motion across gravity (all of it in zero gravity) may only fall.
     Returns the momentum error over the start's momentum and that energy's ratio, end
@@ -376,7 +377,7 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
     if striker not in ("block", "rod"):
         raise ValueError(f"striker={striker!r}: expected 'block' or 'rod'")
     scene = Scene(radius=radius, substeps=substeps, iterations=iterations,
-                  gravity=(0.0, -gravity, 0.0))
+                  gravity=(0.0, -gravity, 0.0), mass_scaling=mass_scaling)
     lower = np.full(3, 1.0)
     upper = lower + 8 * radius
     scene.add_particle_block(lower, upper, name="rest")
