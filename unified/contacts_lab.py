@@ -29,6 +29,7 @@ import numpy as np
 from . import quaternion
 from .constraints.rigid import body_inertia
 from .build_rigid import Box, Capsule, Sphere, _voxels
+from .build_rod import straight_rod
 from .scene import Scene
 
 G = 9.81
@@ -389,13 +390,14 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
         scene.add_particle_block(lower + gap, upper + gap, velocity=moving, name="moving")
     else:
         along, across = [k for k in (2, 0, 1) if k != axis][:2]
-        s = np.arange(lower[along] - radius, upper[along] + 1.5 * radius, 2 * radius)
-        points = np.empty((len(s), 3))
-        points[:, axis] = upper[axis] + 3 * radius       # a diameter clear of the face
-        points[:, along] = s
-        points[:, across] = lower[across] + 4 * radius   # between the block's 2nd and 3rd rows
-        scene.add_rod(points, radius=radius, rest_shape="straight", velocity=moving,
-                      name="moving")
+        start = np.empty(3)
+        start[axis] = upper[axis] + 3 * radius       # a diameter clear of the face
+        start[along] = lower[along] - radius
+        start[across] = lower[across] + 4 * radius   # between the block's 2nd and 3rd rows
+        end = start.copy()
+        end[along] = upper[along] + radius
+        scene.add_rod(straight_rod(start, end, spacing=2 * radius), radius=radius,
+                      rest_shape="straight", velocity=moving, name="moving")
     world = scene.build()
     mass = 1.0 / world.particles.inv_mass.to_numpy()
 
