@@ -36,6 +36,10 @@ def test_param_specs():
             batch.parse_param(bad)
     with pytest.raises(ValueError, match="has no parameter 'stiffnes'"):
         batch.check_params(demos.find("chain"), ["stiffnes"])
+    # the job's seed is its own column and reaches build()'s seed: a --param seed ran
+    # every job, then the CSV row raised a TypeError (a traceback, exit 1)
+    with pytest.raises(ValueError, match="--param seed: a job's seed is set by --seeds"):
+        batch.check_params(demos.find("rigid_pile"), ["seed"])
 
 
 def test_pool_runs_each_job_in_its_own_process_and_contains_failures(tmp_path):
@@ -84,3 +88,42 @@ def test_ray_runs_the_jobs_as_tasks(tmp_path):
     rows = list(csv.DictReader(out.open()))
     assert [row["status"] for row in rows] == ["ok", "ok"]
     assert [float(row["height"]) for row in rows] == [0.5, 1.0]
+
+
+SEEDED_SCENE = '''
+import numpy as np
+import unified as u
+name = "seeded"
+description = "one particle dropped from where build()'s own seed puts it"
+frames = 2
+def build(seed=0, **settings):
+    scene = u.Scene(name=name, **settings)
+    scene.add_particles([[np.random.default_rng(seed).uniform(-0.5, 0.5), 1.0, 0.0]],
+                        name="ball")
+    scene.add_plane()
+    return scene
+'''
+
+
+def test_a_seed_reaches_a_scene_that_lays_itself_out_with_its_own(tmp_path):
+    """A scene whose build() takes a `seed` (rigid_pile, rod_pile, sticks, chimes,
+    particle_dreams place their bodies with it) gets the batch job's seed and `unified run
+    --seed`'s: before, every job of a batch over seeds laid it out with build()'s default
+    (`--seeds 25` ran 25 identical piles), and so did `unified run --seed N`."""
+    scene = tmp_path / "seeded.py"
+    scene.write_text(SEEDED_SCENE)
+    start = lambda seed: np.random.default_rng(seed).uniform(-0.5, 0.5)     # noqa: E731
+    out = tmp_path / "rows.csv"
+    r = run_cli("batch", scene, "--seeds", 2, "--first-seed", 3, "--export",
+                tmp_path / "jobs", "--csv", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert [int(row["seed"]) for row in rows] == [3, 4]
+    for row in rows:
+        x = np.load(tmp_path / row["export"] / "particles.npz")["positions"]
+        assert x[0, 0, 0] == pytest.approx(start(int(row["seed"])), abs=1e-6)
+    r = run_cli("run", scene, "--seed", 5, "--no-render", "--frames", 1, "--export",
+                tmp_path / "run", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    x = np.load(tmp_path / "run" / "particles.npz")["positions"]
+    assert x[0, 0, 0] == pytest.approx(start(5), abs=1e-6)

@@ -68,6 +68,9 @@ def check_params(module, names):
     takes_more = any(p.kind == p.VAR_KEYWORD for p in build.values())
     scene = set(inspect.signature(Scene.__init__).parameters) - {"self"}
     for name in names:
+        if name == "seed":      # a column of its own, and it reaches build() (demos.seeded)
+            raise ValueError("--param seed: a job's seed is set by --seeds and --first-seed "
+                             "(it is also the seed a scene's build() takes)")
         if name not in build and not (takes_more and name in scene):
             known = sorted(p for p in build if build[p].kind != build[p].VAR_KEYWORD)
             raise ValueError(f"--param {name}: {module.name}'s build() has no parameter "
@@ -99,7 +102,7 @@ def run_job(spec):
     from .sweep import scene_error
     u.init(arch=spec["arch"], precision=spec["precision"], seed=spec["seed"])
     module = demos.load(spec["scene"])
-    scene = demos.build_scene(module, **spec["settings"])
+    scene = demos.build_scene(module, **demos.seeded(module, spec["seed"], spec["settings"]))
     for key, value in spec["overrides"].items():      # the sweep's substeps and iterations
         setattr(scene, key, value)
     world = scene.build()

@@ -125,8 +125,10 @@ def _parser():
                      "forward_euler, symplectic_euler, verlet, rk4, backward_euler, newmark "
                      "(default: the scene's)")
     run.add_argument("--seed", type=_nonneg_int,
-                     help="random seed of the scenes' jitter and ti.random (default: none, "
-                     "so jittered starts differ from run to run)")
+                     help="random seed of the scenes' jitter and ti.random, and the seed a "
+                     "demo's build() takes to lay out its bodies (rigid_pile, rod_pile, "
+                     "sticks, chimes, particle_dreams; default: none, so jittered starts "
+                     "differ from run to run and those demos use their own)")
     run.add_argument("--stats", metavar="FILE",
                      help="write per-frame stats as JSON Lines to this file (default: none)")
     run.add_argument("--check", action="store_true",
@@ -187,7 +189,9 @@ def _parser():
                     "spaced) or A,B,C; repeat for a grid (default: none, the scene's "
                     "defaults)")
     bt.add_argument("--seeds", type=_pos_int, default=1,
-                    help="seeds per setting, from --first-seed up (default 1)")
+                    help="seeds per setting, from --first-seed up, each a job's "
+                    "unified.init seed and its scene's build() seed where build() takes one "
+                    "(default 1)")
     bt.add_argument("--first-seed", type=_nonneg_int, default=0, help="default 0")
     bt.add_argument("--frames", type=_pos_int, help="frames per job (default: the demo's)")
     bt.add_argument("--jobs", type=_pos_int,
@@ -377,7 +381,8 @@ def cmd_run(args):
     module = demos.find(args.scene, args.path)
     if args.describe:       # with the step the run would take (--substeps, --iterations)
         u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-        print(describe(module, _stepped_as_asked(demos.build_scene(module), args).build()))
+        scene = demos.build_scene(module, **demos.seeded(module, args.seed))
+        print(describe(module, _stepped_as_asked(scene, args).build()))
         return 0
     formats = _export_formats(args)
     resume = _read_state_header(args.resume, module) if args.resume else None
@@ -399,7 +404,8 @@ def cmd_run(args):
     if args.stats:
         _writable_file(args.stats, "--stats", " (.jsonl)")
     u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-    scene = _stepped_as_asked(demos.build_scene(module), args)
+    scene = _stepped_as_asked(demos.build_scene(module, **demos.seeded(module, args.seed)),
+                              args)
     if args.integrator:
         from .integrators import check_integrator
         check_integrator(args.integrator, "--integrator")

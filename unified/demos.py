@@ -7,6 +7,7 @@ moves to keep every particle in frame), `build(**settings) -> Scene` and optiona
 """
 import difflib
 import importlib.util
+import inspect
 import sys
 import traceback
 from pathlib import Path
@@ -108,6 +109,23 @@ def build_scene(module, **settings):
         raise SceneFileError(f"{module.path}: build() returned {got}, expected a unified "
                              f"Scene")
     return scene
+
+
+def seeded(module, seed, settings=None):
+    """The build() settings of a run given `seed` (`unified run --seed`, a batch's seeds):
+    a scene whose build() takes a `seed` of its own (rigid_pile, rod_pile, sticks, chimes,
+    particle_dreams lay out their bodies with it) gets this one, unless the settings give
+    theirs; other scenes' jitter follows unified.init's seed already (Scene(seed=None)).
+    Without it a batch over seeds ran such a scene the same way every time."""
+    settings = dict(settings or {})
+    if seed is not None and "seed" not in settings:
+        try:
+            takes = "seed" in inspect.signature(module.build).parameters
+        except (TypeError, ValueError):     # a build() whose signature cannot be read
+            takes = False
+        if takes:
+            settings["seed"] = seed
+    return settings
 
 
 def available(folder=None):
