@@ -127,3 +127,33 @@ def test_a_seed_reaches_a_scene_that_lays_itself_out_with_its_own(tmp_path):
     assert r.returncode == 0, r.stderr
     x = np.load(tmp_path / "run" / "particles.npz")["positions"]
     assert x[0, 0, 0] == pytest.approx(start(5), abs=1e-6)
+
+
+SIZED_SCENE = '''
+import unified as u
+name = "sized"
+description = "a row of `particles` particles falling"
+frames = 2
+def build(particles=1, **settings):
+    scene = u.Scene(name=name, **settings)
+    scene.add_particles([[0.1 * k, 1.0, 0.0] for k in range(particles)], name="row")
+    scene.add_plane()
+    return scene
+'''
+
+
+def test_a_parameter_named_like_a_measured_column_keeps_both(tmp_path):
+    """A build() parameter that has the name of a column the batch measures (granular's
+    `particles`) is its own column, and the measured one is written as
+    measured_particles: before, every job ran and then the CSV row raised a TypeError
+    (a traceback, no CSV). `job` is refused in one line, as `seed` is."""
+    scene = tmp_path / "sized.py"
+    scene.write_text(SIZED_SCENE)
+    out = tmp_path / "rows.csv"
+    r = run_cli("batch", scene, "--param", "particles=2,3", "--csv", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert [(row["particles"], row["measured_particles"], row["status"]) for row in rows] \
+        == [("2", "2", "ok"), ("3", "3", "ok")]
+    with pytest.raises(ValueError, match="--param job: `job` is the batch's own column"):
+        batch.check_params(demos.load(scene), ["job"])

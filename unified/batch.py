@@ -71,6 +71,8 @@ def check_params(module, names):
         if name == "seed":      # a column of its own, and it reaches build() (demos.seeded)
             raise ValueError("--param seed: a job's seed is set by --seeds and --first-seed "
                              "(it is also the seed a scene's build() takes)")
+        if name == "job":
+            raise ValueError("--param job: `job` is the batch's own column (the job's number)")
         if name not in build and not (takes_more and name in scene):
             known = sorted(p for p in build if build[p].kind != build[p].VAR_KEYWORD)
             raise ValueError(f"--param {name}: {module.name}'s build() has no parameter "
@@ -169,6 +171,22 @@ def _shipped(spec, timeout):
     return row
 
 
+def job_row(spec, result):
+    """A job's CSV row: job, seed, its parameters, then what it measured. A measured
+    column whose name a parameter has taken is written as measured_NAME (granular's
+    `particles`: the count asked for, and the count built)."""
+    row = dict(job=spec["job"], seed=spec["seed"], **spec["settings"], **spec["overrides"])
+    for key, value in dict(result, export=spec["export"] or "").items():
+        row[f"measured_{key}" if key in row else key] = value
+    return row
+
+
+def measured(row, key):
+    """What the job measured under `key` (job_row's measured_NAME where a parameter has
+    the name)."""
+    return row.get(f"measured_{key}", row.get(key))
+
+
 def run(jobs, workers=None, ray_address=None, timeout=None, progress=None):
     """Run the jobs (plan()); returns their rows in job order. workers: parallel jobs
     (default: the CPU count); ray_address: "local" (a Ray instance on this machine) or a
@@ -176,10 +194,7 @@ def run(jobs, workers=None, ray_address=None, timeout=None, progress=None):
     rows = [None] * len(jobs)
 
     def done(spec, result):
-        row = dict(job=spec["job"], seed=spec["seed"], **spec["settings"],
-                   **spec["overrides"], **result,
-                   export=spec["export"] or "")
-        rows[spec["job"]] = row
+        rows[spec["job"]] = row = job_row(spec, result)
         if progress:
             progress(row)
     if ray_address:
@@ -234,10 +249,10 @@ def table(rows, params):
     head = ["job", "seed", *params, "status", "ms/frame", "error"]
     lines = [" ".join(f"{h:>10}" for h in head)]
     for r in rows:
-        ok = r["status"] == "ok"
-        cells = [r["job"], r["seed"], *(r.get(p) for p in params), r["status"],
-                 f"{r['ms_per_frame']:.2f}" if ok else "-",
-                 f"{r['error']:.4g}" if "error" in r and r.get("error") is not None else "-"]
+        status, error = measured(r, "status"), measured(r, "error")
+        cells = [r["job"], r["seed"], *(r.get(p) for p in params), status,
+                 f"{measured(r, 'ms_per_frame'):.2f}" if status == "ok" else "-",
+                 f"{error:.4g}" if error is not None else "-"]
         lines.append(" ".join(f"{str(c):>10}" for c in cells))
     return "\n".join(lines)
 

@@ -325,16 +325,17 @@ def cmd_batch(args):
     def progress(row):
         finished.append(row)
         bar.update(len(finished))
-        if row["status"] != "ok":
-            bar.note(f"  job {row['job']}: {row['status']} after {row['attempts']} "
-                     f"attempt(s): {row['message']}")
+        status = batch.measured(row, "status")
+        if status != "ok":
+            bar.note(f"  job {row['job']}: {status} after {batch.measured(row, 'attempts')} "
+                     f"attempt(s): {batch.measured(row, 'message')}")
     try:
         rows = batch.run(jobs, args.jobs, args.ray, args.timeout, progress)
     finally:
         bar.close()
     print(batch.table(rows, list(params)))
     batch.write_csv(rows, csv_path)
-    failed = sum(r["status"] != "ok" for r in rows)
+    failed = sum(batch.measured(r, "status") != "ok" for r in rows)
     print(f"wrote {csv_path}: {len(rows) - failed} of {len(rows)} jobs ok", file=sys.stderr)
     return 1 if failed else 0
 
