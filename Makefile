@@ -63,6 +63,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_sound.py --write
 	$(BIN)/python benchmarks/bench_mpm.py --write
 	$(BIN)/python benchmarks/energy_audit.py --write
+	$(BIN)/python benchmarks/rigid_momentum.py --write
 	$(BIN)/python benchmarks/bench_peers.py --write
 
 # The peers' venvs for bench_peers.py (../shared/peers/README.md): optional, outside git.
