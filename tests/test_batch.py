@@ -90,16 +90,16 @@ def test_ray_runs_the_jobs_as_tasks(tmp_path):
     assert [float(row["height"]) for row in rows] == [0.5, 1.0]
 
 
-SEEDED_SCENE = '''
+ROW_SCENE = '''
 import numpy as np
 import unified as u
-name = "seeded"
-description = "one particle dropped from where build()'s own seed puts it"
+name = "row"
+description = "`particles` particles dropped in a row from where build()'s own seed puts it"
 frames = 2
-def build(seed=0, **settings):
+def build(seed=0, particles=1, **settings):
     scene = u.Scene(name=name, **settings)
-    scene.add_particles([[np.random.default_rng(seed).uniform(-0.5, 0.5), 1.0, 0.0]],
-                        name="ball")
+    x = np.random.default_rng(seed).uniform(-0.5, 0.5)
+    scene.add_particles([[x + 0.1 * k, 1.0, 0.0] for k in range(particles)], name="row")
     scene.add_plane()
     return scene
 '''
@@ -110,8 +110,8 @@ def test_a_seed_reaches_a_scene_that_lays_itself_out_with_its_own(tmp_path):
     particle_dreams place their bodies with it) gets the batch job's seed and `unified run
     --seed`'s: before, every job of a batch over seeds laid it out with build()'s default
     (`--seeds 25` ran 25 identical piles), and so did `unified run --seed N`."""
-    scene = tmp_path / "seeded.py"
-    scene.write_text(SEEDED_SCENE)
+    scene = tmp_path / "row.py"
+    scene.write_text(ROW_SCENE)
     start = lambda seed: np.random.default_rng(seed).uniform(-0.5, 0.5)     # noqa: E731
     out = tmp_path / "rows.csv"
     r = run_cli("batch", scene, "--seeds", 2, "--first-seed", 3, "--export",
@@ -129,26 +129,13 @@ def test_a_seed_reaches_a_scene_that_lays_itself_out_with_its_own(tmp_path):
     assert x[0, 0, 0] == pytest.approx(start(5), abs=1e-6)
 
 
-SIZED_SCENE = '''
-import unified as u
-name = "sized"
-description = "a row of `particles` particles falling"
-frames = 2
-def build(particles=1, **settings):
-    scene = u.Scene(name=name, **settings)
-    scene.add_particles([[0.1 * k, 1.0, 0.0] for k in range(particles)], name="row")
-    scene.add_plane()
-    return scene
-'''
-
-
 def test_a_parameter_named_like_a_measured_column_keeps_both(tmp_path):
     """A build() parameter that has the name of a column the batch measures (granular's
     `particles`) is its own column, and the measured one is written as
     measured_particles: before, every job ran and then the CSV row raised a TypeError
     (a traceback, no CSV). `job` is refused in one line, as `seed` is."""
-    scene = tmp_path / "sized.py"
-    scene.write_text(SIZED_SCENE)
+    scene = tmp_path / "row.py"
+    scene.write_text(ROW_SCENE)
     out = tmp_path / "rows.csv"
     r = run_cli("batch", scene, "--param", "particles=2,3", "--csv", out, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
