@@ -31,7 +31,7 @@ RING, BOXES = 4, {0: (0.12, 0.12, 0.12), 1: (0.2, 0.08, 0.12)}
 
 def lodged_pairs(seed, frame):
     """[(ring, box)] of every box whose centre lies at a ring's hole at `frame` and that
-    touches it, each body as (name, position, rotation, mass, box size or None)."""
+    touches it, each body a dict: name, position, rotation, mass, size (a box's, or None)."""
     world = demos.find("rigid_pile").build(seed=seed).build()
     world.step(frame)
     poses = world.rigid_transforms()
@@ -40,8 +40,8 @@ def lodged_pairs(seed, frame):
     def body(name, size):
         h = world.bodies[name]
         p = poses[name]
-        return (name, p["position"], p["rotation"], float(mass[h.start:h.start + h.count].sum()),
-                size)
+        return dict(name=name, position=p["position"], rotation=p["rotation"],
+                    mass=float(mass[h.slice].sum()), size=size)
     rings = [n for n in poses if int(n[4:]) % SHAPES == RING]
     boxes = [n for n in poses if int(n[4:]) % SHAPES in BOXES]
     x = world.positions()
@@ -64,11 +64,10 @@ def alone(ring, box, friction, box_mass=None, seconds=1.0):
     """The two bodies by themselves: (centre-of-mass speed [m/s], kinetic energy [J])."""
     scene = u.Scene(radius=0.02, substeps=6, iterations=3, gravity=(0, 0, 0),
                     friction=friction)
-    (_, c, q, m, _), (_, cb, qb, mb, size) = ring, box
-    scene.add_rigid(u.load_obj(u.ASSET_DIR / "torus.obj"), tuple(c), rotation=tuple(q),
-                    mass=m, name="ring")
-    scene.add_rigid(u.Box(size), tuple(cb), rotation=tuple(qb), mass=box_mass or mb,
-                    name="box")
+    for body, shape, mass in ((ring, u.load_obj(u.ASSET_DIR / "torus.obj"), ring["mass"]),
+                              (box, u.Box(box["size"]), box_mass or box["mass"])):
+        scene.add_rigid(shape, tuple(body["position"]), rotation=tuple(body["rotation"]),
+                        mass=mass, name=body["name"])
     world = scene.build()
     world.step(int(round(60 * seconds)))
     mass = 1.0 / world.particles.inv_mass.to_numpy()
@@ -94,13 +93,14 @@ def main(argv=None):
              "|---|---|---:|---:|"]
     rows = []
     for ring, box in pairs:
-        label = f"{box[0]} ({box[3]:.2f} kg) at {ring[0]}'s hole ({ring[3]:.2f} kg)"
+        label = f"{box['name']} ({box['mass']:.2f} kg) at {ring['name']}'s hole " \
+            f"({ring['mass']:.2f} kg)"
         speed, energy = alone(ring, box, 0.5)
         rows.append((speed, label, ring, box))
         lines.append(f"| {label} | 0.5 (the pile's) | {speed:.3f} | {energy:.3g} |")
     _, label, ring, box = max(rows, key=lambda r: r[0])     # the fastest, again:
     for case, friction, heavier in (("0 (frictionless)", 0.0, None),
-                                    ("0.5, the box as heavy as the ring", 0.5, ring[3])):
+                                    ("0.5, the box as heavy as the ring", 0.5, ring["mass"])):
         speed, energy = alone(ring, box, friction, heavier)
         lines.append(f"| {label} | {case} | {speed:.3f} | {energy:.3g} |")
     publish(lines, "RIGID_MOMENTUM", args.write)

@@ -382,8 +382,7 @@ def cmd_run(args):
     module = demos.find(args.scene, args.path)
     if args.describe:       # with the step the run would take (--substeps, --iterations)
         u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-        scene = demos.build_scene(module, **demos.seeded(module, args.seed))
-        print(describe(module, _stepped_as_asked(scene, args).build()))
+        print(describe(module, _scene_as_asked(module, args).build()))
         return 0
     formats = _export_formats(args)
     resume = _read_state_header(args.resume, module) if args.resume else None
@@ -405,8 +404,7 @@ def cmd_run(args):
     if args.stats:
         _writable_file(args.stats, "--stats", " (.jsonl)")
     u.init(arch=args.arch, precision=args.precision, seed=args.seed)
-    scene = _stepped_as_asked(demos.build_scene(module, **demos.seeded(module, args.seed)),
-                              args)
+    scene = _scene_as_asked(module, args)
     if args.integrator:
         from .integrators import check_integrator
         check_integrator(args.integrator, "--integrator")
@@ -518,8 +516,11 @@ def _writable_file(path, option, kind=""):
         raise UsageError(f"{option} {path}: cannot write ({e.strerror})") from None
 
 
-def _stepped_as_asked(scene, args):
-    """The scene with the command line's --substeps and --iterations, where given."""
+def _scene_as_asked(module, args):
+    """The scene `unified run` builds: with --seed as its build()'s seed where it takes one
+    (demos.seeded), and the command line's --substeps and --iterations, where given."""
+    from . import demos
+    scene = demos.build_scene(module, **demos.seeded(module, args.seed))
     if args.substeps:
         scene.substeps = args.substeps
     if args.iterations:

@@ -118,13 +118,9 @@ def seeded(module, seed, settings=None):
     theirs; other scenes' jitter follows unified.init's seed already (Scene(seed=None)).
     Without it a batch over seeds ran such a scene the same way every time."""
     settings = dict(settings or {})
-    if seed is not None and "seed" not in settings:
-        try:
-            takes = "seed" in inspect.signature(module.build).parameters
-        except (TypeError, ValueError):     # a build() whose signature cannot be read
-            takes = False
-        if takes:
-            settings["seed"] = seed
+    if seed is not None and "seed" not in settings and \
+            "seed" in inspect.signature(module.build).parameters:
+        settings["seed"] = seed
     return settings
 
 
