@@ -152,3 +152,36 @@ def test_a_jelly_landing_on_a_cloth_gains_no_energy(iterations):
     r = lab.landing("cloth", 1, iterations)
     assert r["released"] > 0.05, r
     assert r["gain"] < 0.01 * r["released"], r
+
+
+@pytest.mark.parametrize("ball", ["rigid", "grain"])
+@pytest.mark.parametrize("ball_mass, box_mass", [(1.0, 4.0), (4.0, 1.0)])
+@pytest.mark.parametrize("substeps, iterations", [(6, 3), (16, 4)])
+def test_a_ball_striking_a_box_in_zero_gravity_keeps_their_momentum(ball, ball_mass,
+                                                                   box_mass, substeps,
+                                                                   iterations):
+    """A ball (a rigid sphere, or one grain) striking a resting rigid box head on at 1 m/s,
+    in zero gravity, without restitution: the two leave together at m_ball / (m_ball +
+    m_box) of its speed, keeping that share of the kinetic energy. Before, each body moved
+    its contact point by its particle's share of the overlap, so it answered as if it
+    weighed one particle: a 1 kg ball left with a 4 kg box at 0.82 m/s (4.1 times the
+    momentum it brought, 3.3 times the energy; a grain 0.97 m/s, 4.8 times), a 4 kg ball
+    with a 1 kg box at 0.99 m/s, at 6 x 3 and 16 x 4 alike. Measured now: momentum within
+    1e-4, both bodies at 0.200 and 0.800 m/s, the energy 0.200 and 0.800 of the start's."""
+    r = lab.strike(ball_mass, box_mass, ball, substeps, iterations)
+    assert r["momentum_error"] < 1e-3, r
+    assert r["energy_ratio"] == pytest.approx(r["inelastic"], rel=0.03), r
+    for name in ("ball", "box"):
+        assert r["speeds"][name] == pytest.approx(r["inelastic"], rel=0.02), r
+
+
+@pytest.mark.parametrize("substeps, iterations", [(6, 3), (16, 4)])
+def test_two_bodies_pushed_apart_in_zero_gravity_keep_no_momentum(substeps, iterations):
+    """Two boxes of 1 and 4 kg spawned 1 cm into each other, one turned, in zero gravity:
+    their contacts push them apart with equal and opposite momentum. Before (each body
+    moved by its particles' share of the overlap), their momentum added up to 57% of the
+    light box's at 6 x 3 and 16 x 4; with impulses asked from each end of a contact, which
+    could pick different normals from their bodies' faces, 2% of what they exchanged.
+    Measured now: 1.3e-4 and 6.9e-4, the round-off of f32 (1e-13 in f64)."""
+    r = lab.pressed(substeps=substeps, iterations=iterations)
+    assert r["momentum_error"] < 1e-3, r

@@ -20,6 +20,11 @@ milliseconds per frame it took.
 - collision: two blocks of grains meeting, in zero gravity or falling side by side, or a
   rod striking a block: the change of their momentum along the axis they meet on
   (reference 0).
+- strike: a ball (a rigid body, or a single grain) striking a resting rigid box head on,
+  in zero gravity, masses set apart: the momentum change (reference 0) and the kinetic
+  energy kept against a perfectly inelastic meeting's, m_ball / (m_ball + m_box).
+- pressed: two boxes of unequal masses spawned overlapping, one turned, in zero gravity:
+  the momentum they push each other apart with must add up to none (reference 0).
 """
 import math
 import time
@@ -414,3 +419,63 @@ def collision(axis=0, gravity=0.0, substeps=4, iterations=2, speed=1.0, radius=0
     return dict(momentum_error=float(abs(p1[axis] - p0[axis]) / abs(p0[axis])),
                 energy_ratio=e1 / e0, inelastic=float(mass[striking].sum() / mass.sum()),
                 reference=0.0, ms=ms)
+
+
+def strike(ball_mass=1.0, box_mass=4.0, ball="rigid", substeps=6, iterations=3,
+           friction=0.5, speed=1.0, seconds=0.7):
+    """A ball (`ball` "rigid": a rigid sphere of radius 0.06 m; "grain": one particle) of
+    `ball_mass` kg sent at `speed` m/s along x at the centre of a face of a resting 0.2 m
+    rigid box of `box_mass` kg, in zero gravity, radius 0.02. Nothing outside acts, so
+    the momentum must stay, and without restitution the two leave together: the kinetic
+    energy kept is a perfectly inelastic meeting's, m_ball / (m_ball + m_box). Returns
+    the momentum change over the start's, that energy ratio, its reference, and the
+    bodies' speeds along x after the meeting."""
+    if ball not in ("rigid", "grain"):
+        raise ValueError(f"ball={ball!r}: expected 'rigid' or 'grain'")
+    radius = 0.02
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations,
+                  gravity=(0.0, 0.0, 0.0), friction=friction)
+    scene.add_rigid(Box((0.2, 0.2, 0.2)), (0.0, 0.0, 0.0), mass=box_mass, name="box")
+    start = np.array([[-0.3, 0.0, 0.0]])
+    if ball == "rigid":
+        scene.add_rigid(Sphere(0.06), tuple(start[0]), mass=ball_mass,
+                        velocity=(speed, 0.0, 0.0), name="ball")
+    else:
+        scene.add_particles(start, velocities=np.array([[speed, 0.0, 0.0]]),
+                            mass=ball_mass, name="ball")
+    world = scene.build()
+    mass = 1.0 / world.particles.inv_mass.to_numpy()
+
+    def momentum_and_energy():
+        v = world.velocities()
+        return float((mass * v[:, 0]).sum()), 0.5 * float((mass * (v ** 2).sum(axis=1)).sum())
+    p0, e0 = momentum_and_energy()
+    ms = _timed(world, int(60 * seconds))
+    p1, e1 = momentum_and_energy()
+    v = world.velocities()[:, 0]
+    speeds = {name: float(np.average(v[h.slice], weights=mass[h.slice]))
+              for name, h in world.bodies.items() if name in ("ball", "box")}
+    return dict(momentum_error=abs(p1 - p0) / abs(p0), energy_ratio=e1 / e0,
+                inelastic=ball_mass / (ball_mass + box_mass), speeds=speeds,
+                reference=0.0, ms=ms)
+
+
+def pressed(light=1.0, heavy=4.0, overlap=0.01, substeps=6, iterations=3, friction=0.5,
+            seconds=1.0):
+    """A 0.12 m box of `light` kg spawned `overlap` m into a resting, turned 0.2 x 0.08 x
+    0.12 m box of `heavy` kg, off its centre, in zero gravity (radius 0.02): the contacts
+    push them apart, and with nothing outside acting their momentum must add up to none.
+    Returns the total momentum over the light box's (reference 0)."""
+    scene = Scene(radius=0.02, substeps=substeps, iterations=iterations,
+                  gravity=(0.0, 0.0, 0.0), friction=friction)
+    scene.add_rigid(Box((0.12, 0.12, 0.12)), (0.0, 0.0, 0.0), mass=light, name="light")
+    turn = np.array([0.96, 0.2, 0.1, 0.15])
+    scene.add_rigid(Box((0.2, 0.08, 0.12)), (0.16 - overlap, 0.05, 0.03),
+                    rotation=tuple(turn / np.linalg.norm(turn)), mass=heavy, name="heavy")
+    world = scene.build()
+    mass = 1.0 / world.particles.inv_mass.to_numpy()
+    ms = _timed(world, int(60 * seconds))
+    p = mass[:, None] * world.velocities()
+    own = np.linalg.norm(p[world.bodies["light"].slice].sum(axis=0))
+    return dict(momentum_error=float(np.linalg.norm(p.sum(axis=0)) / own), reference=0.0,
+                ms=ms)

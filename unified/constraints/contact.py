@@ -14,6 +14,15 @@ jelly landing on a compliant line or cloth gave it momentum it did not lose, and
 more energy than the fall had released, and in zero gravity a rod striking a block of
 grains lost half its momentum (contacts_lab.collision).
 
+A rigid body's particle meets others with impulses, not displacements: each contact is an
+impulse p = (K_i + K_j)^-1 dx between the pair at their midpoint, K each side's motion there
+per unit impulse (a body's answer at that point, its mass and inertia split among its
+contacts as Tonge et al. 2012 split masses), and the body moves by the sum of its impulses
+(rigid.move_by_impulses). Moved by their particles' shares, each body answered as if it
+weighed one particle: a ball striking a box four times as heavy carried it off at its own
+speed, and a box lodged in a ring's hole drove the pair through a pile at 2 m/s. Between
+bodies the mass scaling weighs their centres' heights, not their particles'.
+
 Overlaps present at the start of a substep (spawned overlapping, or left over) are resolved by
 the stabilization pass of sec. 4.4: contacts projected on the start positions move x and
 x_prev together, so separating adds no velocity. The main pass corrects the penetration that
@@ -36,7 +45,7 @@ from ..particles import FLUID, GRAIN, REST_REACH, RIGID, ROD, collides_ij, jacob
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
-from .rigid import FACES, GRAD, PHI, Q
+from .rigid import A_L, A_N, A_P, C, FACES, GRAD, PHI, Q, compliance, move_by_impulses
 
 SHOCK_LEVEL = 0.02  # a neighbour lower by more than this x 2r is below (the sweep fixes it)
 # Between grains the stabilization leaves an overlap of up to this share of the main pass's
@@ -125,7 +134,15 @@ def _pair(i, j, x: ti.template(), x_ref: ti.template(), phase: ti.template(), re
     sep_ref = (x_ref[i] - x_ref[j]).norm()
     if ti.static(sdf):
         if body[i] >= 0 and body[j] >= 0:
-            n, sep = _sdf_normal(i, j, d, dist, body, rigid, bodies, rest)
+            # Asked from the lower index, so that i and j see one normal (opposite): the
+            # two ends of a contact take equal and opposite impulses. Asked from each end,
+            # ties between depths or faces could pick two normals, and two boxes pressed
+            # apart in zero gravity gained 2% of the momentum they exchanged.
+            if i < j:
+                n, sep = _sdf_normal(i, j, d, dist, body, rigid, bodies, rest)
+            else:
+                n, sep = _sdf_normal(j, i, -d, dist, body, rigid, bodies, rest)
+                n = -n
             sep_ref = (x_ref[i] - x_ref[j]).dot(n)
     target = rest
     grains = (phase[i] & phase[j] & GRAIN) != 0
@@ -186,9 +203,14 @@ def _contact_counts(x: ti.template(), x_ref: ti.template(), inv_mass: ti.templat
                     dn: ti.template(), rest, dep_step, x_rest: ti.template(), reach2,
                     body: ti.template(), rigid: ti.template(), bodies: ti.template(),
                     slip: ti.template(), first: ti.template(), friction: ti.template(),
-                    sdf: ti.template(), serial: ti.template()):
-    """dn[i] = the number of contacts particle i takes part in this pass, for the mass
-    splitting of the Jacobi pass (_contact_loop)."""
+                    sdf: ti.template(), acc: ti.template(), per_particle: ti.template(),
+                    serial: ti.template()):
+    """The number of contacts each particle takes part in this pass, for the mass
+    splitting (_contact_loop): with `per_particle` in dn[i]; with `sdf` summed per rigid
+    body, in acc[b, A_N]."""
+    if ti.static(sdf):
+        for b in range(acc.shape[0]):
+            acc[b, A_N] = 0.0
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x.shape[0]):
@@ -201,7 +223,36 @@ def _contact_counts(x: ti.template(), x_ref: ti.template(), inv_mass: ti.templat
                     i, k, x, x_ref, phase, nbr, rest, dep_step, x_rest, reach2, body, rigid,
                     bodies, slip, first, friction, sdf)
                 c += acts
-        dn[i] = c
+        if ti.static(per_particle):
+            dn[i] = c
+        if ti.static(sdf):
+            if body[i] >= 0:
+                ti.atomic_add(acc[body[i], A_N], c)
+
+
+@ti.func
+def _centre(k, x: ti.template(), body: ti.template(), bodies: ti.template()):
+    """The centre of particle k's rigid body, or k itself for a free particle."""
+    c = x[k]
+    if body[k] >= 0:
+        c = vec3_at(bodies, body[k], C)
+    return c
+
+
+@ti.func
+def _share(k, r, inv_mass: ti.template(), dn: ti.template(), body: ti.template(),
+           bodies: ti.template(), acc: ti.template(), split: ti.template()):
+    """How far particle k moves per unit impulse at the point r from its body's centre: for
+    a rigid body's particle its body's answer there (rigid.compliance) x the contacts the
+    body takes part in (its mass split among them, Tonge et al. 2012: the body sums all
+    their impulses, so each has its share of the body); for a free particle its inverse
+    mass (x its contacts where the pass splits masses)."""
+    K = inv_mass[k] * ti.Matrix.identity(float, 3)
+    if body[k] >= 0:
+        K = ti.max(acc[body[k], A_N], 1.0) * compliance(bodies, body[k], r)
+    elif ti.static(split):
+        K *= ti.max(dn[k], 1.0)
+    return K
 
 
 @ti.func
@@ -212,8 +263,8 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                   x_rest: ti.template(), reach2,
                   body: ti.template(), rigid: ti.template(), bodies: ti.template(),
                   slip: ti.template(), first: ti.template(), friction: ti.template(),
-                  sdf: ti.template(), also_other: ti.template(), shock: ti.template(),
-                  split: ti.template(), serial: ti.template()):
+                  sdf: ti.template(), acc: ti.template(), also_other: ti.template(),
+                  shock: ti.template(), split: ti.template(), serial: ti.template()):
     """Jacobi (corrections gathered into dx; jacobi_apply averages them over dn, the
     contact counts), or with `shock` the shock-propagation sweep (Guendelman et al. 2003):
     in the grid's bottom-up order, in place, each particle resolves its contacts one after
@@ -235,17 +286,17 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
     the energy rose by more than the fall had released. Scaled, the upper particle took
     more than its share: a jelly landing on a cloth was thrown back with more energy than
     it brought (contacts_lab.landing)."""
-    if ti.static(split and not shock):
+    if ti.static((split and not shock) or sdf):
         _contact_counts(x, x_ref, inv_mass, phase, nbr, nbr_count, dn, rest, dep_step,
-                        x_rest, reach2, body, rigid, bodies, slip, first, friction, sdf,
-                        serial)
+                        x_rest, reach2, body, rigid, bodies, slip, first, friction, sdf, acc,
+                        split and not shock, serial)
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for s in range(x.shape[0]):
         i = order[s]            # the grid's cell order keeps neighbours close in memory
         wi = inv_mass[i]
         if wi > 0:
-            acc = ti.Vector([0.0, 0.0, 0.0])
+            moved = ti.Vector([0.0, 0.0, 0.0])
             cnt = 0.0           # (counted here when no pair splits masses)
             for k in range(nbr_count[i]):
                 j, n, pen, lam_n, lam_t, meets, acts = _touching(
@@ -260,10 +311,20 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         fluid = ((phase[i] | phase[j]) & FLUID) != 0
                         grains = (phase[i] & phase[j] & GRAIN) != 0
                         rise = (x[i] - x[j]).dot(up)
+                        if ti.static(sdf):
+                            # A body's height is its centre's: a box on a box is a box
+                            # higher, not a particle (the scaling below then weighs the
+                            # lower box as a stack's support, where a particle's worth
+                            # left a ten-box stack at 4 x 2 sinking into itself).
+                            if body[i] >= 0 or body[j] >= 0:
+                                rise = (_centre(i, x, body, bodies) -
+                                        _centre(j, x, body, bodies)).dot(up)
+                        heavier = 1.0       # j's inverse mass is taken x heavier
                         ratio = inv_mass[j] / wi
                         if (phase[i] & STACKING) != 0 and (phase[j] & STACKING) != 0 and \
                                 k_scale > 0:
-                            ratio *= ti.exp(-k_scale * rise)
+                            heavier = ti.exp(-k_scale * rise)
+                            ratio *= heavier
                         elif ti.static(split and not shock):
                             ratio *= ti.max(dn[j], 1.0) / ti.max(dn[i], 1.0)
                         take = True
@@ -277,28 +338,56 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                 elif rise < -SHOCK_LEVEL * rest:
                                     take = False        # j above: its turn comes later
                         if take:
-                            share = 1.0 / (1.0 + ratio)
                             depth = ti.max(pen, 0.0)
-                            corr = share * depth * n
+                            move = depth * n        # how far i and j move apart
                             # No Coulomb friction against fluid: its drag on solids comes
                             # from the density constraint and XSPH, not from sticking.
                             if ti.static(friction):
                                 if not fluid:
-                                    rel = (x[i] + corr - x_ref[i]) - \
-                                        (x[j] - corr * ratio - x_ref[j])
+                                    rel = (x[i] - x_ref[i]) - (x[j] - x_ref[j]) + move
                                     t = rel - rel.dot(n) * n
                                     lt = t.norm()
                                     normal = lam_n + depth
                                     if lam_t + lt <= mu_s * normal:     # static: no slip
-                                        corr -= share * t
+                                        move -= t
                                         lam_t += lt
                                     elif lt > 0:                        # kinetic
                                         f = ti.min(ti.max(mu_k * normal - lam_t, 0.0) / lt,
                                                    1.0)
-                                        corr -= share * f * t
+                                        move -= f * t
                                         lam_t += f * lt
                                     lam_n = normal
-                            if ti.static(shock):
+                            corr = move / (1.0 + ratio)
+                            to_body = False
+                            if ti.static(sdf):
+                                if body[i] >= 0 or body[j] >= 0:
+                                    # An impulse p between them at their midpoint (the same
+                                    # line of action for both, so a pair keeps its angular
+                                    # momentum too), p = (K_i + heavier K_j)^-1 move: moved
+                                    # by their particles' shares, a body answered as if it
+                                    # weighed one particle, and a ball striking a box four
+                                    # times its mass carried it off at its own speed
+                                    # (contacts_lab.strike).
+                                    mid = 0.5 * (x[i] + x[j])
+                                    r_i = mid - _centre(i, x, body, bodies)
+                                    K_i = _share(i, r_i, inv_mass, dn, body, bodies, acc,
+                                                 split and not shock)
+                                    K_j = _share(j, mid - _centre(j, x, body, bodies),
+                                                 inv_mass, dn, body, bodies, acc,
+                                                 split and not shock)
+                                    p = (K_i + heavier * K_j).inverse() @ move
+                                    if body[i] >= 0:    # its body sums it (below)
+                                        to_body = True
+                                        p *= 1.0 if ti.static(shock) else omega
+                                        lp = r_i.cross(p)
+                                        for c in ti.static(range(3)):
+                                            ti.atomic_add(acc[body[i], A_P + c], p[c])
+                                            ti.atomic_add(acc[body[i], A_L + c], lp[c])
+                                    else:
+                                        corr = K_i @ p
+                            if to_body:
+                                pass
+                            elif ti.static(shock):
                                 # In place; between grains the pair together (a Gauss-
                                 # Seidel projection: j takes its share now, ratio x i's,
                                 # none when it counts as fixed below), so the next
@@ -316,13 +405,13 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                     if grains:
                                         x_other[j] -= ratio * corr
                             else:
-                                acc += corr
+                                moved += corr
                                 cnt += 1.0
                     if ti.static(friction):
                         slip[i, k, 0] = lam_n
                         slip[i, k, 1] = lam_t
             if ti.static(not shock):
-                dx[i] += acc
+                dx[i] += moved
                 if ti.static(not split):
                     dn[i] += cnt
 
@@ -344,7 +433,7 @@ def _contact_pass(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                   split: ti.template(), serial: ti.template(), serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
                   ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x_rest, reach2,
-                  x, x, x, slip, first, friction, False, also_other, shock, split, serial)
+                  x, x, x, slip, first, friction, False, x, also_other, shock, split, serial)
     if ti.static(not shock):
         jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
@@ -358,14 +447,16 @@ def _contact_pass_sdf(x: ti.types.ndarray(), x_ref: ti.types.ndarray(),
                       mu_k: float, ux: float, uy: float, uz: float, k_scale: float,
                       dep_step: float, omega: float, slip: ti.types.ndarray(),
                       x_rest: ti.types.ndarray(), reach2: float, body: ti.types.ndarray(),
-                      rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), first: ti.template(),
+                      rigid: ti.types.ndarray(), bodies: ti.types.ndarray(),
+                      acc: ti.types.ndarray(), first: ti.template(),
                       friction: ti.template(), also_other: ti.template(),
                       shock: ti.template(), split: ti.template(), serial: ti.template(),
                       serial_apply: ti.template()):
     _contact_loop(x, x_ref, inv_mass, phase, order, nbr, nbr_count, dx, dn, rest, mu_s, mu_k,
                   ti.Vector([ux, uy, uz]), k_scale, dep_step, omega, x_other, x_rest, reach2,
-                  body, rigid, bodies, slip, first, friction, True, also_other, shock, split,
-                  serial)
+                  body, rigid, bodies, slip, first, friction, True, acc, also_other, shock,
+                  split, serial)
+    move_by_impulses(x, x_other, body, rigid, bodies, acc, also_other, serial_apply)
     if ti.static(not shock):
         jacobi_apply(x, x_other, dx, dn, omega, also_other, serial_apply)
 
@@ -424,7 +515,9 @@ class ParticleContacts(Constraint):
 
     def attach(self, world):
         rigid = next((g for g in world.groups if g.name == "rigid"), None)
-        self.sdf = rigid is not None and rigid.count > 1
+        # With rigid bodies the contacts read them: their particles' shares (compliance),
+        # and between two bodies the surface normals (_sdf_normal).
+        self.sdf = rigid is not None and rigid.count > 0
         self._rigid = rigid
         self.serial = runtime.serial(world.particles.count, runtime.NEIGHBOR_PARALLEL_MIN)
         # The sweep runs on one thread on a CPU (deterministic; it is one pass a substep);
@@ -454,7 +547,7 @@ class ParticleContacts(Constraint):
                  self.serial_shock if shock else self.serial, ps.serial)
         if self.sdf:
             r = self._rigid
-            _contact_pass_sdf(*args, r.body, r.rigid, r.bodies, *flags)
+            _contact_pass_sdf(*args, r.body, r.rigid, r.bodies, r.acc, *flags)
         else:
             _contact_pass(*args, *flags)
 

@@ -20,7 +20,12 @@ solved by the other groups are fitted back each iteration: the least-squares rig
 that carries the particles another group moved since the last fit by their corrections
 (_motion; the plain mean over all particles would dilute a contact by the body's particle
 count, so stacks would sink into each other and need hundreds of iterations), plus the
-momentum the fluid's pressure gave it (pushes, summed as impulses). At the end of the substep
+momentum the fluid's pressure gave it (pushes, summed as impulses), plus the motion the
+particle contacts' impulses gave it: a contact of a body's particle is an impulse between
+the pair, shared by what each side weighs where they touch (compliance), and the contacts
+move the bodies by their sums at the end of their pass (move_by_impulses), so that the
+colliders after them meet the bodies there; the fit adds that motion exactly. At the end of
+the substep
 v += (c - c_pred) / h and omega += 2 log(q q_pred^-1) / h: the predicted velocities plus what
 the corrections moved, so a free body keeps its velocity and angular velocity exactly, in
 f32 too (no loss from the linear particle prediction, none from the round-off of c and q).
@@ -48,7 +53,11 @@ C, Q, V, W, MASS, I0, I0INV, C0, Q0, SIZE, STILL, STEP, QP, VPRE, WPRE, NCOL = (
 # Columns of the per-body sums of a fit (_add_sample), each weighted w = m |d|: w, w r,
 # w r r^T, w d, w r x d; then the momentum the fluid's pressure gave it, sum m p and
 # sum m r x p (p: the particles' pushes).
-A_W, A_R, A_RR, A_D, A_RD, A_P, A_L, ACC = 0, 1, 4, 13, 16, 19, 22, 25
+# The particle contacts add their impulses on a body to A_P and A_L (sum p, sum r x p, r
+# from the body's centre) and count in A_N the contacts it takes part in (contact.py).
+# A_DC, A_DT: the motion they moved it by (move_by_impulses), which the fit adds exactly.
+A_W, A_R, A_RR, A_D, A_RD, A_P, A_L, A_N, A_DC, A_DT, ACC = \
+    0, 1, 4, 13, 16, 19, 22, 25, 26, 29, 32
 # The fit's regularisation, relative to the moved mass: the smallest motion wins where the
 # contacts leave freedom, and two contacts a hair apart cannot turn the body by the hair's
 # width of their disagreement (at 1e-3 a sphere rolling on two nearly coincident contacts
@@ -129,6 +138,52 @@ def _motion(acc: ti.template(), bodies: ti.template(), b, R):
     return ti.Vector([xi[0, 0], xi[1, 0], xi[2, 0]]), ti.Vector([xi[3, 0], xi[4, 0], xi[5, 0]])
 
 
+@ti.func
+def compliance(bodies: ti.template(), b, r):
+    """K, how far body b moves at the point r (from its centre, world frame) per unit impulse
+    there: K p = p / M + (I^-1 (r x p)) x r (as the fit answers the impulses in A_P, A_L)."""
+    R = quat_to_matrix(quat_at(bodies, b, Q))
+    S = skew(r)
+    return ti.Matrix.identity(float, 3) / bodies[b, MASS] - \
+        S @ (R @ mat3_at(bodies, b, I0INV) @ R.transpose()) @ S
+
+
+@ti.func
+def move_by_impulses(x: ti.template(), x_other: ti.template(), body: ti.template(),
+                     rigid: ti.template(), bodies: ti.template(), acc: ti.template(),
+                     also_other: ti.template(), serial: ti.template()):
+    """Every body moved as its impulses in A_P, A_L say (dc = P / M, dtheta = I^-1 L, kept
+    in A_DC, A_DT for the fit, which adds them exactly), its particles carried with it (x,
+    and x_other with `also_other`); the impulses are cleared. The particle contacts end
+    with it, so that the groups after them (the colliders) meet the bodies where the
+    impulses put them; the fit then takes only what those moved as samples (_accumulate)."""
+    for b in range(acc.shape[0]):
+        R = quat_to_matrix(quat_at(bodies, b, Q))
+        dc = vec3_at(acc, b, A_P) / bodies[b, MASS]
+        dtheta = R @ mat3_at(bodies, b, I0INV) @ R.transpose() @ vec3_at(acc, b, A_L)
+        put_at(acc, b, A_DC, vec3_at(acc, b, A_DC) + dc, 3)
+        put_at(acc, b, A_DT, vec3_at(acc, b, A_DT) + dtheta, 3)
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            d = _carried(acc, b, quat_to_matrix(quat_at(bodies, b, Q)) @
+                         vec3_at(rigid, i, R0))
+            x[i] += d
+            if ti.static(also_other):
+                x_other[i] += d
+    for b in range(acc.shape[0]):
+        for k in ti.static(range(A_P, A_DC)):
+            acc[b, k] = 0.0
+
+
+@ti.func
+def _carried(acc: ti.template(), b, r):
+    """How far body b's impulses carried its point r (from its centre, world frame)."""
+    return vec3_at(acc, b, A_DC) + vec3_at(acc, b, A_DT).cross(r)
+
+
 @kernel
 def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.types.ndarray(),
                 rigid: ti.types.ndarray(), bodies: ti.types.ndarray(), acc: ti.types.ndarray(),
@@ -148,7 +203,7 @@ def _accumulate(x: ti.types.ndarray(), inv_mass: ti.types.ndarray(), body: ti.ty
         b = body[i]
         if b >= 0:
             goal = quat_to_matrix(quat_at(bodies, b, Q)) @ vec3_at(rigid, i, R0)
-            d = x[i] - vec3_at(bodies, b, C) - goal
+            d = x[i] - vec3_at(bodies, b, C) - goal - _carried(acc, b, goal)
             r = goal + vec3_at(rigid, i, LEVER)      # where the correction acts
             put_at(rigid, i, LEVER, ti.Vector([0.0, 0.0, 0.0]), 3)
             m = 1.0 / inv_mass[i]
@@ -188,7 +243,11 @@ def _fit(bodies: ti.types.ndarray(), acc: ti.types.ndarray(), gravity: ti.types.
         if pushed:
             dc += p / bodies[b, MASS]
             dtheta += R @ mat3_at(bodies, b, I0INV) @ R.transpose() @ lp
-        if moved > 0 or pushed:
+        # What the particle contacts' impulses moved it by (move_by_impulses).
+        struck = vec3_at(acc, b, A_DC).norm() + vec3_at(acc, b, A_DT).norm() > 0
+        dc += vec3_at(acc, b, A_DC)
+        dtheta += vec3_at(acc, b, A_DT)
+        if moved > 0 or pushed or struck:
             c = c + dc
             q = unit(quat_mul(rotation_quat(dtheta), q))
         for k in ti.static(range(ACC)):
