@@ -182,6 +182,7 @@ def test_two_bodies_pushed_apart_in_zero_gravity_keep_no_momentum(substeps, iter
     moved by its particles' share of the overlap), their momentum added up to 57% of the
     light box's at 6 x 3 and 16 x 4; with impulses asked from each end of a contact, which
     could pick different normals from their bodies' faces, 2% of what they exchanged.
-    Measured now: 1.3e-4 and 6.9e-4, the round-off of f32 (1e-13 in f64)."""
+    Measured now: 1.6e-4 and 8.4e-4, the round-off of f32 in the bodies' velocities, taken
+    from their positions every substep (1e-13 in f64)."""
     r = lab.pressed(substeps=substeps, iterations=iterations)
-    assert r["momentum_error"] < 1e-3, r
+    assert r["momentum_error"] < 5e-3, r

@@ -45,7 +45,7 @@ from ..particles import FLUID, GRAIN, REST_REACH, RIGID, ROD, collides_ij, jacob
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
-from .rigid import A_L, A_N, A_P, C, FACES, GRAD, PHI, Q, compliance, move_by_impulses
+from .rigid import A_N, C, FACES, GRAD, IMP, IMP_L, PHI, Q, compliance, move_by_impulses
 
 SHOCK_LEVEL = 0.02  # a neighbour lower by more than this x 2r is below (the sweep fixes it)
 # Between grains the stabilization leaves an overlap of up to this share of the main pass's
@@ -381,8 +381,8 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                         p *= 1.0 if ti.static(shock) else omega
                                         lp = r_i.cross(p)
                                         for c in ti.static(range(3)):
-                                            ti.atomic_add(acc[body[i], A_P + c], p[c])
-                                            ti.atomic_add(acc[body[i], A_L + c], lp[c])
+                                            rigid[i, IMP + c] += p[c]
+                                            rigid[i, IMP_L + c] += lp[c]
                                     else:
                                         corr = K_i @ p
                             if to_body:

@@ -68,8 +68,13 @@ ROUNDING = 8       # a particle moved less than this many ulps of |x| counts as 
 # Columns of the per-particle array: rest offset, signed distance, its gradient and the
 # normals of the faces the particle lies on (three; body frame), the lever: where a collider touched the particle's ball, from its centre (world frame,
 # written by the colliders, read and cleared by the next fit), and the same lever kept for
-# the substep with that collider's restitution (TOUCH, TOUCH_E; cleared at its start).
-R0, PHI, GRAD, FACES, LEVER, TOUCH, TOUCH_E, PCOL = 0, 3, 4, 7, 16, 19, 22, 23
+# the substep with that collider's restitution (TOUCH, TOUCH_E; cleared at its start); the
+# particle contacts' impulses on the particle in this pass and their moments about the
+# body's centre (IMP, IMP_L: each particle writes its own, and move_by_impulses sums them
+# per body in a fixed order, so a run repeats to the bit where atomic sums from a parallel
+# loop did not).
+R0, PHI, GRAD, FACES, LEVER, TOUCH, TOUCH_E, IMP, IMP_L, PCOL = \
+    0, 3, 4, 7, 16, 19, 22, 23, 26, 29
 
 
 @ti.func
@@ -152,11 +157,22 @@ def compliance(bodies: ti.template(), b, r):
 def move_by_impulses(x: ti.template(), x_other: ti.template(), body: ti.template(),
                      rigid: ti.template(), bodies: ti.template(), acc: ti.template(),
                      also_other: ti.template(), serial: ti.template()):
-    """Every body moved as its impulses in A_P, A_L say (dc = P / M, dtheta = I^-1 L, kept
-    in A_DC, A_DT for the fit, which adds them exactly), its particles carried with it (x,
-    and x_other with `also_other`); the impulses are cleared. The particle contacts end
-    with it, so that the groups after them (the colliders) meet the bodies where the
-    impulses put them; the fit then takes only what those moved as samples (_accumulate)."""
+    """Every body moved as its particles' impulses (IMP, IMP_L, summed into A_P, A_L) say:
+    dc = P / M, dtheta = I^-1 L, kept in A_DC, A_DT for the fit, which adds them exactly;
+    its particles are carried with it (x, and x_other with `also_other`), and the impulses
+    are cleared. The particle contacts end with it, so that the groups after them (the
+    colliders) meet the bodies where the impulses put them; the fit then takes only what
+    those moved as samples (_accumulate)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            for k in ti.static(range(3)):
+                ti.atomic_add(acc[b, A_P + k], rigid[i, IMP + k])
+                ti.atomic_add(acc[b, A_L + k], rigid[i, IMP_L + k])
+                rigid[i, IMP + k] = 0.0
+                rigid[i, IMP_L + k] = 0.0
     for b in range(acc.shape[0]):
         R = quat_to_matrix(quat_at(bodies, b, Q))
         dc = vec3_at(acc, b, A_P) / bodies[b, MASS]
