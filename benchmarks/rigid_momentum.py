@@ -1,6 +1,7 @@
-"""Rigid bodies' momentum: rigid_pile at seed 4 gains 86.8 J (energy_audit.py --build
-seed=4), rising from frame 144 where a box lodged in a ring's hole climbs through the pile
-with it. This takes that pair out.
+"""Rigid bodies' momentum: rigid_pile at seed 4 gained 86.8 J (energy_audit.py --build
+seed=4) before the particle contacts gave bodies impulses (c13d748), rising from frame 144
+where a box lodged in a ring's hole climbed through the pile with it (2.1 m/s alone). This
+takes such pairs out.
 
     python benchmarks/rigid_momentum.py [--frame 146] [--seed 4] [--write]
 
