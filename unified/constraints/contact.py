@@ -310,15 +310,15 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                         # in the Jacobi passes (docstring).
                         fluid = ((phase[i] | phase[j]) & FLUID) != 0
                         grains = (phase[i] & phase[j] & GRAIN) != 0
-                        rise = (x[i] - x[j]).dot(up)
+                        # A body's height is its centre's: a box on a box is a box
+                        # higher, not a particle (the scaling below then weighs the lower
+                        # box as a stack's support, where a particle's worth left a
+                        # ten-box stack at 4 x 2 sinking into itself).
+                        c_i, c_j = x[i], x[j]
                         if ti.static(sdf):
-                            # A body's height is its centre's: a box on a box is a box
-                            # higher, not a particle (the scaling below then weighs the
-                            # lower box as a stack's support, where a particle's worth
-                            # left a ten-box stack at 4 x 2 sinking into itself).
-                            if body[i] >= 0 or body[j] >= 0:
-                                rise = (_centre(i, x, body, bodies) -
-                                        _centre(j, x, body, bodies)).dot(up)
+                            c_i = _centre(i, x, body, bodies)
+                            c_j = _centre(j, x, body, bodies)
+                        rise = (c_i - c_j).dot(up)
                         heavier = 1.0       # j's inverse mass is taken x heavier
                         ratio = inv_mass[j] / wi
                         if (phase[i] & STACKING) != 0 and (phase[j] & STACKING) != 0 and \
@@ -358,7 +358,6 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                         lam_t += f * lt
                                     lam_n = normal
                             corr = move / (1.0 + ratio)
-                            to_body = False
                             if ti.static(sdf):
                                 if body[i] >= 0 or body[j] >= 0:
                                     # An impulse p between them at their midpoint (the same
@@ -369,15 +368,14 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                     # times its mass carried it off at its own speed
                                     # (contacts_lab.strike).
                                     mid = 0.5 * (x[i] + x[j])
-                                    r_i = mid - _centre(i, x, body, bodies)
+                                    r_i = mid - c_i
                                     K_i = _share(i, r_i, inv_mass, dn, body, bodies, acc,
                                                  split and not shock)
-                                    K_j = _share(j, mid - _centre(j, x, body, bodies),
-                                                 inv_mass, dn, body, bodies, acc,
-                                                 split and not shock)
+                                    K_j = _share(j, mid - c_j, inv_mass, dn, body, bodies,
+                                                 acc, split and not shock)
                                     p = (K_i + heavier * K_j).inverse() @ move
                                     if body[i] >= 0:    # its body sums it (below)
-                                        to_body = True
+                                        corr = ti.Vector([0.0, 0.0, 0.0])
                                         p *= 1.0 if ti.static(shock) else omega
                                         lp = r_i.cross(p)
                                         for c in ti.static(range(3)):
@@ -385,9 +383,7 @@ def _contact_loop(x: ti.template(), x_ref: ti.template(), inv_mass: ti.template(
                                             rigid[i, IMP_L + c] += lp[c]
                                     else:
                                         corr = K_i @ p
-                            if to_body:
-                                pass
-                            elif ti.static(shock):
+                            if ti.static(shock):
                                 # In place; between grains the pair together (a Gauss-
                                 # Seidel projection: j takes its share now, ratio x i's,
                                 # none when it counts as fixed below), so the next
