@@ -29,6 +29,27 @@ def test_report_writes_every_section_table_and_figure(tmp_path):
     import re
     assert not re.search(r"\bnan\b", text.lower().replace("no nan", "")), "NaN in a table"
 
+    # --only reruns the named sections in place and leaves the rest as they were
+    heading = "## Bead on a wire: a penalty spring against a projection\n"
+    marked = text.replace(heading, heading + "STALE LINE\n")
+    (tmp_path / "REPORT.md").write_text(marked)
+    out = run_cli("report", "--quick", "--out", tmp_path, "--only", "bead", timeout=300)
+    assert out.returncode == 0, out.stderr
+    again = (tmp_path / "REPORT.md").read_text()
+    assert "STALE LINE" not in again and again.count("## Bead on a wire") == 1
+    bead = again.index("## Bead on a wire")
+    assert again[:bead] == text[:bead]
+    rest = again.index("## Constraint solvers on a hanging chain")
+    assert again[rest:] == text[text.index("## Constraint solvers on a hanging chain"):]
+
+
+def test_report_only_refuses_an_unknown_section_and_needs_a_report(tmp_path):
+    out = run_cli("report", "--quick", "--only", "contacts,contcts", "--out", tmp_path,
+                  timeout=120)
+    assert out.returncode == 2 and "contcts" in out.stderr and "Traceback" not in out.stderr
+    out = run_cli("report", "--quick", "--only", "contacts", "--out", tmp_path, timeout=120)
+    assert out.returncode == 2 and "REPORT.md" in out.stderr
+
 
 def test_report_refuses_an_unknown_demo_before_any_work():
     out = run_cli("report", "--quick", "--demos", "chain,chian", timeout=120)

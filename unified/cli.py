@@ -222,6 +222,10 @@ def _parser():
     rep.add_argument("--demos", metavar="NAMES",
                      help="the demos its last section sweeps, comma-separated "
                      "(default: every demo)")
+    rep.add_argument("--only", metavar="SECTIONS",
+                     help="rerun only these sections, comma-separated (orbit, chain, bead, "
+                     "solvers, substeps, stability, stiffness, contacts, fluids, demos), "
+                     "in place in the existing REPORT.md")
     return p
 
 
@@ -229,7 +233,8 @@ def cmd_report(args):
     from . import report
     return report.main((["--quick"] if args.quick else []) +
                        (["--out", args.out] if args.out else []) +
-                       (["--demos", args.demos] if args.demos else []))
+                       (["--demos", args.demos] if args.demos else []) +
+                       (["--only", args.only] if args.only else []))
 
 
 def _int_list(text):
