@@ -135,10 +135,14 @@ def test_a_rod_striking_grains_in_zero_gravity_keeps_their_momentum(axis, subste
     than a perfectly inelastic meeting keeps (the rod's share of the mass, 0.058). Before,
     rods' and grains' pairs kept whole masses with no height to scale them by, so the
     averaging over unequal contact counts lost 49% and 47% of the momentum (4x2, 16x4)
-    and the energy fell to 0.038, below that bound. Measured: 9e-5 and 2e-4, 0.107 and
-    0.113."""
+    and the energy fell to 0.038, below that bound. Measured: 1.9e-4 and 1.4e-3, 0.107
+    and 0.112: f32 round-off (3e-13 in f64). The velocity each correction gives a particle
+    is rounded to |x| eps / h (6e-5 m/s at 16 substeps), and since the contacts take back
+    the approach the stabilization hid, which moves 0.047 kg m/s between the particles
+    here and keeps all but 4e-9 of it, more of the resting block's grains are corrected
+    (2e-4 before at 16 x 4)."""
     r = lab.collision(axis, 0.0, substeps, iterations, striker="rod")
-    assert r["momentum_error"] < 1e-3, r
+    assert r["momentum_error"] < 3e-3, r
     assert r["inelastic"] < r["energy_ratio"] < 1.0, r
 
 
@@ -186,3 +190,17 @@ def test_two_bodies_pushed_apart_in_zero_gravity_keep_no_momentum(substeps, iter
     from their positions every substep (1e-13 in f64)."""
     r = lab.pressed(substeps=substeps, iterations=iterations)
     assert r["momentum_error"] < 5e-3, r
+
+
+@pytest.mark.parametrize("substeps, iterations", [(4, 2), (8, 2), (16, 4)])
+def test_a_rope_resting_on_a_bar_carries_no_speed_it_does_not_move_at(substeps, iterations):
+    """A rope pinned at both ends with its middle pressed onto a fixed bar lies still, and
+    its particles' velocities say so. Before, the overlap the iterations leave was removed
+    at the next substep's start without velocity (the stabilization), and came back in
+    the solve as an approach velocity that the contacts stopped again: the resting rope
+    carried 0.52, 0.39 and 0.18 m/s (4 x 2, 8 x 2, 16 x 4) while it moved at 3e-4, and
+    a pair that parted released it (chimes gained up to 1.9% of the energy it released).
+    Measured now: 5e-4, 1.0e-3, 5e-4 m/s against 2.4e-4 moved."""
+    r = lab.draped(substeps=substeps, iterations=iterations)
+    assert r["reference"] < 1e-3, r             # it lies still
+    assert r["measured"] < r["reference"] + 2e-3, r

@@ -208,20 +208,22 @@ def test_twisted_rods_clamps_are_drawn_and_the_crank_turns_with_the_twist():
     assert abs(turned - expected) < 1e-6, (turned, expected)
 
 
-@pytest.mark.parametrize("name", ["rope", "sticks"])
+@pytest.mark.parametrize("name", ["rope", "sticks", "chimes"])
 def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(name):
-    """rope's and sticks' checks assert their energy (the rods' stored and spin energy
-    counted; sticks' driver, which lets the sticks go, counts the energy it brings in):
-    over the default run the total less the drivers' work rises by at most 1% of what it
-    has released plus 1 mJ, counted from the first frame (measured: rope 20 mJ against
-    3.08 J released, 0.65%, its crossing ropes starting apart now, where a first-frame kick
-    gave 0.57 J; sticks 7 uJ against 10.3 J, with 10.6 J let in). rod_pile's full run (13 mJ
-    against 62 J) is the energy audit's: 14 s more of a suite at its time budget."""
+    """rope's, sticks' and chimes' checks assert their energy (the rods' stored and spin
+    energy counted; sticks' driver, which lets the sticks go, and chimes' gusts count the
+    energy they bring in): over the default run the total less the drivers' work rises by
+    at most 1% of what it has released plus 1 mJ, counted from the first frame (measured:
+    rope 9 mJ against 3.2 J released, 0.28%, its crossing ropes starting apart now, where
+    a first-frame kick gave 0.57 J; sticks 23 mJ against 10.2 J, with 10.6 J let in;
+    chimes 0.3 mJ against 0.85 J, with 1.35 J blown in, where the approach the
+    stabilization hid in its pressed contacts gave 9.6 mJ, 1.2%: its check failed).
+    rod_pile's full run is the energy audit's: 14 s more of a suite at its time budget."""
     module = demos.find(name)
     world = module.build().build()
     world.step(module.frames)
     module.check(world)
-    assert world.notes["energy_released"] > 1.0
+    assert world.notes["energy_released"] > 0.5     # it did release energy
 
 
 @pytest.mark.parametrize("name", ["rigid_pile", "rope"])

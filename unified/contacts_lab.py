@@ -25,6 +25,8 @@ milliseconds per frame it took.
   energy kept against a perfectly inelastic meeting's, m_ball / (m_ball + m_box).
 - pressed: two boxes of unequal masses spawned overlapping, one turned, in zero gravity:
   the momentum they push each other apart with must add up to none (reference 0).
+- draped: a rope pinned at both ends, its middle resting on a fixed bar, at rest: the
+  speed its particles carry against the speed they move at (reference: the same).
 """
 import math
 import time
@@ -479,3 +481,27 @@ def pressed(light=1.0, heavy=4.0, overlap=0.01, substeps=6, iterations=3, fricti
     own = np.linalg.norm(p[world.bodies["light"].slice].sum(axis=0))
     return dict(momentum_error=float(np.linalg.norm(p.sum(axis=0)) / own), reference=0.0,
                 ms=ms)
+
+
+def draped(substeps=8, iterations=2, radius=0.01, links=21, seconds=4.0):
+    """A rope of `links` particles 2r apart, pinned at both ends 0.06 m below its middle,
+    which rests on a fixed particle (a bar), under gravity: the hanging sides press the
+    middle onto the bar. After `seconds` it lies still. Returns the largest speed its
+    particles carry (world.velocities) and the largest they move at over the last frame
+    (reference): equal for a rope at rest."""
+    scene = Scene(radius=radius, substeps=substeps, iterations=iterations, friction=0.5)
+    t = np.linspace(-1.0, 1.0, links)
+    half = (links - 1) * radius
+    pts = np.stack([half * t, 0.06 * (1.0 - np.abs(t)), np.zeros(links)], axis=1)
+    pts *= 2 * radius / np.linalg.norm(pts[1] - pts[0])     # links exactly 2r long
+    rope = scene.add_particles(pts, fixed=[0, links - 1], name="rope", kind="chain")
+    ids = rope.start + np.arange(links)
+    scene.add_distance_constraints(np.stack([ids[:-1], ids[1:]], axis=1), name="rope.links")
+    scene.add_particles([pts[links // 2] - [0.0, 2 * radius, 0.0]], fixed=[0], name="bar")
+    world = scene.build()
+    ms = _timed(world, int(60 * seconds))
+    before = world.positions("rope")
+    world.step()
+    moved = float(np.linalg.norm(world.positions("rope") - before, axis=1).max() / world.dt)
+    carried = float(np.linalg.norm(world.velocities()[rope.slice], axis=1).max())
+    return dict(measured=carried, reference=moved, ms=ms)

@@ -411,16 +411,18 @@ def contacts_section(quick):
              "(references: no momentum change, and the kinetic energy a perfectly "
              "inelastic meeting keeps, 1/5) and two rigid boxes of 1 and 4 kg spawned "
              "1 cm into each other (reference: their momentum stays zero; the error is it "
-             "over the light box's); ten "
+             "over the light box's); a rope pinned at both ends with its middle resting on "
+             "a fixed bar (reference: the speed it moves at, which its particles' "
+             "velocities should carry; the error is their difference in m/s); ten "
              "stacked boxes; loose columns of grains collapsing at the granular demo's "
              "settings.", "",
              "| case | substeps x iterations | measured | reference | error | ms/frame |",
              "|---|---|---:|---:|---:|---:|"]
 
-    def row(case, setting, measured, reference, error, ms, fmt=".3f"):
+    def row(case, setting, measured, reference, error, ms, fmt=".3f", error_fmt=".1%"):
         shown = f"{measured:{fmt}}" if measured is not None else "did not tip"
         lines.append(f"| {case} | {setting} | {shown} | {reference:{fmt}} | "
-                     f"{error:.1%} | {ms:.1f} |")
+                     f"{error:{error_fmt}} | {ms:.1f} |")
     for sub, it in settings:
         r = contacts_lab.tipping(substeps=sub, iterations=it)
         row("tipping: s to 45 deg", f"{sub} x {it}", r["measured"],
@@ -459,6 +461,10 @@ def contacts_section(quick):
         r = contacts_lab.pressed(substeps=sub, iterations=it)
         row("1 and 4 kg boxes spawned 1 cm into each other, zero g: momentum / light box's",
             f"{sub} x {it}", r["momentum_error"], 0.0, r["momentum_error"], r["ms"], ".1e")
+    for sub, it in sorted({settings[0], settings[-1]}):
+        r = contacts_lab.draped(substeps=sub, iterations=it)
+        row("rope resting on a bar: speed carried, m/s", f"{sub} x {it}", r["measured"],
+            r["reference"], abs(r["measured"] - r["reference"]), r["ms"], ".1e", ".1e")
     r = contacts_lab.stack(seconds=1.0 if quick else 10.0)
     lines += ["", f"Ten 0.2 m boxes at 4 x 2 for {1 if quick else 10} s: the top box drifts "
               f"{r['drift'] * 1e3:.3f} mm and sinks {r['sink'] * 1e3:.2f} mm "

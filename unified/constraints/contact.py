@@ -36,12 +36,25 @@ collapsed pile crept at 14-53 mm/s whatever mu; it rests now). The main pass's a
 between grains is the other half, so the two together still bound what an over-dense
 spawn's layers add up to in the last iteration's sweep (with the whole allowance, an
 over-dense block threw grains out of its box).
+
+The stabilization hides an approach, which the end of the substep takes back. Where a
+pair stays pressed (a rope over a bar, a clapper the wind holds against a tube), the
+overlap the iterations leave is removed at the next start without velocity and comes
+back during the solve, so the pair ends every substep approaching at up to that
+separation over h, which the next substep's contacts stop again: a resting rope carried
+0.2-0.5 m/s while it lay still, and a pair that parted released it as energy from nowhere
+(chimes gained 1.2% of what it released; contacts_lab.draped). After the velocity update
+each pair the stabilization separated loses its approach speed along the normal, up to
+that separation over h, by an inelastic impulse between the two (masses split among
+their pairs: momentum kept, kinetic energy only falls). Pairs with a rigid body's
+particle are left out: a body's velocity is its own (rigid.py).
 """
 import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import FLUID, GRAIN, REST_REACH, RIGID, ROD, collides_ij, jacobi_apply
+from ..particles import (FLUID, GRAIN, REST_REACH, RIGID, ROD, collides_ij, copy_vectors,
+                         jacobi_apply)
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
@@ -472,6 +485,73 @@ def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types
     return m
 
 
+@ti.func
+def _hidden(i, k, x_prev: ti.template(), x_start: ti.template(), v: ti.template(),
+            phase: ti.template(), nbr: ti.template(), rest, x_rest: ti.template(), reach2,
+            inv_h):
+    """Slot k of particle i's neighbour list at the substep's end: (j; n, from j to i at the
+    stabilized start; cut, how much of the pair's approach speed along n to take away: at
+    most the separation the stabilization gave the pair over h, 0 if it gave none or they
+    do not approach). Pairs with a rigid body's particle are left out (a body's velocity
+    is its own: rigid.py)."""
+    j = nbr[i, k]
+    n = ti.Vector([0.0, 0.0, 0.0])
+    cut = 0.0
+    if (phase[i] | phase[j]) & RIGID == 0 and \
+            collides_ij(phase[i], phase[j], i, j, x_rest, reach2):
+        before = (x_start[i] - x_start[j]).norm()
+        d = x_prev[i] - x_prev[j]
+        after = d.norm()
+        if before < rest and after > before:
+            n = d / after
+            approach = (v[j] - v[i]).dot(n)
+            if approach > 0:
+                cut = ti.min(approach, (after - before) * inv_h)
+    return j, n, cut
+
+
+@kernel
+def _stop_hidden_approach(x_prev: ti.types.ndarray(), x_start: ti.types.ndarray(),
+                          v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
+                          phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
+                          nbr_count: ti.types.ndarray(), dv: ti.types.ndarray(),
+                          dn: ti.types.ndarray(), rest: float, x_rest: ti.types.ndarray(),
+                          reach2: float, inv_h: float, serial: ti.template()):
+    """Each pair's hidden approach (_hidden) taken away by an inelastic impulse along n,
+    the masses split among each particle's such pairs (Tonge et al. 2012), so momentum is
+    kept and kinetic energy only falls; all from the velocities before the pass (Jacobi).
+    dv and dn are scratch (the Jacobi accumulators), left cleared."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x_prev.shape[0]):
+        c = 0.0
+        if inv_mass[i] > 0:
+            for k in range(nbr_count[i]):
+                _j, _n, cut = _hidden(i, k, x_prev, x_start, v, phase, nbr, rest, x_rest,
+                                      reach2, inv_h)
+                if cut > 0:
+                    c += 1.0
+        dn[i] = c
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x_prev.shape[0]):
+        change = ti.Vector([0.0, 0.0, 0.0])
+        if dn[i] > 0:
+            for k in range(nbr_count[i]):
+                j, n, cut = _hidden(i, k, x_prev, x_start, v, phase, nbr, rest, x_rest,
+                                    reach2, inv_h)
+                if cut > 0:
+                    p = cut / (inv_mass[i] * dn[i] + inv_mass[j] * ti.max(dn[j], 1.0))
+                    change += inv_mass[i] * p * n
+        dv[i] = change
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+    for i in range(x_prev.shape[0]):
+        v[i] += dv[i]
+        dv[i] = ti.Vector([0.0, 0.0, 0.0])
+        dn[i] = 0.0
+
+
 class ParticleContacts(Constraint):
     """Non-penetration |xi - xj| >= 2r between all colliding particles, with friction.
 
@@ -508,6 +588,7 @@ class ParticleContacts(Constraint):
         # The sweep's order: bottom-up to within SHOCK_LEVEL x 2r (closer is side by side).
         self.height_bin = SHOCK_LEVEL * self.rest if self.shock_propagation else None
         self._passes = 0
+        self.x_start = None     # the substep's start, before the stabilization moved it
 
     def attach(self, world):
         rigid = next((g for g in world.groups if g.name == "rigid"), None)
@@ -554,6 +635,18 @@ class ParticleContacts(Constraint):
     # same sequence every substep (and records it once).
     def begin_substep(self, world, h):
         self._passes = 0
+        if world.stabilization_iterations > 0:
+            ps = world.particles
+            if self.x_start is None:
+                self.x_start = ti.Vector.ndarray(3, runtime.real(), ps.count)
+            copy_vectors(ps.x_prev, self.x_start)
+
+    def end_substep(self, world, h):
+        if world.stabilization_iterations > 0:
+            ps, g = world.particles, world.grid
+            _stop_hidden_approach(ps.x_prev, self.x_start, ps.v, ps.inv_mass, ps.phase, g.nbr,
+                                  g.nbr_count, ps.dx, ps.dn, self.rest, ps.rest, self.reach2,
+                                  1.0 / h, self.serial)
 
     def _last(self, world, stabilizing):
         self._passes += 1
