@@ -43,18 +43,21 @@ class Throws(u.Constraint):
         return self.done
 
 
-def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=12, iterations=3,
+def build(radius=0.015, balloon_radius=0.25, subdivisions=3, substeps=12, iterations=4,
           solver="jacobi", ball_density=250.0, **settings):
     """The Jacobi solver: at 10 x 2 in Gauss-Seidel order a pressured balloon resting on a
     floor with friction still wanders by itself at a few cm/s (issue 18; it no longer
     rolls away, and at 10 x 3 or 20 x 2 it stays put: docs/ARCHITECTURE.md).
-    12 x 3: a ball of 0.54 kg meets cloth particles of 0.1 g with the impulses of their true
+    12 x 4: a ball of 0.54 kg meets cloth particles of 0.1 g with the impulses of their true
     masses, so it presses into the membrane until the gas holds it, and what overlap the
     iterations leave at a substep's end the next one's stabilization removes without
     velocity, moving the membrane into the gas: energy from nowhere. The gain (energy
-    audit, J) falls as steps and iterations grow: 0.16 at 10 x 2, 0.13 at 10 x 3, 0.046 at
-    10 x 4, 0.020 at 12 x 3, 0.004 at 14 x 3, 0 at 16 x 3 (0.004 at 10 x 2 without the
-    stabilization; docs/PERFORMANCE.md). The balls (250 kg/m^3, 0.23 kg each, three times
+    audit, J) falls as steps and iterations grow: 0.16 at 10 x 2, 0.13 at 10 x 3 (0.004 at
+    10 x 2 without the stabilization; docs/PERFORMANCE.md). At 12 x 3 it gained 0.020 in
+    an earlier run and 0.065 at the same code on a fresh install (balls of 230 to 270
+    kg/m^3 alike; the check allows 0.036): the impact at frame 123 is that sensitive. With 4 iterations the
+    volley gains nothing on either: the largest rise, 2 to 7 mJ, is at frames 3 to 5, before
+    any throw (10 x 4, 12 x 4, 12 x 6, 16 x 4). The balls (250 kg/m^3, 0.23 kg each, three times
     the balloon) knock it up to 1.4 m about and bounce off; at 600 kg/m^3 the volley, now
     meeting the balloon with true momentum, carried it 1.6 m off and rolled a ball out of
     the picture."""
