@@ -139,7 +139,7 @@ def test_a_rod_striking_grains_in_zero_gravity_keeps_their_momentum(axis, subste
     and 0.112: f32 round-off (3e-13 in f64). The velocity each correction gives a particle
     is rounded to |x| eps / h (6e-5 m/s at 16 substeps), and since the contacts take back
     the approach the stabilization hid, which moves 0.047 kg m/s between the particles
-    here and keeps all but 4e-9 of it, more of the resting block's grains are corrected
+    here and keeps all but 2e-9 of it, more of the resting block's grains are corrected
     (2e-4 before at 16 x 4)."""
     r = lab.collision(axis, 0.0, substeps, iterations, striker="rod")
     assert r["momentum_error"] < 3e-3, r
@@ -200,7 +200,7 @@ def test_a_rope_resting_on_a_bar_carries_no_speed_it_does_not_move_at(substeps, 
     the solve as an approach velocity that the contacts stopped again: the resting rope
     carried 0.52, 0.39 and 0.18 m/s (4 x 2, 8 x 2, 16 x 4) while it moved at 3e-4, and
     a pair that parted released it (chimes gained up to 1.9% of the energy it released).
-    Measured now: 5e-4, 1.0e-3, 5e-4 m/s against 2.4e-4 moved."""
+    Measured now: 5e-4, 1.0e-3, 3e-4 m/s, moving at 2e-4 to 4e-4."""
     r = lab.draped(substeps=substeps, iterations=iterations)
     assert r["reference"] < 1e-3, r             # it lies still
     assert r["measured"] < r["reference"] + 2e-3, r

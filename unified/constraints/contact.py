@@ -489,13 +489,11 @@ def _max_overlap(x: ti.types.ndarray(), phase: ti.types.ndarray(), nbr: ti.types
 def _hidden(i, k, x_prev: ti.template(), x_start: ti.template(), v: ti.template(),
             phase: ti.template(), nbr: ti.template(), rest, x_rest: ti.template(), reach2,
             inv_h):
-    """Slot k of particle i's neighbour list at the substep's end: (j; n, from j to i at the
-    stabilized start; cut, how much of the pair's approach speed along n to take away: at
-    most the separation the stabilization gave the pair over h, 0 if it gave none or they
-    do not approach). Pairs with a rigid body's particle are left out (a body's velocity
-    is its own: rigid.py)."""
+    """Slot k of particle i's neighbour list at the substep's end: how much of the pair's
+    approach speed along their normal to take away: at most the separation the
+    stabilization gave the pair over h, 0 if it gave none or they do not approach. Pairs
+    with a rigid body's particle are left out (a body's velocity is its own: rigid.py)."""
     j = nbr[i, k]
-    n = ti.Vector([0.0, 0.0, 0.0])
     cut = 0.0
     if (phase[i] | phase[j]) & RIGID == 0 and \
             collides_ij(phase[i], phase[j], i, j, x_rest, reach2):
@@ -503,11 +501,10 @@ def _hidden(i, k, x_prev: ti.template(), x_start: ti.template(), v: ti.template(
         d = x_prev[i] - x_prev[j]
         after = d.norm()
         if before < rest and after > before:
-            n = d / after
-            approach = (v[j] - v[i]).dot(n)
+            approach = (v[j] - v[i]).dot(d / after)
             if approach > 0:
                 cut = ti.min(approach, (after - before) * inv_h)
-    return j, n, cut
+    return cut
 
 
 @kernel
@@ -515,20 +512,24 @@ def _stop_hidden_approach(x_prev: ti.types.ndarray(), x_start: ti.types.ndarray(
                           v: ti.types.ndarray(), inv_mass: ti.types.ndarray(),
                           phase: ti.types.ndarray(), nbr: ti.types.ndarray(),
                           nbr_count: ti.types.ndarray(), dv: ti.types.ndarray(),
-                          dn: ti.types.ndarray(), rest: float, x_rest: ti.types.ndarray(),
-                          reach2: float, inv_h: float, serial: ti.template()):
-    """Each pair's hidden approach (_hidden) taken away by an inelastic impulse along n,
-    the masses split among each particle's such pairs (Tonge et al. 2012), so momentum is
-    kept and kinetic energy only falls; all from the velocities before the pass (Jacobi).
-    dv and dn are scratch (the Jacobi accumulators), left cleared."""
+                          dn: ti.types.ndarray(), slot: ti.types.ndarray(), rest: float,
+                          x_rest: ti.types.ndarray(), reach2: float, inv_h: float,
+                          serial: ti.template()):
+    """Each pair's hidden approach (_hidden) taken away by an inelastic impulse along their
+    normal, the masses split among each particle's such pairs (Tonge et al. 2012), so
+    momentum is kept and kinetic energy only falls; all from the velocities before the
+    pass (Jacobi). dv and dn are scratch (the Jacobi accumulators), left cleared; slot[i,
+    k, 0] keeps each slot's cut between the loops (the contacts' slip array, which the
+    next substep's first pass writes before any reads it)."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
     for i in range(x_prev.shape[0]):
         c = 0.0
         if inv_mass[i] > 0:
             for k in range(nbr_count[i]):
-                _j, _n, cut = _hidden(i, k, x_prev, x_start, v, phase, nbr, rest, x_rest,
-                                      reach2, inv_h)
+                cut = _hidden(i, k, x_prev, x_start, v, phase, nbr, rest, x_rest, reach2,
+                              inv_h)
+                slot[i, k, 0] = cut
                 if cut > 0:
                     c += 1.0
         dn[i] = c
@@ -538,9 +539,10 @@ def _stop_hidden_approach(x_prev: ti.types.ndarray(), x_start: ti.types.ndarray(
         change = ti.Vector([0.0, 0.0, 0.0])
         if dn[i] > 0:
             for k in range(nbr_count[i]):
-                j, n, cut = _hidden(i, k, x_prev, x_start, v, phase, nbr, rest, x_rest,
-                                    reach2, inv_h)
+                cut = slot[i, k, 0]
                 if cut > 0:
+                    j = nbr[i, k]
+                    n = (x_prev[i] - x_prev[j]).normalized()
                     p = cut / (inv_mass[i] * dn[i] + inv_mass[j] * ti.max(dn[j], 1.0))
                     change += inv_mass[i] * p * n
         dv[i] = change
@@ -645,8 +647,8 @@ class ParticleContacts(Constraint):
         if world.stabilization_iterations > 0:
             ps, g = world.particles, world.grid
             _stop_hidden_approach(ps.x_prev, self.x_start, ps.v, ps.inv_mass, ps.phase, g.nbr,
-                                  g.nbr_count, ps.dx, ps.dn, self.rest, ps.rest, self.reach2,
-                                  1.0 / h, self.serial)
+                                  g.nbr_count, ps.dx, ps.dn, self.slip, self.rest, ps.rest,
+                                  self.reach2, 1.0 / h, self.serial)
 
     def _last(self, world, stabilizing):
         self._passes += 1
