@@ -215,7 +215,7 @@ def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(nam
     energy they bring in): over the default run the total less the drivers' work rises by
     at most 1% of what it has released plus 1 mJ, counted from the first frame (measured:
     rope 4 mJ against 3.2 J released, 0.13%, its crossing ropes starting apart now, where
-    a first-frame kick gave 0.57 J; sticks 23 mJ against 10.2 J, with 10.6 J let in;
+    a first-frame kick gave 0.57 J; sticks 19 mJ against 10.2 J, with 10.6 J let in;
     chimes 2.8 mJ against 0.89 J, with 1.34 J blown in, where the approach the
     stabilization hid in its pressed contacts gave 9.6 mJ, 1.2%: its check failed).
     rod_pile's full run is the energy audit's: 14 s more of a suite at its time budget."""
