@@ -69,18 +69,15 @@ def build(substeps=20, iterations=2, seed=0, **settings):
     scene = u.Scene(name=name, radius=0.008, substeps=substeps, iterations=iterations,
                     friction=0.35, damping=0.1, **settings)
     rng = np.random.default_rng(seed)
-    sticks = []
+    sticks, placed = [], np.zeros((0, 3))
     for k, (length, radius, wall, height) in enumerate(STICKS):
         tube = wall is not None
         E, rho = (69e9, 2700.0) if tube else (200e9, 7850.0)
         fill = 1 - ((radius - wall) / radius) ** 2 if tube else 1.0     # a tube's mass
         sound = u.RodSound(young_modulus=E, density=rho, radius=radius, wall=wall,
                            damping=(3.0, 3e-8), modes=16)
-        yaw, tilt = rng.uniform(0, np.pi), rng.uniform(0.08, 0.25)
-        axis = np.array([np.cos(yaw) * np.cos(tilt), np.sin(tilt), np.sin(yaw) * np.cos(tilt)])
-        centre = np.array([rng.uniform(-0.25, 0.25), height, rng.uniform(-0.2, 0.2)])
-        pts = u.straight_rod(centre - axis * length / 2, centre + axis * length / 2,
-                             spacing=2 * 0.008)
+        pts = _held_apart(rng, length, height, placed, apart=2.5 * scene.radius)
+        placed = np.concatenate([placed, pts])
         colour = (0.78, 0.80, 0.84) if tube else (0.55, 0.57, 0.62)
         sticks.append(scene.add_rod(pts, radius=radius, density=rho * fill,
                                     young_modulus=2e8, name=f"stick{k}", color=colour,
@@ -90,6 +87,23 @@ def build(substeps=20, iterations=2, seed=0, **settings):
     scene.set_listener(camera["position"])
     watch_energy(scene)      # only the sticks let go bring energy in (check)
     return scene
+
+
+def _held_apart(rng, length, height, placed, apart, tries=200):
+    """The points of a stick of `length` held at `height`, a little tilted, at a random
+    yaw and place, drawn again until none is within `apart` of the `placed` points: sticks
+    held overlapping were pushed apart as they fell, energy from nowhere (seeds 1 to 4
+    started pairs 0.3-0.7 x 2r apart and gained up to 27% of what they released)."""
+    for _ in range(tries):
+        yaw, tilt = rng.uniform(0, np.pi), rng.uniform(0.08, 0.25)
+        axis = np.array([np.cos(yaw) * np.cos(tilt), np.sin(tilt), np.sin(yaw) * np.cos(tilt)])
+        centre = np.array([rng.uniform(-0.25, 0.25), height, rng.uniform(-0.2, 0.2)])
+        pts = u.straight_rod(centre - axis * length / 2, centre + axis * length / 2,
+                             spacing=2 * 0.008)
+        if len(placed) == 0 or \
+                np.linalg.norm(pts[:, None] - placed[None], axis=2).min() >= apart:
+            return pts
+    raise RuntimeError(f"no room for a {length} m stick at {height} m after {tries} tries")
 
 
 def check(world):

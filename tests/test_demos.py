@@ -215,7 +215,7 @@ def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(nam
     energy they bring in): over the default run the total less the drivers' work rises by
     at most 1% of what it has released plus 1 mJ, counted from the first frame (measured:
     rope 4 mJ against 3.2 J released, 0.13%, its crossing ropes starting apart now, where
-    a first-frame kick gave 0.57 J; sticks 19 mJ against 10.2 J, with 10.6 J let in;
+    a first-frame kick gave 0.57 J; sticks 3 mJ against 10.1 J, with 10.6 J let in;
     chimes 2.8 mJ against 0.89 J, with 1.34 J blown in, where the approach the
     stabilization hid in its pressed contacts gave 9.6 mJ, 1.2%: its check failed).
     rod_pile's full run is the energy audit's: 14 s more of a suite at its time budget."""
@@ -226,13 +226,16 @@ def test_a_demo_gains_no_energy_beyond_its_drivers_work_over_its_default_run(nam
     assert world.notes["energy_released"] > 0.5     # it did release energy
 
 
-@pytest.mark.parametrize("name", ["rigid_pile", "rope"])
-def test_a_demos_bodies_start_apart(name):
+@pytest.mark.parametrize("name, seed", [("rigid_pile", None), ("rope", None), ("sticks", 0),
+                                        ("sticks", 3)])
+def test_a_demos_bodies_start_apart(name, seed):
     """Built, before any step, no particle of one body is within 2r of another body's (nor
     below the floor): an overlapping start is pushed apart in the first frame, energy from
     nowhere. rigid_pile's layers once started 48 bodies up to 3.3 cm into others (89 J in
-    its first frame), rope's crossing ropes 1.2 cm into each other (0.57 J)."""
-    scene = demos.find(name).build()
+    its first frame), rope's crossing ropes 1.2 cm into each other (0.57 J), sticks held
+    0.3-0.8 x 2r apart (seeds 0 to 4; seed 3 gained 27% of what it released, now 0.08%)."""
+    module = demos.find(name)
+    scene = module.build() if seed is None else module.build(seed=seed)
     x = np.concatenate(scene._x)
     body = np.concatenate([np.full(h.count, k) for k, h in enumerate(scene.handles.values())])
     r = scene.radius
