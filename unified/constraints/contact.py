@@ -53,8 +53,8 @@ import taichi as ti
 
 from .. import runtime
 from ..launch import kernel
-from ..particles import (FLUID, GRAIN, REST_REACH, RIGID, ROD, collides_ij, copy_vectors,
-                         jacobi_apply)
+from ..particles import (FLUID, GRAIN, REST_REACH, RIGID, ROD, any_pair_collides,
+                         collides_ij, copy_vectors, jacobi_apply)
 from .base import Constraint
 from ..linalg import quat_at, vec3_at
 from ..quaternion import quat_to_matrix
@@ -610,6 +610,10 @@ class ParticleContacts(Constraint):
         fluid = (phase & FLUID) != 0
         true_masses = ~fluid if self.k_scale == 0 else ((phase & STACKING) == 0) & ~fluid
         self.split = bool(true_masses.any() or (fluid.any() and (~fluid).any()))
+        # Whether the stabilization can hide an approach that end_substep takes back: only
+        # between particles that are not a rigid body's (a pile of bodies skips the pass).
+        free = phase[(phase & RIGID) == 0]
+        self.hides = len(free) > 0 and any_pair_collides(free)
 
     def _pass(self, world, x, x_ref, x_other, mu_s, mu_k, dep_step, friction, also_other,
               shock, first=False):
@@ -637,14 +641,14 @@ class ParticleContacts(Constraint):
     # same sequence every substep (and records it once).
     def begin_substep(self, world, h):
         self._passes = 0
-        if world.stabilization_iterations > 0:
+        if self.hides and world.stabilization_iterations > 0:
             ps = world.particles
             if self.x_start is None:
                 self.x_start = ti.Vector.ndarray(3, runtime.real(), ps.count)
             copy_vectors(ps.x_prev, self.x_start)
 
     def end_substep(self, world, h):
-        if world.stabilization_iterations > 0:
+        if self.hides and world.stabilization_iterations > 0:
             ps, g = world.particles, world.grid
             _stop_hidden_approach(ps.x_prev, self.x_start, ps.v, ps.inv_mass, ps.phase, g.nbr,
                                   g.nbr_count, ps.dx, ps.dn, self.slip, self.rest, ps.rest,
